@@ -1,0 +1,1 @@
+"""WildLive mission layer: telemetry, geotagging, standoff safety and vehicle control."""

@@ -1,0 +1,44 @@
+"""Pinhole camera intrinsics with optional radial-tangential distortion."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from pydantic import Field, model_validator
+
+from perception.configuration import StrictModel
+
+
+class CameraConfig(StrictModel):
+    width: int = Field(3840, gt=0, le=16384, description="image width in pixels")
+    height: int = Field(2160, gt=0, le=16384, description="image height in pixels")
+    hfov_deg: float = Field(
+        70.0, gt=0.0, lt=180.0, description="horizontal field of view in degrees"
+    )
+    distortion: tuple[float, float, float, float, float] = Field(
+        (0.0, 0.0, 0.0, 0.0, 0.0), description="OpenCV distortion k1, k2, p1, p2, k3"
+    )
+    fps: float = Field(30.0, gt=0.0, le=240.0, description="frame rate in frames per second")
+
+    @model_validator(mode="after")
+    def _aspect(self) -> "CameraConfig":
+        if self.width < self.height / 4 or self.width > self.height * 8:
+            raise ValueError(f"implausible aspect ratio {self.width}x{self.height}")
+        return self
+
+    @property
+    def fx(self) -> float:
+        return (self.width / 2.0) / math.tan(math.radians(self.hfov_deg) / 2.0)
+
+    @property
+    def matrix(self) -> np.ndarray:
+        """3x3 intrinsic matrix with square pixels and a centred principal point."""
+        f = self.fx
+        return np.array(
+            [[f, 0.0, self.width / 2.0], [0.0, f, self.height / 2.0], [0.0, 0.0, 1.0]]
+        )
+
+    def scaled(self, width: int, height: int) -> "CameraConfig":
+        """The same optics at another resolution (for example 4K to HD)."""
+        return self.model_copy(update={"width": width, "height": height})

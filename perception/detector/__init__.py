@@ -1,0 +1,1 @@
+"""YOLO detectors on onnxruntime, one adapter per model family, plus sliced inference."""
