@@ -11,6 +11,12 @@ from perception.configuration import StrictModel, load_yaml
 from perception.detector.config import DetectorConfig
 from perception.tracker.config import TrackerConfig
 
+from autonomy.export.config import ExportConfig
+from autonomy.outputs.config import OutputsConfig
+from autonomy.geotag import GeotagConfig
+from autonomy.gimbal import GimbalConfig
+from autonomy.standoff import StandoffConfig
+
 DEFAULT_CONFIG_PATH = Path(__file__).resolve().parent.parent / "configs" / "default.yaml"
 
 
@@ -18,6 +24,11 @@ class AppConfig(StrictModel):
     camera: CameraConfig = Field(default_factory=CameraConfig, description="camera intrinsics")
     detector: DetectorConfig = Field(default_factory=DetectorConfig, description="object detector")
     tracker: TrackerConfig = Field(default_factory=TrackerConfig, description="WildLive tracker")
+    outputs: OutputsConfig = Field(default_factory=OutputsConfig, description="per-run output folder and logs")
+    export: ExportConfig = Field(default_factory=ExportConfig, description="exports to TAK (CoT) and EarthRanger")
+    geotag: GeotagConfig = Field(default_factory=GeotagConfig, description="pixel to ground geotagging")
+    standoff: StandoffConfig = Field(default_factory=StandoffConfig, description="SafetyGovernor standoff limits")
+    gimbal: GimbalConfig = Field(default_factory=GimbalConfig, description="gimbal pointing at the herd")
 
 
 def load_config(path: Path | str | None = None) -> AppConfig:

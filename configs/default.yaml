@@ -6,16 +6,110 @@ camera:  # camera intrinsics
   fps: 30.0  # frame rate in frames per second
 detector:  # object detector
   model: ''  # path to the ONNX model; empty means none configured
+  family: auto  # output layout: auto, ultralytics-detect, ultralytics-segment or yolox
   slice_size: 640  # sliced-inference tile size in pixels
   slice_overlap: 0.2  # overlap ratio between tiles
   full_frame_pass: false  # also run one letterboxed pass on the whole frame
   score_threshold: 0.25  # minimum detection score
   nms_iou: 0.5  # IoU for class-aware NMS
+  merge_ios: 0.5  # intersection over smaller area that merges boxes across slices
   class_filter: [20, 22, 23]  # COCO class ids kept (elephant, zebra, giraffe); empty keeps all
+  edge_margin: 2.0  # pixels from an inner window side within which a box is at_window_edge
+  max_batch: 8  # most windows per inference call on dynamic-batch models
   threads: 1  # onnxruntime intra-op threads
+  providers: [TensorrtExecutionProvider, CUDAExecutionProvider, CPUExecutionProvider]  # onnxruntime execution providers tried in order
 tracker:  # WildLive tracker
   points_per_track: 5  # Harris corners per animal (N)
+  point_mask_erosion_px: 5  # points are taken inside the mask eroded by this many pixels
+  harris_block_size: 3  # Harris neighbourhood size in pixels
+  harris_k: 0.04  # Harris detector free parameter k
+  harris_quality: 0.01  # minimum corner response as a fraction of the strongest in the mask
+  point_min_distance_px: 3.0  # minimum spacing between the points of one animal
   lk_max_level: 5  # pyramidal LK maximum level
   lk_window: 21  # LK window size in pixels
+  lk_max_iterations: 30  # LK iterations per pyramid level
+  lk_epsilon: 0.01  # LK convergence threshold in pixels
+  lk_fb_max_error_px: 1.0  # reject a point whose forward-backward LK error exceeds this
+  lk_use_crops: true  # run LK on crops around the tracks instead of the whole frame
+  lk_crop_margin_px: 128  # crop margin around a track's points; bounds the motion LK can follow
   windows_per_frame: 1  # re-detection windows per frame (24 = full 4K frame)
   window_size: 640  # re-detection window size in pixels
+  border_slots: 2  # border windows in each round-robin cycle of the scheduler
+  track_slots: 2  # track-centred windows in each round-robin cycle of the scheduler
+  interior_slots: 1  # interior windows in each round-robin cycle of the scheduler
+  unconfirmed_probe_boost: 4.0  # unconfirmed tracklets wait this many times less for a track window
+  probe_min_coverage: 0.5  # a track counts as probed when this fraction of its box lies in a window
+  reinit_interval: 0  # re-run the full-frame sliced scan every this many frames (0 = only frame 1)
+  min_poa: 0.5  # minimum point-over-area for a track-detection match
+  iou_weight: 0.5  # match score is PoA + this weight x IoU
+  min_detection_score: 0.3  # c_min: a detection adds (score - c_min) to its tracklet's confidence
+  probe_penalty: 0.25  # confidence lost when a tracklet's region is probed and it is not found
+  confirm_score: 0.25  # theta_confirm: a tracklet is confident once its score reaches this
+  end_score: -0.3  # theta_end: a tracklet ends when its score drops below this
+  score_cap: 1.2  # upper bound of the confidence score, so lost animals end in bounded time
+  new_track_min_score: 0.2  # an unmatched detection starts a tracklet from this confidence
+  new_track_min_area: 100.0  # an unmatched detection starts a tracklet from this box area (px^2)
+  new_track_max_overlap: 0.5  # largest intersection-over-smaller-area of a new box with any existing box
+  point_outside_probes: 2  # M: a point outside its own mask for this many matches in a row is dropped
+  blank_frame_std: 1.0  # a frame whose grey-level spread is below this is skipped as blank
+outputs:  # per-run output folder and logs
+  flush_interval_s: 0.5  # append files are flushed and fsync'd at least this often (a crash loses at most this much)
+  geoid_separation_m: -15.0  # geoid height N (EGM96 above the WGS84 ellipsoid) at the mission area, so h = H_msl + N; -15 approximates Ol Pejeta, Kenya: set it for your area
+  log_max_bytes: 10000000  # a JSON-lines log file rotates when it would exceed this size
+  log_backup_count: 5  # rotated log files kept beside the current one
+export:  # exports to TAK (CoT) and EarthRanger
+  cot:  # Cursor on Target for TAK
+    type: a-u-G  # CoT event type of an animal (a-u-G: unknown ground track)
+    stale_s: 60.0  # a CoT event goes stale this long after it was generated
+    le_m: 9999999.0  # CoT vertical error (le); 9999999 is CoT's 'unknown', the ground altitude has no error estimate
+    uid_prefix: wildlive  # prefix of the stable per-animal CoT uid
+    udp_host: 127.0.0.1  # live CoT is sent to this UDP host (loopback by default)
+    udp_port: 6969  # live CoT UDP port
+    live: false  # publish CoT over UDP during a mission
+    live_interval_s: 1.0  # seconds between live CoT updates of one animal
+  earthranger:  # EarthRanger generic sensor uploads
+    url: ''  # EarthRanger site, e.g. https://yoursite.pamdas.org; empty means none configured
+    provider_key: wildlive  # generic sensor provider key of the /sensors/generic/{provider_key}/status endpoint
+    token_file: ''  # file holding the EarthRanger bearer token; empty sends no Authorization header
+    batch_size: 100  # observations per POST request (EarthRanger takes at most 100)
+    queue_dir: runs/earthranger-queue  # durable upload queue; observations wait here until the server acknowledges them
+    timeout_s: 10.0  # HTTP request timeout
+    retry_initial_s: 1.0  # first retry delay after a failed upload; doubles per failure
+    retry_max_s: 60.0  # longest delay between upload retries
+    live: false  # queue observations during a mission and upload when a link is available
+    live_interval_s: 10.0  # seconds between live observations of one animal
+geotag:  # pixel to ground geotagging
+  max_range_m: 1500.0  # rays whose slant range exceeds this are rejected
+  min_depression_deg: 1.0  # rays less than this far below the horizon are rejected
+  pixel_anchor: center  # which point of a track's box is geotagged
+  gimbal_stabilized: true  # gimbal roll/pitch are horizon-referenced (False: relative to the body)
+  attitude_sigma_deg: 0.5  # 1-sigma camera tilt (pitch/roll) uncertainty in degrees
+  yaw_sigma_deg: 1.0  # 1-sigma camera heading uncertainty in degrees
+  altitude_sigma_m: 1.0  # 1-sigma height-above-ground uncertainty in metres
+  position_sigma_m: 0.5  # 1-sigma horizontal GNSS position uncertainty in metres
+  velocity_time_constant_s: 2.0  # smoothing time constant of ground speed and course
+  forget_after_s: 30.0  # drop a track's smoothing state after this long unseen
+standoff:  # SafetyGovernor standoff limits
+  min_distance_m: 100.0  # minimum horizontal distance to any animal (Bennitt et al. 2019)
+  min_agl_m: 60.0  # minimum height above ground (Bennitt et al. 2019)
+  max_agl_m: 120.0  # maximum height above ground
+  max_approach_speed_mps: 2.0  # maximum speed towards any animal (Hartmann et al. 2021)
+  max_approach_angle_deg: 45.0  # steepest descent angle near animals (Hartmann et al. 2021)
+  approach_zone_m: 300.0  # horizontal radius around an animal where approach limits apply
+  cruise_speed_mps: 8.0  # fastest horizontal speed commanded
+  max_climb_mps: 3.0  # fastest climb commanded
+  max_descent_mps: 2.0  # fastest descent commanded
+  braking_accel_mps2: 1.0  # deceleration assumed for the vehicle (keep below its real one)
+  command_accel_mps2: 2.0  # fastest change of the commanded velocity (keep below the vehicle's)
+  position_gain: 0.5  # velocity per metre of error when following a position setpoint (1/s)
+  margin_m: 5.0  # buffer kept inside every distance limit
+  speed_margin_mps: 0.3  # buffer kept below the approach speed limit
+  angle_margin_deg: 5.0  # buffer kept below the approach angle
+  retreat_speed_mps: 3.0  # speed of moving away during a retreat
+  retreat_climb_m: 10.0  # a retreat climbs to min_agl_m plus this before moving away
+gimbal:  # gimbal pointing at the herd
+  mode: stream  # stream: send pitch/yaw; roi: send the herd's location
+  stream_rate_hz: 10.0  # how often the app sends a command
+  min_pitch_deg: -90.0  # lowest gimbal pitch (-90 = nadir)
+  max_pitch_deg: 0.0  # highest gimbal pitch
+  deadband_deg: 1.0  # angle changes smaller than this keep the previous command

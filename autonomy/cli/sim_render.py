@@ -1,9 +1,50 @@
-"""Placeholder until its issue lands."""
+"""``wildlive sim render SCENARIO.yaml --out DIR``: render a scenario with exact ground truth."""
 
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
+
+from sim.scenario import load_scenario
+from sim.world.recording import RESOLUTIONS, RenderSummary, render_sequence, resolve_scenario
+
+from autonomy.cli.errors import CliError
 
 
 def register(commands: argparse._SubParsersAction) -> None:
-    pass
+    parser = commands.add_parser(
+        "render", help="render a scenario to video or frames with MOT ground truth, masks and telemetry"
+    )
+    parser.add_argument("scenario", type=Path, metavar="SCENARIO.yaml", help="scenario file (configs/scenarios/)")
+    parser.add_argument("--out", type=Path, required=True, metavar="DIR", help="output folder (created)")
+    parser.add_argument("--resolution", choices=sorted(RESOLUTIONS), help="4k (3840x2160) or hd (1920x1080); "
+                        "the scenario's camera size when omitted")
+    parser.add_argument("--frames", type=int, metavar="N", help="number of frames; the scenario's duration when omitted")
+    parser.add_argument("--seed", type=int, metavar="N", help="random seed; the scenario's seed when omitted")
+    parser.add_argument("--format", choices=("video", "frames"), default="video",
+                        help="H.264 video.mp4 (default) or frames/NNNNNN.png")
+    parser.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    if args.frames is not None and args.frames < 1:
+        raise CliError(f"--frames must be at least 1, got {args.frames}")
+    if args.seed is not None and not 0 <= args.seed < 2**31:
+        raise CliError(f"--seed must be in [0, 2**31), got {args.seed}")
+    scenario = resolve_scenario(load_scenario(args.scenario), args.resolution, args.frames, args.seed)
+    if args.out.exists() and not args.out.is_dir():
+        raise CliError(f"--out {args.out}: exists and is not a folder")
+    summary = render_sequence(scenario, args.out, args.format)
+    print(describe(summary, scenario.name))
+    return 0
+
+
+def describe(summary: RenderSummary, name: str) -> str:
+    media = "video.mp4" if "video.mp4" in summary.files else "frames/"
+    return (
+        f"rendered {name}: {summary.frames} frames {summary.width}x{summary.height} at {summary.fps:g} fps, "
+        f"{summary.animals} animals, {summary.gt_rows} GT boxes in {summary.seconds:.1f} s "
+        f"({summary.render_fps:.1f} frames/s)\n"
+        f"  {summary.out_dir}/{media}\n"
+        f"  {summary.out_dir}/gt/gt.txt  masks/  animals.csv  telemetry.jsonl  scenario.yaml"
+    )

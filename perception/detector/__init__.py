@@ -1,1 +1,28 @@
-"""YOLO detectors on onnxruntime, one adapter per model family, plus sliced inference."""
+"""YOLO detectors on onnxruntime, one adapter per model family, plus sliced inference.
+
+Sliced full-frame inference follows SAHI (overlapping 640 px slices, an
+optional whole-frame pass, greedy non-maximum merging on intersection over
+the smaller box). The ``sahi`` package itself is not a dependency: it pulls
+in the GUI build of OpenCV, which clashes with opencv-python-headless on a
+drone computer without a display, and it runs slices one at a time where
+this package hands a model with a dynamic batch axis all windows in one call.
+"""
+
+from perception.detector.config import DetectorConfig, ModelFamily
+from perception.detector.detector import Detector, load_detector
+from perception.detector.errors import DetectorError, ImageError, ModelError
+from perception.detector.images import read_image
+from perception.detector.slicing import merge_detections, sliced_windows
+
+__all__ = [
+    "Detector",
+    "DetectorConfig",
+    "DetectorError",
+    "ImageError",
+    "ModelError",
+    "ModelFamily",
+    "load_detector",
+    "merge_detections",
+    "read_image",
+    "sliced_windows",
+]

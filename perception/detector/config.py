@@ -2,19 +2,45 @@
 
 from __future__ import annotations
 
+from enum import Enum
+
 from pydantic import Field
 
 from perception.configuration import StrictModel
 
 
+class ModelFamily(str, Enum):
+    """How a model's outputs are laid out; ``auto`` recognises it from the model."""
+
+    AUTO = "auto"
+    ULTRALYTICS_DETECT = "ultralytics-detect"
+    ULTRALYTICS_SEGMENT = "ultralytics-segment"
+    YOLOX = "yolox"
+
+
 class DetectorConfig(StrictModel):
     model: str = Field("", description="path to the ONNX model; empty means none configured")
+    family: ModelFamily = Field(
+        ModelFamily.AUTO, description="output layout: auto, ultralytics-detect, ultralytics-segment or yolox"
+    )
     slice_size: int = Field(640, ge=64, le=4096, description="sliced-inference tile size in pixels")
     slice_overlap: float = Field(0.2, ge=0.0, lt=1.0, description="overlap ratio between tiles")
     full_frame_pass: bool = Field(False, description="also run one letterboxed pass on the whole frame")
     score_threshold: float = Field(0.25, ge=0.0, le=1.0, description="minimum detection score")
     nms_iou: float = Field(0.5, gt=0.0, le=1.0, description="IoU for class-aware NMS")
+    merge_ios: float = Field(
+        0.5, gt=0.0, le=1.0, description="intersection over smaller area that merges boxes across slices"
+    )
     class_filter: tuple[int, ...] = Field(
         (20, 22, 23), description="COCO class ids kept (elephant, zebra, giraffe); empty keeps all"
     )
+    edge_margin: float = Field(
+        2.0, ge=0.0, le=64.0, description="pixels from an inner window side within which a box is at_window_edge"
+    )
+    max_batch: int = Field(8, ge=1, le=64, description="most windows per inference call on dynamic-batch models")
     threads: int = Field(1, ge=1, le=64, description="onnxruntime intra-op threads")
+    providers: tuple[str, ...] = Field(
+        ("TensorrtExecutionProvider", "CUDAExecutionProvider", "CPUExecutionProvider"),
+        min_length=1,
+        description="onnxruntime execution providers tried in order",
+    )

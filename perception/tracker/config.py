@@ -1,15 +1,106 @@
-"""Tracker settings; every constant of the method is a value here."""
+"""Tracker settings; every constant of the method is a value here.
+
+The confidence defaults were tuned on the synthetic ``herd_crossing`` scene
+(4K, sim-gt with 10% misses, 2% false positives, 3 px jitter). A detection
+adds ``score - min_detection_score`` to its tracklet. With the defaults one
+re-detection at 0.55 or better (``0.30 + 0.25``) confirms a tracklet at once,
+so the initial sliced scan confirms clear animals in frame 1; weaker ones need
+a second sighting. A probe that misses costs ``probe_penalty``; as the score is
+capped at ``score_cap``, a confirmed animal that stops being detected ends after
+at most ``(score_cap - end_score) / probe_penalty`` (= 6) missed probes, while a
+single false positive at 0.3-0.5 ends after one or two.
+"""
 
 from __future__ import annotations
 
-from pydantic import Field
+from pydantic import Field, model_validator
 
 from perception.configuration import StrictModel
 
 
 class TrackerConfig(StrictModel):
     points_per_track: int = Field(5, ge=1, le=100, description="Harris corners per animal (N)")
+    point_mask_erosion_px: int = Field(
+        5, ge=0, le=50, description="points are taken inside the mask eroded by this many pixels"
+    )
+    harris_block_size: int = Field(3, ge=2, le=15, description="Harris neighbourhood size in pixels")
+    harris_k: float = Field(0.04, gt=0.0, le=0.25, description="Harris detector free parameter k")
+    harris_quality: float = Field(
+        0.01, ge=0.0, lt=1.0, description="minimum corner response as a fraction of the strongest in the mask"
+    )
+    point_min_distance_px: float = Field(
+        3.0, ge=0.0, le=100.0, description="minimum spacing between the points of one animal"
+    )
     lk_max_level: int = Field(5, ge=0, le=8, description="pyramidal LK maximum level")
     lk_window: int = Field(21, ge=5, le=101, description="LK window size in pixels")
+    lk_max_iterations: int = Field(30, ge=1, le=1000, description="LK iterations per pyramid level")
+    lk_epsilon: float = Field(0.01, gt=0.0, le=10.0, description="LK convergence threshold in pixels")
+    lk_fb_max_error_px: float = Field(
+        1.0, gt=0.0, le=100.0, description="reject a point whose forward-backward LK error exceeds this"
+    )
+    lk_use_crops: bool = Field(True, description="run LK on crops around the tracks instead of the whole frame")
+    lk_crop_margin_px: int = Field(
+        128, ge=16, le=2048, description="crop margin around a track's points; bounds the motion LK can follow"
+    )
     windows_per_frame: int = Field(1, ge=1, le=64, description="re-detection windows per frame (24 = full 4K frame)")
     window_size: int = Field(640, ge=64, le=4096, description="re-detection window size in pixels")
+    border_slots: int = Field(
+        2, ge=0, le=32, description="border windows in each round-robin cycle of the scheduler"
+    )
+    track_slots: int = Field(
+        2, ge=0, le=32, description="track-centred windows in each round-robin cycle of the scheduler"
+    )
+    interior_slots: int = Field(
+        1, ge=0, le=32, description="interior windows in each round-robin cycle of the scheduler"
+    )
+    unconfirmed_probe_boost: float = Field(
+        4.0, ge=1.0, le=100.0, description="unconfirmed tracklets wait this many times less for a track window"
+    )
+    probe_min_coverage: float = Field(
+        0.5, gt=0.0, le=1.0, description="a track counts as probed when this fraction of its box lies in a window"
+    )
+    reinit_interval: int = Field(
+        0, ge=0, le=100_000, description="re-run the full-frame sliced scan every this many frames (0 = only frame 1)"
+    )
+    min_poa: float = Field(0.5, ge=0.0, le=1.0, description="minimum point-over-area for a track-detection match")
+    iou_weight: float = Field(0.5, ge=0.0, le=10.0, description="match score is PoA + this weight x IoU")
+    min_detection_score: float = Field(
+        0.3, ge=0.0, le=1.0, description="c_min: a detection adds (score - c_min) to its tracklet's confidence"
+    )
+    probe_penalty: float = Field(
+        0.25, ge=0.0, le=10.0, description="confidence lost when a tracklet's region is probed and it is not found"
+    )
+    confirm_score: float = Field(
+        0.25, ge=-10.0, le=10.0, description="theta_confirm: a tracklet is confident once its score reaches this"
+    )
+    end_score: float = Field(
+        -0.3, ge=-10.0, le=10.0, description="theta_end: a tracklet ends when its score drops below this"
+    )
+    score_cap: float = Field(
+        1.2, ge=0.0, le=100.0, description="upper bound of the confidence score, so lost animals end in bounded time"
+    )
+    new_track_min_score: float = Field(
+        0.2, ge=0.0, le=1.0, description="an unmatched detection starts a tracklet from this confidence"
+    )
+    new_track_min_area: float = Field(
+        100.0, ge=0.0, le=1e7, description="an unmatched detection starts a tracklet from this box area (px^2)"
+    )
+    new_track_max_overlap: float = Field(
+        0.5, ge=0.0, le=1.0, description="largest intersection-over-smaller-area of a new box with any existing box"
+    )
+    point_outside_probes: int = Field(
+        2, ge=1, le=100, description="M: a point outside its own mask for this many matches in a row is dropped"
+    )
+    blank_frame_std: float = Field(
+        1.0, ge=0.0, le=255.0, description="a frame whose grey-level spread is below this is skipped as blank"
+    )
+
+    @model_validator(mode="after")
+    def _consistent(self) -> "TrackerConfig":
+        if self.end_score >= self.confirm_score:
+            raise ValueError(f"end_score ({self.end_score}) must be below confirm_score ({self.confirm_score})")
+        if self.border_slots + self.track_slots + self.interior_slots == 0:
+            raise ValueError("border_slots, track_slots and interior_slots cannot all be 0")
+        if self.lk_window % 2 == 0:
+            raise ValueError(f"lk_window must be odd, got {self.lk_window}")
+        return self

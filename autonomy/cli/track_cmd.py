@@ -1,0 +1,280 @@
+"""``wildlive track``: run a tracker over a video, a folder of frames, a camera or a detection file.
+
+Outputs in ``--out``: ``tracks.txt`` (MOT rows of confident tracks),
+``summary.json`` and, with ``--render``, ``annotated.mp4``. Ctrl-C stops
+early and still writes valid outputs for the frames done so far.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import logging
+import sys
+import time
+from collections.abc import Callable, Iterator
+from pathlib import Path
+
+import numpy as np
+from pydantic import ValidationError
+
+from perception.baselines import detections_by_frame, make_baseline
+from perception.frames import FrameSource, SourceError, VideoWriter, open_source
+from perception.motio import MotFormatError, format_mot_row, read_mot
+from perception.tracker import TrackerConfig, WildLiveTracker, run_detector
+from perception.tracker.annotate import annotate
+from perception.types import Track, Window
+
+from autonomy.cli.errors import CliError
+from autonomy.config import load_config
+
+log = logging.getLogger(__name__)
+
+TRACKERS = ("wildlive", "sort", "bytetrack", "ocsort")
+RENDER_MAX_WIDTH = 1920
+
+
+def register(commands: argparse._SubParsersAction) -> None:
+    parser = commands.add_parser(
+        "track",
+        help="track animals in a video, frame folder, camera or detection file",
+        description=__doc__,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    parser.add_argument(
+        "source", nargs="?", help="video file (mp4/mov/mkv), folder of frames, camera index or RTSP URL"
+    )
+    parser.add_argument("--model", help="ONNX model path, or sim-gt:SCENE_DIR[?miss_rate=0.1&...] (simulated detector)")
+    parser.add_argument("--tracker", choices=TRACKERS, default="wildlive", help="tracker (default wildlive)")
+    parser.add_argument(
+        "--windows", type=int, help="re-detection windows per frame: 1, 2, 4, 8, 16 or 24 (= full 4K frame)"
+    )
+    parser.add_argument("--out", default="runs/track", help="output folder (default runs/track)")
+    parser.add_argument("--render", action="store_true", help="also write annotated.mp4")
+    parser.add_argument("--detections", help="MOT detection file to feed a baseline tracker instead of a detector")
+    parser.add_argument("--config", help="configuration YAML (default: built-in defaults)")
+    parser.add_argument("--max-frames", type=int, help="stop after this many frames")
+    parser.set_defaults(func=_run)
+
+
+def _run(args: argparse.Namespace) -> int:
+    config = load_config(args.config)
+    tracker_config = config.tracker
+    if args.windows is not None:
+        try:
+            tracker_config = TrackerConfig.model_validate({**tracker_config.model_dump(), "windows_per_frame": args.windows})
+        except ValidationError as exc:
+            raise CliError(f"--windows {args.windows}: {exc.errors()[0]['msg']}") from None
+    if args.max_frames is not None and args.max_frames < 1:
+        raise CliError(f"--max-frames must be >= 1, got {args.max_frames}")
+    if args.detections:
+        if args.tracker == "wildlive":
+            raise CliError("--detections feeds a baseline: use --tracker sort, bytetrack or ocsort")
+        if args.model:
+            raise CliError("--detections and --model are alternatives; give one")
+    elif not args.source or not args.model:
+        raise CliError("give SOURCE and --model MODEL (or --detections DET.txt with a baseline tracker)")
+
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    run = _Run(out, args, tracker_config)
+    try:
+        if args.detections:
+            run.track_detection_file(Path(args.detections))
+        else:
+            run.track_source()
+    finally:
+        run.finish()
+    print(json.dumps(run.summary, indent=2))
+    return 130 if run.interrupted else 0
+
+
+class _Run:
+    """One tracking run: the loop, its outputs and its summary."""
+
+    def __init__(self, out: Path, args: argparse.Namespace, tracker_config: TrackerConfig) -> None:
+        self.out = out
+        self.args = args
+        self.tracker_config = tracker_config
+        self.tracks_file = (out / "tracks.txt").open("w")
+        self.writer: VideoWriter | None = None
+        self.frames = 0
+        self.confirmed: set[int] = set()
+        self.decode_errors = 0
+        self.interrupted = False
+        self.started = time.perf_counter()
+        self.summary: dict = {}
+        self.extra: dict = {}
+        self.sim_gt = False
+        self.model = args.model or ""
+
+    def track_source(self) -> None:
+        try:
+            source = open_source(self.args.source)
+        except SourceError as exc:
+            raise CliError(str(exc)) from None
+        detector = self._detector()
+        try:
+            if self.args.tracker == "wildlive":
+                self._loop(source, self._wildlive_step(detector))
+            else:
+                self._loop(source, self._baseline_step(detector))
+        finally:
+            self.decode_errors = source.decode_errors
+            source.close()
+
+    def track_detection_file(self, path: Path) -> None:
+        try:
+            rows = read_mot(path)
+        except (MotFormatError, FileNotFoundError) as exc:
+            raise CliError(str(exc)) from None
+        if self.args.max_frames:
+            rows = rows[rows[:, 0] <= self.args.max_frames]
+        baseline = make_baseline(self.args.tracker)
+        progress = _Progress(int(rows[:, 0].max()) if len(rows) else 0)
+        try:
+            # update() runs on every frame from 1 to the last, empty frames included, as the baselines require.
+            for frame, boxes in detections_by_frame(rows):
+                self._write_baseline(frame, baseline.update_scored(boxes))
+                self.frames += 1
+                progress.show(frame, self.frames, len(self.confirmed))
+        except KeyboardInterrupt:
+            self.interrupted = True
+        finally:
+            progress.close()
+
+    def _detector(self):
+        from sim.gt_detector import is_sim_gt, load_sim_gt
+
+        model = self.args.model
+        if is_sim_gt(model):
+            self.sim_gt = True
+            log.warning("detections come from the simulated ground-truth detector (%s), not a model", model)
+            return load_sim_gt(model)
+        from perception.detector import DetectorError, load_detector
+
+        config = load_config(self.args.config).detector
+        try:
+            return load_detector(config, model=model)
+        except (DetectorError, OSError) as exc:
+            raise CliError(f"{model}: {exc}") from None
+
+    def _wildlive_step(self, detector) -> Callable[[int, np.ndarray], tuple[list[Track], list[Window]]]:
+        tracker: WildLiveTracker | None = None
+
+        def step(index: int, frame: np.ndarray) -> tuple[list[Track], list[Window]]:
+            nonlocal tracker
+            if tracker is None:
+                tracker = WildLiveTracker((frame.shape[1], frame.shape[0]), self.tracker_config)
+                self.extra["coverage_period_frames"] = tracker.coverage_period
+            if self.sim_gt:
+                detector.set_frame(index)
+            windows = tracker.plan_windows(index)
+            tracks = tracker.update(frame, run_detector(detector, frame, windows))
+            self.extra["blank_frames"] = tracker.blank_frames
+            for track in tracks:
+                if track.confident:
+                    self.confirmed.add(track.track_id)
+                    self.tracks_file.write(format_mot_row(index, track.track_id, track.box, track.score) + "\n")
+            return tracks, windows
+
+        return step
+
+    def _baseline_step(self, detector) -> Callable[[int, np.ndarray], tuple[list[Track], list[Window]]]:
+        baseline = make_baseline(self.args.tracker)
+
+        def step(index: int, frame: np.ndarray) -> tuple[list[Track], list[Window]]:
+            if self.sim_gt:
+                detector.set_frame(index)
+            detections = detector.detect_sliced(frame)
+            boxes = np.array([[*d.box, d.score] for d in detections], dtype=np.float64).reshape(-1, 5)
+            rows = self._write_baseline(index, baseline.update_scored(boxes))
+            tracks = [
+                Track(int(r[4]), tuple(r[:4]), -1, "", np.zeros((0, 2)), float(r[5]), True, 0)
+                for r in rows
+                if r[2] > r[0] and r[3] > r[1]
+            ]
+            return tracks, [Window(0, 0, frame.shape[1], frame.shape[0])]
+
+        return step
+
+    def _write_baseline(self, frame: int, output: np.ndarray) -> np.ndarray:
+        rows = np.asarray(output, dtype=np.float64).reshape(-1, 6)
+        for x1, y1, x2, y2, track_id, score in rows:
+            self.confirmed.add(int(track_id))
+            self.tracks_file.write(format_mot_row(frame, int(track_id), (x1, y1, x2, y2), score) + "\n")
+        return rows
+
+    def _loop(self, source: FrameSource, step) -> None:
+        progress = _Progress(source.frame_count)
+        try:
+            for index, _, frame in _limited(source, self.args.max_frames):
+                tracks, windows = step(index, frame)
+                self.frames += 1
+                if self.args.render:
+                    self._render(frame, tracks, windows, source.fps)
+                progress.show(index, self.frames, len(self.confirmed))
+        except KeyboardInterrupt:
+            self.interrupted = True
+            log.warning("interrupted after %d frames; writing outputs for them", self.frames)
+        finally:
+            progress.close()
+
+    def _render(self, frame: np.ndarray, tracks: list[Track], windows: list[Window], fps: float) -> None:
+        if self.writer is None:
+            self.writer = VideoWriter(self.out / "annotated.mp4", fps)
+        scale = min(1.0, RENDER_MAX_WIDTH / frame.shape[1])
+        self.writer.write(annotate(frame, tracks, windows, scale))
+
+    def finish(self) -> None:
+        self.tracks_file.close()
+        if self.writer is not None:
+            self.writer.close()
+        seconds = time.perf_counter() - self.started
+        self.summary = {
+            "frames": self.frames,
+            "seconds": round(seconds, 3),
+            "fps": round(self.frames / seconds, 3) if seconds > 0 else 0.0,
+            "tracks_confirmed": len(self.confirmed),
+            "windows_per_frame": self.tracker_config.windows_per_frame if self.args.tracker == "wildlive" else None,
+            "model": self.model or None,
+            "tracker": self.args.tracker,
+            "decode_errors": self.decode_errors,
+            "sim_gt": self.sim_gt,
+            "interrupted": self.interrupted,
+            "source": str(self.args.source or self.args.detections),
+            **self.extra,
+        }
+        (self.out / "summary.json").write_text(json.dumps(self.summary, indent=2) + "\n")
+
+
+def _limited(source: FrameSource, limit: int | None) -> Iterator[tuple[int, float, np.ndarray]]:
+    for count, item in enumerate(source, start=1):
+        yield item
+        if limit is not None and count >= limit:
+            return
+
+
+class _Progress:
+    """A one-line progress bar on stderr, shown only when stderr is a terminal."""
+
+    def __init__(self, total: int | None) -> None:
+        self.total = total
+        self.enabled = sys.stderr.isatty()
+        self.started = time.perf_counter()
+
+    def show(self, index: int, done: int, confirmed: int) -> None:
+        if not self.enabled:
+            return
+        rate = done / max(time.perf_counter() - self.started, 1e-9)
+        if self.total:
+            filled = int(30 * min(index, self.total) / self.total)
+            bar = f"[{'#' * filled}{'.' * (30 - filled)}] {index}/{self.total}"
+        else:
+            bar = f"frame {index}"
+        sys.stderr.write(f"\r{bar}  {rate:5.1f} fps  {confirmed} confirmed ")
+        sys.stderr.flush()
+
+    def close(self) -> None:
+        if self.enabled:
+            sys.stderr.write("\n")

@@ -1,0 +1,1 @@
+"""The per-run output folder: tracks, geotags, events, summary, manifest and logs."""

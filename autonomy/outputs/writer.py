@@ -1,0 +1,203 @@
+"""The run-folder writer: one synchronous object the app's output task drives.
+
+Append files (``tracks_geo.csv``, ``tracks.txt``, ``frames.csv``) are buffered
+and written, flushed and fsync'd by :meth:`RunWriter.flush_if_due` at least
+every ``flush_interval_s``; every ``write_*`` call checks the interval too, and
+the app should also call it on a timer so a quiet period still flushes. Events
+reach the OS at once (a failsafe must not wait in a buffer). ``tracks.geojson``
+and ``summary.json`` are replaced atomically, so they parse after any crash.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import logging
+import time
+from collections.abc import Iterable, Mapping
+from datetime import datetime, timezone
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+from perception.motio import format_mot_row
+from perception.types import Track
+
+from autonomy.outputs import layout
+from autonomy.outputs.atomic import AppendFile, atomic_write_json
+from autonomy.outputs.events import EventKind, RunEvent
+from autonomy.outputs.geojson import feature_collection
+from autonomy.outputs.manifest import build_manifest
+from autonomy.types import GeoTrack
+
+if TYPE_CHECKING:
+    from autonomy.config import AppConfig
+
+log = logging.getLogger(__name__)
+
+
+def _csv_line(values: Iterable[object]) -> str:
+    buffer = io.StringIO()
+    csv.writer(buffer, lineterminator="").writerow(values)
+    return buffer.getvalue()
+
+
+class RunWriter:
+    """Writes one run folder.
+
+    Args:
+        run_dir: the folder, created if absent; its name is the run id.
+        config: the resolved application config; its hash goes into the
+            manifest, its ``outputs`` section sets the flush interval and datum.
+        model_path: the detector model, hashed into the manifest; None for none.
+        time_origin: the UTC instant at which the run clock ``time_s`` is 0
+            (default: now); exports turn ``time_s`` into absolute times with it.
+        clock: the monotonic clock the flush interval is measured on.
+    """
+
+    def __init__(
+        self,
+        run_dir: Path | str,
+        config: AppConfig,
+        model_path: Path | str | None = None,
+        time_origin: datetime | None = None,
+        clock=time.monotonic,
+    ) -> None:
+        self.run_dir = Path(run_dir)
+        self.run_dir.mkdir(parents=True, exist_ok=True)
+        self.run_id = self.run_dir.resolve().name
+        self._settings = config.outputs
+        self._config = config
+        self._model_path = model_path
+        self._clock = clock
+        self.started = datetime.now(timezone.utc)
+        self.time_origin = time_origin or self.started
+        self._latest: dict[int, GeoTrack] = {}
+        self._geojson_dirty = True
+        self._closed = False
+        atomic_write_json(self.run_dir / layout.CONFIG_JSON, config)
+        self._write_manifest(ended=None)
+        self._geotags = AppendFile(self.run_dir / layout.GEOTAGS_CSV, header=",".join(layout.GEOTAG_COLUMNS))
+        self._frames = AppendFile(self.run_dir / layout.FRAMES_CSV, header=",".join(layout.FRAME_COLUMNS))
+        self._mot = AppendFile(self.run_dir / layout.TRACKS_MOT)
+        self._events = AppendFile(self.run_dir / layout.EVENTS_JSONL)
+        self._last_flush = self._clock()
+        self.flush()
+
+    @property
+    def flush_interval_s(self) -> float:
+        return self._settings.flush_interval_s
+
+    def write_geotags(self, time_s: float, frame: int, geotracks: Iterable[GeoTrack]) -> None:
+        """One ``tracks_geo.csv`` row per geotag, all at run-clock ``time_s`` of MOT frame ``frame`` (1-based)."""
+        self._check_open()
+        if frame < 1:
+            raise ValueError(f"frame numbers are 1-based as in MOT files, got {frame}")
+        stamp = layout.format_time_s(time_s)
+        self._frames.append(f"{frame},{stamp}")
+        for track in geotracks:
+            self._geotags.append(
+                _csv_line(
+                    (
+                        stamp,
+                        track.track_id,
+                        track.species,
+                        f"{track.lat_deg:.8f}",
+                        f"{track.lon_deg:.8f}",
+                        f"{track.alt_amsl_m:.3f}",
+                        f"{track.error_m:.3f}",
+                        1 if track.confident else 0,
+                    )
+                )
+            )
+            self._latest[track.track_id] = track
+            self._geojson_dirty = True
+        self.flush_if_due()
+
+    def write_tracks(self, frame: int, tracks: Iterable[Track]) -> None:
+        """MOT rows ``frame,id,x,y,w,h,score,-1,-1,-1`` of the confident tracks of ``frame`` (1-based)."""
+        self._check_open()
+        if frame < 1:
+            raise ValueError(f"frame numbers are 1-based as in MOT files, got {frame}")
+        for track in tracks:
+            if track.confident:
+                self._mot.append(format_mot_row(frame, track.track_id, track.box, track.score))
+        self.flush_if_due()
+
+    def log_event(self, time_s: float, kind: EventKind | str, **fields: object) -> RunEvent:
+        """Append one event to ``events.jsonl`` and hand it to the OS at once."""
+        self._check_open()
+        event = RunEvent(time_s=time_s, kind=kind, fields=fields)
+        self._events.append(event.to_json_line())
+        self._events.flush(sync=False)
+        self.flush_if_due()
+        return event
+
+    def write_summary(self, summary: object) -> None:
+        """Replace ``summary.json`` with ``summary`` (a mapping or dataclass)."""
+        self._check_open()
+        atomic_write_json(self.run_dir / layout.SUMMARY_JSON, summary)
+
+    def flush_if_due(self, now: float | None = None) -> bool:
+        """Flush when ``flush_interval_s`` has passed since the last flush; True if it did."""
+        now = self._clock() if now is None else now
+        if now - self._last_flush < self._settings.flush_interval_s:
+            return False
+        self.flush()
+        return True
+
+    def flush(self) -> None:
+        """Write, flush and fsync every append file, and rewrite ``tracks.geojson`` if it changed.
+
+        Every file is attempted even when one fails; the first OSError (e.g. a
+        full disk) is raised afterwards. Unwritten lines stay buffered and go
+        out on the next flush, so a disk that frees up loses nothing.
+        """
+        errors: list[OSError] = []
+        for handle in (self._geotags, self._frames, self._mot, self._events):
+            try:
+                handle.flush()
+            except OSError as exc:
+                errors.append(exc)
+        if self._geojson_dirty:
+            try:
+                atomic_write_json(self.run_dir / layout.TRACKS_GEOJSON, self.geojson())
+                self._geojson_dirty = False
+            except OSError as exc:
+                errors.append(exc)
+        self._last_flush = self._clock()
+        if errors:
+            raise errors[0]
+
+    def geojson(self) -> dict:
+        """The current ``tracks.geojson`` document: the latest position of every track seen."""
+        return feature_collection(
+            self._latest.values(), self._settings.geoid_separation_m, run_id=self.run_id
+        )
+
+    def close(self) -> None:
+        """Flush everything and stamp the end time into the manifest; safe to call twice."""
+        if self._closed:
+            return
+        self._closed = True
+        try:
+            self.flush()
+        finally:
+            for handle in (self._geotags, self._frames, self._mot, self._events):
+                handle.close()
+            self._write_manifest(ended=datetime.now(timezone.utc))
+
+    def _write_manifest(self, ended: datetime | None) -> None:
+        manifest = build_manifest(
+            self.run_id, self._config, self._model_path, self.started, self.time_origin, ended
+        )
+        atomic_write_json(self.run_dir / layout.MANIFEST_JSON, manifest)
+
+    def _check_open(self) -> None:
+        if self._closed:
+            raise RuntimeError(f"run writer for {self.run_dir} is closed")
+
+    def __enter__(self) -> RunWriter:
+        return self
+
+    def __exit__(self, *exc_info: object) -> None:
+        self.close()

@@ -1,0 +1,142 @@
+"""Live telemetry from a vehicle through MAVSDK 4.x (asyncio API).
+
+Each MAVSDK subscription runs as a task that folds its updates into the
+current fields; every position update also records a state in the history,
+so ``state_at`` can answer for recent instants. Times are seconds of the
+given clock (``time.monotonic`` by default) at arrival. A vehicle that stops
+talking is reported stale once its position or attitude is older than
+``stale_after_s``; MAVSDK keeps old values, so silence is only visible this way.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import dataclasses
+import logging
+import math
+import time
+from collections.abc import AsyncIterator, Callable
+
+from mavsdk.asyncio.plugins.gimbal import GimbalAsync
+from mavsdk.asyncio.plugins.telemetry import TelemetryAsync
+
+from autonomy.telemetry.base import StateHistory
+from autonomy.telemetry.validation import RawFields, build_state
+from autonomy.types import GimbalFrame, VehicleState
+
+log = logging.getLogger(__name__)
+
+
+class MavsdkTelemetry:
+    def __init__(
+        self,
+        system,
+        stale_after_s: float = 1.0,
+        history_s: float = 120.0,
+        gimbal: bool = True,
+        clock: Callable[[], float] = time.monotonic,
+    ) -> None:
+        if not stale_after_s > 0:
+            raise ValueError(f"stale_after_s must be > 0, got {stale_after_s}")
+        if not history_s > stale_after_s:
+            raise ValueError(f"history_s must exceed stale_after_s, got {history_s}")
+        self._system = system
+        self._telemetry = TelemetryAsync(system)
+        self._gimbal = GimbalAsync(system) if gimbal else None
+        self.stale_after_s = stale_after_s
+        self.history_s = history_s
+        self._clock = clock
+        self._raw = RawFields(time_s=clock())
+        self._position_s = -math.inf
+        self._attitude_s = -math.inf
+        self.history = StateHistory(max_gap_s=stale_after_s)
+        self._tasks: list[asyncio.Task] = []
+        self._first_position = asyncio.Event()
+
+    async def start(self) -> "MavsdkTelemetry":
+        if self._tasks:
+            raise RuntimeError("telemetry already started")
+        t = self._telemetry
+        feeds = [
+            (t.subscribe_position(), self._on_position),
+            (t.subscribe_attitude_euler(), self._on_attitude),
+            (t.subscribe_velocity_ned(), self._on_velocity),
+            (t.subscribe_battery(), self._on_battery),
+            (t.subscribe_flight_mode(), self._on_flight_mode),
+            (t.subscribe_armed(), self._on_armed),
+        ]
+        if self._gimbal is not None:
+            feeds.append((self._gimbal.subscribe_attitude(), self._on_gimbal))
+        self._tasks = [asyncio.create_task(self._pump(feed, handler)) for feed, handler in feeds]
+        return self
+
+    async def stop(self) -> None:
+        for task in self._tasks:
+            task.cancel()
+        await asyncio.gather(*self._tasks, return_exceptions=True)
+        self._tasks = []
+
+    async def __aenter__(self) -> "MavsdkTelemetry":
+        return await self.start()
+
+    async def __aexit__(self, *_exc: object) -> None:
+        await self.stop()
+
+    async def wait_for_position(self, timeout_s: float = 5.0) -> VehicleState:
+        """The current state once a first position has arrived."""
+        await asyncio.wait_for(self._first_position.wait(), timeout_s)
+        return self.latest()
+
+    def latest(self) -> VehicleState:
+        """The newest fields, stale if position or attitude is older than stale_after_s."""
+        now = self._clock()
+        silent_s = now - min(self._position_s, self._attitude_s)
+        return build_state(dataclasses.replace(self._raw, time_s=now, stale=silent_s > self.stale_after_s))
+
+    def state_at(self, time_s: float) -> VehicleState:
+        return self.history.state_at(time_s)
+
+    async def _pump(self, feed: AsyncIterator, handler: Callable[[object], None]) -> None:
+        async for update in feed:
+            handler(update)
+
+    def _update(self, **fields: object) -> None:
+        self._raw = dataclasses.replace(self._raw, **fields)
+
+    def _on_position(self, position) -> None:
+        now = self._clock()
+        self._position_s = now
+        self._update(
+            lat_deg=position.latitude_deg,
+            lon_deg=position.longitude_deg,
+            alt_amsl_m=position.absolute_altitude_m,
+            alt_rel_m=position.relative_altitude_m,
+        )
+        self.history.append(build_state(dataclasses.replace(self._raw, time_s=now)))
+        self.history.drop_before(now - self.history_s)
+        self._first_position.set()
+
+    def _on_attitude(self, euler) -> None:
+        self._attitude_s = self._clock()
+        self._update(roll_deg=euler.roll_deg, pitch_deg=euler.pitch_deg, yaw_deg=euler.yaw_deg)
+
+    def _on_velocity(self, velocity) -> None:
+        self._update(vel_ned_mps=(velocity.north_m_s, velocity.east_m_s, velocity.down_m_s))
+
+    def _on_battery(self, battery) -> None:
+        self._update(battery_pct=battery.remaining_percent)
+
+    def _on_flight_mode(self, mode) -> None:
+        self._update(flight_mode=mode.name)
+
+    def _on_armed(self, armed: bool) -> None:
+        self._update(armed=bool(armed))
+
+    def _on_gimbal(self, attitude) -> None:
+        north = attitude.euler_angle_north
+        self._update(
+            gimbal_roll_deg=north.roll_deg,
+            gimbal_pitch_deg=north.pitch_deg,
+            gimbal_yaw_deg=north.yaw_deg,
+            gimbal_frame=GimbalFrame.EARTH,
+        )

@@ -1,0 +1,45 @@
+"""Baseline multi-object trackers (SORT, ByteTrack, OC-SORT) on numpy and scipy.
+
+Each reproduces its reference implementation's defaults and behaviour, takes
+detections as an (N, 5) array of x1, y1, x2, y2, score and counts track ids per
+instance. ``make_baseline(name, **overrides)`` builds one by name.
+"""
+
+from __future__ import annotations
+
+from perception.baselines.base import BaselineTracker
+from perception.baselines.bytetrack import ByteTrackTracker
+from perception.baselines.ocsort import OcSortTracker
+from perception.baselines.sequence import detections_by_frame, run_on_detection_rows
+from perception.baselines.sort import SortTracker
+
+_TRACKERS: dict[str, type[BaselineTracker]] = {
+    SortTracker.name: SortTracker,
+    ByteTrackTracker.name: ByteTrackTracker,
+    OcSortTracker.name: OcSortTracker,
+}
+BASELINES: tuple[str, ...] = tuple(_TRACKERS)
+
+
+def make_baseline(name: str, **overrides) -> BaselineTracker:
+    """A new tracker ``name`` (one of BASELINES) with its reference defaults, ``overrides`` applied."""
+    try:
+        cls = _TRACKERS[name]
+    except KeyError:
+        raise ValueError(f"unknown baseline tracker {name!r}; choose one of {', '.join(BASELINES)}") from None
+    try:
+        return cls(**overrides)
+    except TypeError as exc:
+        raise ValueError(f"{name}: {exc}") from None
+
+
+__all__ = [
+    "BASELINES",
+    "BaselineTracker",
+    "ByteTrackTracker",
+    "OcSortTracker",
+    "SortTracker",
+    "detections_by_frame",
+    "make_baseline",
+    "run_on_detection_rows",
+]

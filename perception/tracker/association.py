@@ -1,0 +1,87 @@
+"""Point-over-area plus IoU association, solved one-to-one with the Hungarian method."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.optimize import linear_sum_assignment
+
+from perception.types import Box, Detection, Window
+
+
+def box_iou(a: Box, b: Box) -> float:
+    iw = min(a[2], b[2]) - max(a[0], b[0])
+    ih = min(a[3], b[3]) - max(a[1], b[1])
+    if iw <= 0 or ih <= 0:
+        return 0.0
+    inter = iw * ih
+    return inter / ((a[2] - a[0]) * (a[3] - a[1]) + (b[2] - b[0]) * (b[3] - b[1]) - inter)
+
+
+def intersection_over_smaller(a: Box, b: Box) -> float:
+    iw = min(a[2], b[2]) - max(a[0], b[0])
+    ih = min(a[3], b[3]) - max(a[1], b[1])
+    if iw <= 0 or ih <= 0:
+        return 0.0
+    return iw * ih / min((a[2] - a[0]) * (a[3] - a[1]), (b[2] - b[0]) * (b[3] - b[1]))
+
+
+def boxes_meet(a: Box, b: Box) -> bool:
+    return a[0] < b[2] and b[0] < a[2] and a[1] < b[3] and b[1] < a[3]
+
+
+def point_over_area(points: np.ndarray, detection: Detection, window: Window) -> float:
+    """Fraction of a track's points inside the detection's mask (its box without one).
+
+    For a detection clipped by its window, only the points inside the window
+    can be seen, so the fraction is taken over those.
+    """
+    pts = np.asarray(points, dtype=np.float64).reshape(-1, 2)
+    if detection.at_window_edge:
+        x1, y1, x2, y2 = window.box
+        visible = (pts[:, 0] >= x1) & (pts[:, 0] < x2) & (pts[:, 1] >= y1) & (pts[:, 1] < y2)
+        pts = pts[visible]
+    if len(pts) == 0:
+        return 0.0
+    return float(detection.contains(pts).mean())
+
+
+@dataclass(frozen=True)
+class Candidate:
+    """A track as association sees it."""
+
+    box: Box
+    points: np.ndarray
+
+
+def associate(
+    candidates: Sequence[Candidate],
+    detections: Sequence[tuple[Window, Detection]],
+    min_poa: float,
+    iou_weight: float,
+) -> list[tuple[int, int]]:
+    """One-to-one (candidate index, detection index) pairs maximising PoA + iou_weight * IoU.
+
+    A pair is allowed only when the track's box meets the detection's window
+    and PoA reaches ``min_poa``; greedy matching would let two masks claim one id.
+    """
+    if not candidates or not detections:
+        return []
+    allowed = np.zeros((len(candidates), len(detections)), dtype=bool)
+    gain = np.zeros(allowed.shape)
+    for i, cand in enumerate(candidates):
+        for j, (window, det) in enumerate(detections):
+            if not boxes_meet(cand.box, window.box):
+                continue
+            poa = point_over_area(cand.points, det, window)
+            if poa < min_poa or poa == 0.0:
+                continue
+            allowed[i, j] = True
+            gain[i, j] = poa + iou_weight * box_iou(cand.box, det.box)
+    if not allowed.any():
+        return []
+    cost = np.where(allowed, -gain, 1e6)
+    rows, cols = linear_sum_assignment(cost)
+    return [(int(r), int(c)) for r, c in zip(rows, cols) if allowed[r, c]]

@@ -1,0 +1,98 @@
+"""Harris point selection inside an animal's mask."""
+
+from __future__ import annotations
+
+import cv2
+import numpy as np
+
+from perception.tracker.config import TrackerConfig
+from perception.types import Detection
+
+
+def to_gray(frame: np.ndarray) -> np.ndarray:
+    """8-bit grey image of a BGR, BGRA or already grey frame (frames are BGR, as OpenCV and PyAV give them)."""
+    if frame.ndim == 2:
+        gray = frame
+    elif frame.shape[2] == 1:
+        gray = frame[:, :, 0]
+    elif frame.shape[2] == 4:
+        gray = cv2.cvtColor(frame, cv2.COLOR_BGRA2GRAY)
+    else:
+        gray = cv2.cvtColor(frame, cv2.COLOR_BGR2GRAY)
+    if gray.dtype != np.uint8:
+        gray = cv2.normalize(gray, None, 0, 255, cv2.NORM_MINMAX).astype(np.uint8)
+    return np.ascontiguousarray(gray)
+
+
+def detection_mask(detection: Detection, frame_shape: tuple[int, int]) -> tuple[np.ndarray, int, int]:
+    """The detection's mask clipped to the frame, with its (x, y) origin; the box when it has none."""
+    height, width = frame_shape
+    if detection.mask is not None:
+        ox, oy = detection.mask_offset
+        mask = detection.mask
+    else:
+        x1, y1, x2, y2 = detection.box
+        ox, oy = int(np.floor(x1)), int(np.floor(y1))
+        mask = np.ones((max(1, int(np.ceil(y2)) - oy), max(1, int(np.ceil(x2)) - ox)), dtype=bool)
+    x0, y0 = max(ox, 0), max(oy, 0)
+    x1c, y1c = min(ox + mask.shape[1], width), min(oy + mask.shape[0], height)
+    if x1c <= x0 or y1c <= y0:
+        return np.zeros((0, 0), dtype=bool), x0, y0
+    return mask[y0 - oy : y1c - oy, x0 - ox : x1c - ox], x0, y0
+
+
+def select_points(
+    gray: np.ndarray,
+    detection: Detection,
+    count: int,
+    config: TrackerConfig,
+    existing: np.ndarray | None = None,
+) -> np.ndarray:
+    """Up to ``count`` Harris corners inside the eroded mask, strongest first, as (K, 2) frame points.
+
+    Ranking by response (not sampling) keeps runs reproducible. When the eroded
+    mask is empty the plain mask is used; when no corner qualifies the mask
+    centroid is returned, so every animal gets at least one point. Points
+    closer than ``point_min_distance_px`` to ``existing`` ones are skipped.
+    """
+    empty = np.zeros((0, 2), dtype=np.float32)
+    if count <= 0:
+        return empty
+    mask, ox, oy = detection_mask(detection, gray.shape[:2])
+    if mask.size == 0 or not mask.any():
+        return empty
+    region = mask.astype(np.uint8)
+    erosion = config.point_mask_erosion_px
+    if erosion > 0:
+        kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * erosion + 1, 2 * erosion + 1))
+        eroded = cv2.erode(region, kernel, borderType=cv2.BORDER_CONSTANT, borderValue=0)
+        if eroded.any():
+            region = eroded
+    crop = gray[oy : oy + mask.shape[0], ox : ox + mask.shape[1]].astype(np.float32)
+    response = cv2.cornerHarris(crop, config.harris_block_size, 3, config.harris_k)
+    response[region == 0] = -np.inf
+    strongest = float(response.max())
+    taken = [] if existing is None else [tuple(p) for p in np.asarray(existing, dtype=np.float32).reshape(-1, 2)]
+    chosen: list[tuple[float, float]] = []
+    if np.isfinite(strongest) and strongest > 0:
+        rows, cols = np.nonzero(response >= max(config.harris_quality * strongest, np.finfo(np.float32).tiny))
+        order = np.lexsort((cols, rows, -response[rows, cols]))
+        spacing2 = config.point_min_distance_px ** 2
+        for row, col in zip(rows[order], cols[order]):
+            point = (float(col + ox), float(row + oy))
+            if all((point[0] - q[0]) ** 2 + (point[1] - q[1]) ** 2 >= spacing2 for q in taken):
+                chosen.append(point)
+                taken.append(point)
+                if len(chosen) == count:
+                    break
+    if not chosen and not taken:
+        chosen.append(_centroid(region, ox, oy))
+    return np.asarray(chosen, dtype=np.float32).reshape(-1, 2)
+
+
+def _centroid(region: np.ndarray, ox: int, oy: int) -> tuple[float, float]:
+    """The region pixel nearest the region's centroid (a concave mask's centroid may lie outside it)."""
+    rows, cols = np.nonzero(region)
+    cy, cx = rows.mean(), cols.mean()
+    nearest = int(np.argmin((rows - cy) ** 2 + (cols - cx) ** 2))
+    return float(cols[nearest] + ox), float(rows[nearest] + oy)

@@ -1,0 +1,151 @@
+"""Re-detection windows and their deterministic round-robin schedule.
+
+The grid has ``ceil(W/size)`` x ``ceil(H/size)`` windows, evenly spaced so the
+first and last touch the frame edges (6x4 at 4K, 3x2 at HD). Windows on the
+grid's edge are BORDER windows (where new animals enter), the rest INTERIOR.
+Each cycle of the schedule is ``track_slots`` track-centred windows,
+``border_slots`` border windows and ``interior_slots`` interior windows,
+interleaved (T B I T B with the defaults); every category walks its own windows in order, so each grid
+window is visited at least once every ``coverage_period`` frames (K). At 4K
+with the defaults (2 border, 2 track, 1 interior per cycle) and one window per
+frame K = 40; with 24 or more windows per frame the full frame is scanned
+every frame (K = 1). A track slot with no track to probe goes to the next
+border window, which only shortens the border gaps.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+from perception.tracker.config import TrackerConfig
+from perception.types import Box, Window, WindowKind
+
+
+def grid_windows(width: int, height: int, size: int) -> list[Window]:
+    """The evenly spaced grid, row by row, each window BORDER or INTERIOR."""
+    nx, ny = math.ceil(width / size), math.ceil(height / size)
+    win_w, win_h = min(size, width), min(size, height)
+    xs = [round(i * (width - win_w) / (nx - 1)) if nx > 1 else 0 for i in range(nx)]
+    ys = [round(j * (height - win_h) / (ny - 1)) if ny > 1 else 0 for j in range(ny)]
+    windows = []
+    for j, y in enumerate(ys):
+        for i, x in enumerate(xs):
+            border = i in (0, nx - 1) or j in (0, ny - 1)
+            kind = WindowKind.BORDER if border else WindowKind.INTERIOR
+            windows.append(Window(x, y, win_w, win_h, kind))
+    return windows
+
+
+def track_window(box: Box, width: int, height: int, size: int) -> Window:
+    """A size x size window centred on ``box``, shifted (not shrunk) to lie inside the frame."""
+    win_w, win_h = min(size, width), min(size, height)
+    cx, cy = (box[0] + box[2]) / 2.0, (box[1] + box[3]) / 2.0
+    x = min(max(round(cx - win_w / 2.0), 0), width - win_w)
+    y = min(max(round(cy - win_h / 2.0), 0), height - win_h)
+    return Window(int(x), int(y), win_w, win_h, WindowKind.TRACK)
+
+
+def full_window(width: int, height: int) -> Window:
+    return Window(0, 0, width, height, WindowKind.FULL)
+
+
+def coverage(box: Box, window: Window) -> float:
+    """Fraction of ``box``'s area inside ``window``."""
+    wx1, wy1, wx2, wy2 = window.box
+    iw = min(box[2], wx2) - max(box[0], wx1)
+    ih = min(box[3], wy2) - max(box[1], wy1)
+    area = (box[2] - box[0]) * (box[3] - box[1])
+    if iw <= 0 or ih <= 0 or area <= 0:
+        return 0.0
+    return iw * ih / area
+
+
+class WindowScheduler:
+    """Chooses the windows of each frame; stateful but deterministic given the same inputs."""
+
+    def __init__(self, width: int, height: int, config: TrackerConfig) -> None:
+        self.width, self.height = width, height
+        self.config = config
+        grid = grid_windows(width, height, config.window_size)
+        self.border = [w for w in grid if w.kind is WindowKind.BORDER]
+        self.interior = [w for w in grid if w.kind is WindowKind.INTERIOR]
+        self.grid = grid
+        self._pointers = {WindowKind.BORDER: 0, WindowKind.INTERIOR: 0}
+        self._slot = 0
+        self.cycle = self._cycle()
+
+    @property
+    def full_frame_each_frame(self) -> bool:
+        return self.config.windows_per_frame >= len(self.grid)
+
+    def _cycle(self) -> list[WindowKind]:
+        """One cycle of slot kinds, categories spread evenly (e.g. T B I T B)."""
+        # Track slots lead, so the frame after a full scan already probes the unconfirmed tracklets.
+        counts = {
+            WindowKind.TRACK: self.config.track_slots,
+            WindowKind.BORDER: self.config.border_slots if self.border else 0,
+            WindowKind.INTERIOR: self.config.interior_slots if self.interior else 0,
+        }
+        if counts[WindowKind.BORDER] == 0 and counts[WindowKind.INTERIOR] == 0:
+            counts[WindowKind.BORDER if self.border else WindowKind.INTERIOR] = 1
+        total = sum(counts.values())
+        placed: list[tuple[float, int, WindowKind]] = []
+        for rank, (kind, n) in enumerate(counts.items()):
+            placed += [((k + 0.5) / n, rank, kind) for k in range(n)]
+        cycle = [kind for _, _, kind in sorted(placed)]
+        assert len(cycle) == total
+        return cycle
+
+    @property
+    def coverage_period(self) -> int:
+        """K: the longest gap, in frames, between two visits of any grid window."""
+        if self.full_frame_each_frame:
+            return 1
+        wpf = self.config.windows_per_frame
+        pools = {WindowKind.BORDER: len(self.border), WindowKind.INTERIOR: len(self.interior)}
+        horizon = 2 * len(self.cycle) * max(pools.values()) + len(self.cycle)
+        used = {kind: 0 for kind in pools}
+        last_seen: dict[tuple[WindowKind, int], int] = {}
+        worst = 0
+        # Worst case: every track slot finds a track, so grid windows get only their own slots.
+        for slot in range(horizon * wpf):
+            kind = self.cycle[slot % len(self.cycle)]
+            if kind is WindowKind.TRACK:
+                continue
+            key = (kind, used[kind] % pools[kind])
+            used[kind] += 1
+            frame = slot // wpf
+            if key in last_seen:
+                worst = max(worst, frame - last_seen[key])
+            last_seen[key] = frame
+        return max(worst, 1)
+
+    def plan(self, tracks: Sequence[tuple[int, Box, float]]) -> list[Window]:
+        """Windows for the next frame; ``tracks`` is (track id, box, priority), highest priority probed first."""
+        if self.full_frame_each_frame:
+            return [full_window(self.width, self.height)]
+        queue = [box for _, box, _ in sorted(tracks, key=lambda t: (-t[2], t[0]))]
+        windows: list[Window] = []
+        for _ in range(self.config.windows_per_frame):
+            kind = self.cycle[self._slot % len(self.cycle)]
+            self._slot += 1
+            if kind is WindowKind.TRACK:
+                while queue:
+                    box = queue.pop(0)
+                    if all(coverage(box, w) < self.config.probe_min_coverage for w in windows):
+                        break
+                else:
+                    box = None
+                if box is not None:
+                    windows.append(track_window(box, self.width, self.height, self.config.window_size))
+                    continue
+                kind = WindowKind.BORDER if self.border else WindowKind.INTERIOR
+            windows.append(self._next_grid(kind))
+        return windows
+
+    def _next_grid(self, kind: WindowKind) -> Window:
+        pool = self.border if kind is WindowKind.BORDER else self.interior
+        index = self._pointers[kind]
+        self._pointers[kind] = index + 1
+        return pool[index % len(pool)]

@@ -1,0 +1,139 @@
+"""Scenario schema for the synthetic aerial world.
+
+A scenario fixes everything a render needs: the geodetic origin of the flat
+ground, the camera intrinsics, the sun and ground texture, the herds and the
+camera trajectory. Load one with :func:`load_scenario`; errors name the file
+and the key path.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated, Literal, Union
+
+import yaml
+from pydantic import Field, model_validator
+
+from perception.camera import CameraConfig
+from perception.configuration import StrictModel, load_yaml
+
+Species = Literal["zebra", "giraffe", "elephant"]
+Behaviour = Literal["walk", "graze", "run"]
+
+
+class OriginConfig(StrictModel):
+    lat_deg: float = Field(0.02, ge=-89.0, le=89.0, description="latitude of the local ENU origin")
+    lon_deg: float = Field(36.90, ge=-180.0, le=180.0, description="longitude of the local ENU origin")
+    ground_alt_amsl_m: float = Field(
+        1780.0, ge=-500.0, le=9000.0, description="altitude of the flat ground plane above sea level"
+    )
+
+
+class GroundConfig(StrictModel):
+    sun_azimuth_deg: float = Field(
+        135.0, ge=0.0, lt=360.0, description="direction the sun shines from, clockwise from north"
+    )
+    sun_elevation_deg: float = Field(
+        55.0, ge=10.0, le=90.0, description="sun elevation above the horizon"
+    )
+    bush_density_per_ha: float = Field(
+        35.0, ge=0.0, le=400.0, description="bushes per hectare of ground"
+    )
+    soil_fraction: float = Field(
+        0.25, ge=0.0, le=0.9, description="fraction of the ground that is bare soil"
+    )
+
+
+class HerdConfig(StrictModel):
+    species: Species = Field(description="zebra, giraffe or elephant")
+    count: int = Field(ge=1, le=200, description="number of animals in the herd")
+    center_east_m: float = Field(0.0, ge=-5000.0, le=5000.0, description="herd centre east of the origin")
+    center_north_m: float = Field(0.0, ge=-5000.0, le=5000.0, description="herd centre north of the origin")
+    spread_m: float = Field(10.0, gt=0.0, le=500.0, description="radius the herd starts within")
+    heading_deg: float = Field(0.0, ge=0.0, lt=360.0, description="travel direction, clockwise from north")
+    behaviour: Behaviour = Field("walk", description="dominant behaviour: walk, graze or run")
+    speed_m_s: float | None = Field(
+        None, gt=0.0, le=15.0, description="herd travel speed; the species default when omitted"
+    )
+    goal_east_m: float | None = Field(
+        None, ge=-5000.0, le=5000.0, description="travel towards this point (east) instead of a fixed heading"
+    )
+    goal_north_m: float | None = Field(
+        None, ge=-5000.0, le=5000.0, description="travel towards this point (north) instead of a fixed heading"
+    )
+
+    @model_validator(mode="after")
+    def _goal_pair(self) -> "HerdConfig":
+        if (self.goal_east_m is None) != (self.goal_north_m is None):
+            raise ValueError("goal_east_m and goal_north_m must be given together")
+        return self
+
+
+class _GimbalFields(StrictModel):
+    alt_rel_m: float = Field(60.0, ge=2.0, le=1000.0, description="flight height above the ground")
+    gimbal_pitch_deg: float = Field(
+        -90.0, ge=-90.0, le=-20.0, description="gimbal pitch in the earth frame; -90 looks straight down"
+    )
+
+
+class HoverTrajectory(_GimbalFields):
+    kind: Literal["hover"] = Field(description="hold one position")
+    east_m: float = Field(0.0, ge=-5000.0, le=5000.0, description="position east of the origin")
+    north_m: float = Field(0.0, ge=-5000.0, le=5000.0, description="position north of the origin")
+    yaw_deg: float = Field(0.0, ge=0.0, lt=360.0, description="vehicle and gimbal yaw, clockwise from north")
+
+
+class LinearTrajectory(_GimbalFields):
+    kind: Literal["linear"] = Field(description="fly a straight line at constant speed")
+    east_m: float = Field(0.0, ge=-5000.0, le=5000.0, description="start position east of the origin")
+    north_m: float = Field(0.0, ge=-5000.0, le=5000.0, description="start position north of the origin")
+    course_deg: float = Field(90.0, ge=0.0, lt=360.0, description="direction of travel, clockwise from north")
+    speed_m_s: float = Field(5.0, ge=0.0, le=30.0, description="ground speed")
+    gimbal_yaw_deg: float | None = Field(
+        None, ge=0.0, lt=360.0, description="gimbal yaw in the earth frame; the course when omitted"
+    )
+
+
+class OrbitTrajectory(_GimbalFields):
+    kind: Literal["orbit"] = Field(description="circle a point, camera aimed at it")
+    center_east_m: float = Field(0.0, ge=-5000.0, le=5000.0, description="orbit centre east of the origin")
+    center_north_m: float = Field(0.0, ge=-5000.0, le=5000.0, description="orbit centre north of the origin")
+    radius_m: float = Field(40.0, gt=0.0, le=2000.0, description="orbit radius")
+    rate_deg_s: float = Field(
+        8.0, ge=-90.0, le=90.0, description="angular rate; positive is clockwise seen from above"
+    )
+    start_bearing_deg: float = Field(
+        180.0, ge=0.0, lt=360.0, description="bearing from the centre to the vehicle at t=0"
+    )
+    gimbal_pitch_deg: float | None = Field(  # type: ignore[assignment]
+        None, ge=-90.0, le=-20.0, description="gimbal pitch; aimed at the centre when omitted"
+    )
+
+
+Trajectory = Annotated[
+    Union[HoverTrajectory, LinearTrajectory, OrbitTrajectory], Field(discriminator="kind")
+]
+
+
+class Scenario(StrictModel):
+    name: str = Field(min_length=1, max_length=80, description="short scenario name")
+    description: str = Field("", max_length=2000, description="what the scenario shows")
+    seed: int = Field(0, ge=0, le=2**31 - 1, description="random seed for ground, herds and behaviour")
+    duration_s: float = Field(10.0, gt=0.0, le=600.0, description="length of the default render")
+    origin: OriginConfig = Field(default_factory=OriginConfig, description="geodetic origin of the ground")
+    camera: CameraConfig = Field(default_factory=CameraConfig, description="camera intrinsics")
+    ground: GroundConfig = Field(default_factory=GroundConfig, description="ground texture and sun")
+    trajectory: Trajectory = Field(description="camera trajectory: hover, linear or orbit")
+    herds: list[HerdConfig] = Field(min_length=1, max_length=50, description="herds in the world")
+
+    @property
+    def frame_count(self) -> int:
+        return max(1, round(self.duration_s * self.camera.fps))
+
+    def to_yaml(self) -> str:
+        return yaml.safe_dump(self.model_dump(mode="json"), sort_keys=False)
+
+
+def load_scenario(path: Path | str) -> Scenario:
+    """Read a scenario YAML file; errors name the file and the key path."""
+    return load_yaml(path, Scenario)

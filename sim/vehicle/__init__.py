@@ -1,0 +1,36 @@
+"""A MAVLink 2 multicopter simulator that real MAVSDK (and QGroundControl) can connect to and fly.
+
+Flavours: ``"px4"`` (autopilot 12, PX4 custom modes, OFFBOARD, offboard-loss after
+COM_OF_LOSS_T = 1 s) and ``"ardupilot"`` (autopilot 3, ArduCopter modes, GUIDED,
+setpoint loss after GUID_TIMEOUT = 3 s). The vehicle sends to ``target`` the way
+PX4 SITL sends to port 14540, and hears the client on the same socket.
+
+Use in-process (the demo renders the world from ``truth()``)::
+
+    from sim.vehicle import SimVehicle, VehicleFlavour
+
+    vehicle = SimVehicle(flavour="px4", target="udp://127.0.0.1:14540",
+                         home=(0.02, 36.90, 1780.0), gimbal=True, speedup=1.0)
+    vehicle.start()                 # own daemon thread, fixed 50 Hz physics steps
+    truth = vehicle.truth()         # VehicleTruth, a frozen snapshot of the last step
+    truth.lat, truth.lon, truth.alt_amsl, truth.alt_agl     # degrees, metres
+    truth.roll, truth.pitch, truth.yaw                      # degrees, NED body angles
+    truth.gimbal_pitch, truth.gimbal_yaw                    # degrees, earth frame (yaw from north)
+    truth.time_s, truth.armed, truth.mode                   # simulated seconds, mode name
+    vehicle.stop()
+
+``vehicle.step()`` advances one step without the thread (deterministic, for
+tests and lock-step rendering). ``set_uplink_lost(True)`` drops everything the
+ground sends, to exercise the failsafes. ``vehicle.camera`` is the
+perception.camera.CameraConfig that CAMERA_INFORMATION describes (None without
+a gimbal).
+
+A client connects with MAVSDK 4.x listening on the target port::
+
+    await mavsdk.add_any_connection("udpin://127.0.0.1:14540")
+"""
+
+from sim.vehicle.flavours import VehicleFlavour
+from sim.vehicle.vehicle import DEFAULT_HOME, DEFAULT_TARGET, SimVehicle, VehicleTruth
+
+__all__ = ["DEFAULT_HOME", "DEFAULT_TARGET", "SimVehicle", "VehicleFlavour", "VehicleTruth"]

@@ -1,0 +1,179 @@
+"""SimVehicle: the flight controller, its MAVLink endpoint and a fixed-step clock, in one thread."""
+
+from __future__ import annotations
+
+import logging
+import threading
+import time
+from dataclasses import asdict, dataclass
+
+import pymap3d
+
+from perception.camera import CameraConfig
+from sim.vehicle.autopilot import FlightController
+from sim.vehicle.flavours import VehicleFlavour, flavour_spec
+from sim.vehicle.gimbal import Gimbal
+from sim.vehicle.link import MavlinkLink, UdpTarget
+from sim.vehicle.params import ParamStore
+from sim.vehicle.protocol import SYSTEM_ID, VehicleEndpoint
+
+log = logging.getLogger(__name__)
+
+DEFAULT_HOME = (0.02, 36.90, 1780.0)  # the synthetic world's origin
+DEFAULT_TARGET = "udp://127.0.0.1:14540"
+_MAX_LAG_S = 0.5  # beyond this the clock stops catching up and restarts from now
+
+
+@dataclass(frozen=True)
+class VehicleTruth:
+    """The vehicle's true pose. Degrees, metres; gimbal angles in the earth frame (yaw from north)."""
+
+    time_s: float
+    lat: float
+    lon: float
+    alt_amsl: float
+    alt_agl: float
+    vel_ned: tuple[float, float, float]
+    roll: float
+    pitch: float
+    yaw: float
+    gimbal_roll: float
+    gimbal_pitch: float
+    gimbal_yaw: float
+    armed: bool
+    mode: str
+    battery_pct: float
+
+    def as_dict(self) -> dict[str, object]:
+        return asdict(self)
+
+
+class SimVehicle:
+    """A MAVLink 2 multicopter that sends to ``target`` and listens for replies on the same socket.
+
+    Physics advance in fixed steps of 1/step_hz simulated seconds, so a run is
+    deterministic for a given input sequence. ``speedup`` only sets how fast
+    simulated time passes against the wall clock.
+    """
+
+    def __init__(
+        self,
+        flavour: VehicleFlavour | str = VehicleFlavour.PX4,
+        target: str = DEFAULT_TARGET,
+        home: tuple[float, float, float] = DEFAULT_HOME,
+        gimbal: bool = True,
+        speedup: float = 1.0,
+        step_hz: float = 50.0,
+        camera: CameraConfig | None = None,
+    ) -> None:
+        lat, lon, alt = home
+        if not (-90 <= lat <= 90 and -180 <= lon <= 180 and -500 <= alt <= 9000):
+            raise ValueError(f"home must be lat, lon, alt AMSL in range, got {home}")
+        if not 0.1 <= speedup <= 50:
+            raise ValueError(f"speedup must be within 0.1..50, got {speedup}")
+        if not 10 <= step_hz <= 1000:
+            raise ValueError(f"step_hz must be within 10..1000, got {step_hz}")
+        self.spec = flavour_spec(flavour)
+        self.home = (float(lat), float(lon), float(alt))
+        self.speedup = float(speedup)
+        self.step_s = 1.0 / step_hz
+        self.params = ParamStore(self.spec)
+        gimbal_device = Gimbal(self.params["SIM_GMB_SLEW"]) if gimbal else None
+        self.controller = FlightController(self.spec, self.params, gimbal_device)
+        self.camera = (camera or CameraConfig()) if gimbal else None
+        self._link = MavlinkLink(UdpTarget.parse(target), SYSTEM_ID)
+        self._endpoint = VehicleEndpoint(self.controller, self._link, self.home, self.camera)
+        self._lock = threading.Lock()
+        self._truth = self._snapshot()
+        self._stop = threading.Event()
+        self._thread: threading.Thread | None = None
+
+    @property
+    def flavour(self) -> VehicleFlavour:
+        return self.spec.flavour
+
+    @property
+    def local_port(self) -> int:
+        """The UDP port the vehicle sends from and listens on."""
+        return self._link.local_port
+
+    def start(self) -> "SimVehicle":
+        if self._thread is not None:
+            raise RuntimeError("vehicle already started")
+        self._stop.clear()
+        self._thread = threading.Thread(target=self._run, name=f"sim-vehicle-{self.flavour.value}", daemon=True)
+        self._thread.start()
+        return self
+
+    def stop(self) -> None:
+        """Stop stepping and go silent; the socket closes, so a client sees the link drop."""
+        self._stop.set()
+        if self._thread is not None:
+            self._thread.join(timeout=5.0)
+            self._thread = None
+        self._link.close()
+
+    def __enter__(self) -> "SimVehicle":
+        return self.start()
+
+    def __exit__(self, *_exc: object) -> None:
+        self.stop()
+
+    def truth(self) -> VehicleTruth:
+        return self._truth
+
+    def step(self) -> None:
+        """One fixed step: handle what arrived, advance physics, send what is due."""
+        with self._lock:
+            for message in self._link.receive():
+                self._endpoint.handle(message)
+            self.controller.step(self.step_s)
+            # publish the truth before telemetry leaves, so no client ever sees news the truth lacks
+            self._truth = self._snapshot()
+            self._endpoint.emit_due()
+
+    def set_uplink_lost(self, lost: bool) -> None:
+        """Fault injection: drop everything the ground sends (telemetry still flows), as a radio fade would."""
+        self._link.uplink_blocked = lost
+
+    def set_param(self, name: str, value: float) -> None:
+        with self._lock:
+            if not self.params.set(name, value):
+                raise ValueError(f"parameter {name}={value} is unknown or out of range")
+
+    def _run(self) -> None:
+        period = self.step_s / self.speedup
+        next_tick = time.monotonic()
+        while not self._stop.is_set():
+            self.step()
+            next_tick += period
+            delay = next_tick - time.monotonic()
+            if delay > 0:
+                self._stop.wait(delay)
+            elif -delay > _MAX_LAG_S:
+                log.warning("simulation fell %.2f s behind the wall clock; resyncing", -delay)
+                next_tick = time.monotonic()
+
+    def _snapshot(self) -> VehicleTruth:
+        fc = self.controller
+        model = fc.model
+        n, e, d = model.position_ned
+        lat, lon, alt = pymap3d.ned2geodetic(n, e, d, *self.home)
+        gimbal = fc.gimbal
+        return VehicleTruth(
+            time_s=fc.time_s,
+            lat=float(lat),
+            lon=float(lon),
+            alt_amsl=float(alt),
+            alt_agl=model.height_m,
+            vel_ned=tuple(float(v) for v in model.velocity_ned),
+            roll=model.roll_deg,
+            pitch=model.pitch_deg,
+            yaw=model.yaw_deg,
+            gimbal_roll=0.0,
+            gimbal_pitch=gimbal.pitch_deg if gimbal else -90.0,
+            gimbal_yaw=gimbal.yaw_earth_deg(model.yaw_deg) if gimbal else model.yaw_deg,
+            armed=fc.armed,
+            mode=fc.mode.name,
+            battery_pct=fc.battery_pct,
+        )

@@ -1,0 +1,153 @@
+"""Geotagging against independent trigonometry for known poses and pixels."""
+
+from __future__ import annotations
+
+import math
+
+import cv2
+import numpy as np
+import pymap3d
+import pytest
+
+from autonomy.geotag import GeotagConfig, Geotagger
+from autonomy.types import GimbalFrame, VehicleState
+from perception.camera import CameraConfig
+from perception.types import Track
+
+LAT, LON, GROUND = -0.35, 36.90, 1780.0
+CAMERA = CameraConfig(width=1920, height=1080, hfov_deg=70.0)
+F = (1920 / 2) / math.tan(math.radians(35.0))
+CX, CY = 960.0, 540.0
+
+
+def pose(height=100.0, pitch=-90.0, yaw=0.0, frame=GimbalFrame.EARTH, vehicle_yaw=0.0, vehicle_pitch=0.0,
+         time_s=0.0, lat=LAT, lon=LON, **flags) -> VehicleState:
+    return VehicleState(
+        time_s=time_s, lat_deg=lat, lon_deg=lon, alt_amsl_m=GROUND + height, alt_rel_m=height,
+        vel_ned_mps=(0.0, 0.0, 0.0), roll_deg=0.0, pitch_deg=vehicle_pitch, yaw_deg=vehicle_yaw,
+        gimbal_pitch_deg=pitch, gimbal_yaw_deg=yaw, gimbal_frame=frame, **flags,
+    )
+
+
+def ned_of(fix, state: VehicleState) -> tuple[float, float]:
+    n, e, _ = pymap3d.geodetic2ned(fix.lat_deg, fix.lon_deg, GROUND, state.lat_deg, state.lon_deg, GROUND)
+    return float(n), float(e)
+
+
+def test_nadir_centre_pixel_is_directly_below():
+    state = pose(height=100.0)
+    fix = Geotagger(CAMERA).locate(CX, CY, state)
+    assert ned_of(fix, state) == pytest.approx((0.0, 0.0), abs=1e-3)
+    assert fix.alt_amsl_m == pytest.approx(GROUND)
+    assert fix.slant_range_m == pytest.approx(100.0)
+
+
+def test_nadir_offset_pixel_lands_by_similar_triangles():
+    # Looking straight down with the image top to the north: right is east, down is south.
+    state = pose(height=120.0)
+    du, dv = 500.0, 300.0
+    fix = Geotagger(CAMERA).locate(CX + du, CY + dv, state)
+    assert ned_of(fix, state) == pytest.approx((-120.0 * dv / F, 120.0 * du / F), abs=1e-3)
+
+
+@pytest.mark.parametrize("depression", [20.0, 35.0, 60.0])
+def test_oblique_view_east_lands_at_height_over_tan(depression):
+    state = pose(height=80.0, pitch=-depression, yaw=90.0)
+    dv = 200.0  # rows below the centre look further down
+    fix = Geotagger(CAMERA).locate(CX, CY + dv, state)
+    angle = math.radians(depression) + math.atan(dv / F)
+    north, east = ned_of(fix, state)
+    assert north == pytest.approx(0.0, abs=1e-3)
+    assert east == pytest.approx(80.0 / math.tan(angle), abs=1e-3)
+    assert fix.slant_range_m == pytest.approx(80.0 / math.sin(angle), rel=1e-9)
+
+
+def test_vehicle_frame_yaw_adds_vehicle_heading():
+    earth = pose(height=80.0, pitch=-40.0, yaw=135.0)
+    vehicle = pose(height=80.0, pitch=-40.0, yaw=45.0, frame=GimbalFrame.VEHICLE, vehicle_yaw=90.0)
+    tagger = Geotagger(CAMERA)
+    a, b = tagger.locate(CX + 100, CY - 50, earth), tagger.locate(CX + 100, CY - 50, vehicle)
+    assert (a.lat_deg, a.lon_deg) == pytest.approx((b.lat_deg, b.lon_deg), abs=1e-12)
+
+
+def test_unstabilised_mount_adds_the_vehicle_pitch():
+    # Nose up 10 degrees with the mount at -40 looks 30 degrees below the horizon, to the north.
+    state = pose(height=80.0, pitch=-40.0, yaw=0.0, frame=GimbalFrame.VEHICLE, vehicle_pitch=10.0)
+    fix = Geotagger(CAMERA, GeotagConfig(gimbal_stabilized=False)).locate(CX, CY, state)
+    assert ned_of(fix, state) == pytest.approx((80.0 / math.tan(math.radians(30.0)), 0.0), abs=1e-3)
+
+
+def test_distorted_pixel_is_undistorted_before_casting():
+    camera = CameraConfig(width=1920, height=1080, hfov_deg=70.0, distortion=(-0.2, 0.05, 0.001, -0.001, 0.0))
+    state = pose(height=100.0)
+    # A ground point 40 m north, 30 m east of nadir, in camera coordinates (x east, y south, z down).
+    ground_in_camera = np.array([[30.0, -40.0, 100.0]])
+    pixel, _ = cv2.projectPoints(ground_in_camera, np.zeros(3), np.zeros(3), camera.matrix,
+                                 np.asarray(camera.distortion))
+    fix = Geotagger(camera).locate(*pixel[0, 0], state)
+    assert ned_of(fix, state) == pytest.approx((40.0, 30.0), abs=0.05)
+
+
+def test_error_estimate_grows_off_nadir():
+    tagger = Geotagger(CAMERA)
+    errors = [tagger.locate(CX, CY, pose(height=100.0, pitch=-p)).error_m for p in (90, 75, 60, 45, 30, 15)]
+    assert all(b > a for a, b in zip(errors, errors[1:])), errors
+    nadir = GeotagConfig()
+    # At nadir only the tilt and the GNSS terms remain: sqrt(2) * h * sigma_tilt, with the position sigma.
+    expected = math.hypot(math.sqrt(2) * 100.0 * math.radians(nadir.attitude_sigma_deg), nadir.position_sigma_m)
+    assert errors[0] == pytest.approx(expected, rel=1e-6)
+
+
+@pytest.mark.parametrize("pitch", [10.0, 0.0, -0.5])
+def test_rays_at_or_above_the_horizon_are_rejected(pitch):
+    assert Geotagger(CAMERA).locate(CX, CY, pose(height=100.0, pitch=pitch)) is None
+
+
+def test_rays_beyond_max_range_are_rejected():
+    tagger = Geotagger(CAMERA, GeotagConfig(max_range_m=1000.0))
+    assert tagger.locate(CX, CY, pose(height=100.0, pitch=-6.0)) is not None  # about 957 m
+    assert tagger.locate(CX, CY, pose(height=100.0, pitch=-5.0)) is None  # about 1147 m
+
+
+class Plateau:
+    """Terrain 20 m above home ground everywhere north of home, flat at home height elsewhere."""
+
+    def ground_amsl_m(self, lat_deg: float, lon_deg: float) -> float:
+        return GROUND + 20.0 if lat_deg > LAT else GROUND
+
+
+def test_terrain_source_raises_the_ground():
+    state = pose(height=100.0, pitch=-45.0, yaw=0.0)
+    fix = Geotagger(CAMERA, terrain=Plateau()).locate(CX, CY, state)
+    assert fix.alt_amsl_m == pytest.approx(GROUND + 20.0)
+    assert ned_of(fix, state)[0] == pytest.approx(80.0, abs=0.1)
+
+
+def nadir_pixel(north: float, east: float, height: float) -> tuple[float, float]:
+    return CX + F * east / height, CY - F * north / height
+
+
+def box_at(north: float, east: float, height: float, track_id: int = 1, confident: bool = True) -> Track:
+    u, v = nadir_pixel(north, east, height)
+    return Track(track_id, (u - 10, v - 10, u + 10, v + 10), 22, "zebra", np.zeros((0, 2)), 0.9, confident, 5)
+
+
+def test_geotagger_smooths_ground_speed_and_course():
+    tagger = Geotagger(CAMERA, GeotagConfig(velocity_time_constant_s=1.0))
+    out = []
+    for k in range(60):
+        t = k * 0.2
+        # Walking south-east at 2 m/s: 1.414 m/s south and east.
+        north, east = -math.sqrt(2) * t, math.sqrt(2) * t
+        out = tagger.update([box_at(north, east, 100.0)], pose(height=100.0, time_s=t))
+    (geo,) = out
+    assert geo.track_id == 1 and geo.species == "zebra" and geo.confident
+    assert geo.ground_speed_mps == pytest.approx(2.0, rel=0.01)
+    assert geo.course_deg == pytest.approx(135.0, abs=0.5)
+    assert geo.first_seen_s == 0.0 and geo.last_seen_s == pytest.approx(59 * 0.2)
+
+
+def test_geotagger_stops_while_telemetry_is_stale():
+    tagger = Geotagger(CAMERA)
+    assert tagger.update([box_at(0, 0, 100.0)], pose(height=100.0, stale=True)) == []
+    assert len(tagger.update([box_at(0, 0, 100.0)], pose(height=100.0))) == 1

@@ -1,0 +1,116 @@
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from autonomy.cli import main
+from perception.evaluation import evaluate_files
+from perception.frames import open_source
+from perception.motio import read_mot
+from tests.perception.tracker_scenes import Scene, write_scene
+
+ANIMALS = [(120, 100, 30, 14, 3, 1), (400, 300, 26, 16, -2, 1), (300, 180, 34, 15, 2, -1), (520, 90, 28, 14, -3, 2)]
+SUMMARY_KEYS = {"frames", "seconds", "fps", "tracks_confirmed", "windows_per_frame", "model", "tracker", "decode_errors", "sim_gt"}
+
+
+@pytest.fixture(scope="module")
+def scene_dir(tmp_path_factory) -> Path:
+    root = tmp_path_factory.mktemp("scene")
+    write_scene(Scene(640, 480, ANIMALS, seed=21), root, 40)
+    return root
+
+
+def track(args) -> int:
+    return main(["track", *map(str, args)])
+
+
+def test_sim_gt_run_writes_mot_rows_and_a_summary_that_says_sim_gt(scene_dir, tmp_path):
+    model = f"sim-gt:{scene_dir}?box_jitter_px=1"
+    assert track([scene_dir / "frames", "--model", model, "--windows", "1", "--out", tmp_path]) == 0
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert SUMMARY_KEYS <= set(summary)
+    assert summary["sim_gt"] is True and summary["frames"] == 40 and summary["tracker"] == "wildlive"
+    assert summary["windows_per_frame"] == 1 and summary["tracks_confirmed"] >= 4 and summary["decode_errors"] == 0
+    lines = (tmp_path / "tracks.txt").read_text().splitlines()
+    assert all(len(line.split(",")) == 10 and line.endswith(",-1,-1,-1") for line in lines)
+    metrics = evaluate_files(scene_dir / "gt" / "gt.txt", tmp_path / "tracks.txt", iou_threshold=0.5)
+    assert metrics.mota >= 0.8 and metrics.idf1 >= 0.8
+
+
+def test_render_writes_an_annotated_video(scene_dir, tmp_path):
+    assert track([scene_dir / "frames", "--model", f"sim-gt:{scene_dir}", "--out", tmp_path, "--render", "--max-frames", "8"]) == 0
+    frames = list(open_source(tmp_path / "annotated.mp4"))
+    assert len(frames) == 8 and frames[0][2].shape == (480, 640, 3)
+    first_input = list(open_source(scene_dir / "frames"))[0][2]
+    assert np.abs(frames[0][2].astype(int) - first_input).max() > 100, "annotations must be drawn"
+
+
+def test_unopenable_source_names_it(tmp_path, capsys):
+    assert track([tmp_path / "nowhere.mp4", "--model", "x.onnx", "--out", tmp_path]) == 2
+    assert "nowhere.mp4" in capsys.readouterr().err
+
+
+def test_bad_model_and_bad_windows_are_one_line_errors(scene_dir, tmp_path, capsys):
+    assert track([scene_dir / "frames", "--model", tmp_path / "absent.onnx", "--out", tmp_path]) == 2
+    assert "absent.onnx" in capsys.readouterr().err
+    assert track([scene_dir / "frames", "--model", f"sim-gt:{scene_dir}", "--windows", "0", "--out", tmp_path]) == 2
+    assert "--windows 0" in capsys.readouterr().err
+
+
+def test_undecodable_frame_is_counted_and_tracking_continues(scene_dir, tmp_path):
+    frames = tmp_path / "frames"
+    frames.mkdir()
+    for path in sorted((scene_dir / "frames").iterdir())[:12]:
+        (frames / path.name).write_bytes(path.read_bytes())
+    (frames / "000006.png").write_bytes(b"corrupt")
+    out = tmp_path / "out"
+    assert track([frames, "--model", f"sim-gt:{scene_dir}", "--out", out]) == 0
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["decode_errors"] == 1 and summary["frames"] == 11
+    rows = read_mot(out / "tracks.txt")
+    assert 6 not in rows[:, 0] and 12 in rows[:, 0]
+
+
+def test_baselines_run_on_detections_and_on_video(scene_dir, tmp_path):
+    gt = read_mot(scene_dir / "gt" / "gt.txt")
+    det_file = tmp_path / "det.txt"
+    det_file.write_text("".join(f"{int(r[0])},-1,{r[2]},{r[3]},{r[4]},{r[5]},0.9\n" for r in gt))
+    for name in ("sort", "bytetrack", "ocsort"):
+        out = tmp_path / name
+        assert track(["--detections", det_file, "--tracker", name, "--out", out]) == 0
+        summary = json.loads((out / "summary.json").read_text())
+        assert summary["tracker"] == name and summary["frames"] == 40
+        assert evaluate_files(scene_dir / "gt" / "gt.txt", out / "tracks.txt").mota > 0.9
+    out = tmp_path / "video"
+    assert track([scene_dir / "frames", "--model", f"sim-gt:{scene_dir}", "--tracker", "sort", "--out", out]) == 0
+    assert json.loads((out / "summary.json").read_text())["sim_gt"] is True
+    assert track(["--detections", det_file, "--out", out]) == 2
+
+
+def test_sigint_writes_valid_outputs_for_the_frames_done(tmp_path):
+    root = tmp_path / "long"
+    write_scene(Scene(320, 240, [(100, 100, 20, 10, 1, 0)], seed=3), root, 300)
+    out = tmp_path / "out"
+    env = {**os.environ, "PYTHONPATH": str(Path(__file__).resolve().parents[2])}
+    proc = subprocess.Popen(
+        [sys.executable, "-c", "import sys; from autonomy.cli import main; sys.exit(main(sys.argv[1:]))",
+         "track", str(root / "frames"), "--model", f"sim-gt:{root}", "--out", str(out)],
+        env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+    )  # fmt: skip
+    deadline = time.time() + 60
+    while time.time() < deadline and not (out / "tracks.txt").exists():
+        time.sleep(0.1)
+    time.sleep(1.0)
+    proc.send_signal(signal.SIGINT)
+    proc.communicate(timeout=60)
+    assert proc.returncode == 130
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["interrupted"] is True and 0 < summary["frames"] < 300
+    rows = read_mot(out / "tracks.txt")
+    assert rows[:, 0].max() <= summary["frames"]

@@ -1,0 +1,180 @@
+import numpy as np
+import pytest
+
+from perception.tracker import TrackerConfig, WildLiveTracker
+from perception.types import Detection, Window, WindowKind
+from tests.perception.tracker_scenes import Scene
+
+
+def inside(window: Window, dets: list[Detection]) -> list[Detection]:
+    x1, y1, x2, y2 = window.box
+    return [d for d in dets if d.box[0] >= x1 and d.box[1] >= y1 and d.box[2] <= x2 and d.box[3] <= y2]
+
+
+def run(scene: Scene, tracker: WildLiveTracker, frames, score=0.9, skip=()):
+    history = []
+    for index in frames:
+        frame, masks = scene.render(index)
+        dets = [d for k, d in enumerate(scene.detections(masks, score)) if k not in skip]
+        windows = tracker.plan_windows(index)
+        history.append((index, tracker.update(frame, [(w, inside(w, dets)) for w in windows])))
+    return history
+
+
+def test_frame_one_asks_for_a_full_frame_scan():
+    tracker = WildLiveTracker((1280, 720))
+    (window,) = tracker.plan_windows(1)
+    assert window.kind is WindowKind.FULL and (window.x, window.y, window.width, window.height) == (0, 0, 1280, 720)
+
+
+def test_tracks_follow_moving_animals_and_keep_their_ids():
+    scene = Scene(1280, 720, [(200, 200, 30, 20, 3, 1), (600, 400, 25, 25, -2, 2), (1000, 300, 40, 20, -4, 0)], seed=1)
+    tracker = WildLiveTracker((1280, 720))
+    history = run(scene, tracker, range(1, 41))
+    last_frame, tracks = history[-1]
+    _, masks = scene.render(last_frame)
+    truth = [d.box for d in scene.detections(masks)]
+    assert sorted(t.track_id for t in tracks) == [1, 2, 3]
+    for t in tracks:
+        assert t.confident and t.age == 39
+        assert min(np.abs(np.subtract(t.box, b)).max() for b in truth) < 3.0
+
+
+def test_accumulator_confirms_decays_and_ends():
+    config = TrackerConfig()
+    scene = Scene(640, 480, [(320, 240, 30, 20, 0, 0)], seed=4)
+    tracker = WildLiveTracker((640, 480), config)
+    weak = config.min_detection_score + config.confirm_score / 2  # half of what one sighting needs
+    (_, [t1]), = run(scene, tracker, [1], score=weak)
+    assert not t1.confident and t1.score == pytest.approx(weak - config.min_detection_score)
+    (_, [t2]), = run(scene, tracker, [2], score=weak)
+    assert t2.confident and t2.track_id == t1.track_id
+    assert t2.score == pytest.approx(2 * (weak - config.min_detection_score))
+    # From now on the animal is never re-detected: every probe of its region costs the penalty.
+    score, frame, ended = t2.score, 3, False
+    while frame < 60:
+        (_, tracks), = run(scene, tracker, [frame], skip={0})
+        frame += 1
+        if not tracks:
+            ended = True
+            break
+        (t,) = tracks
+        assert t.confident, "a confirmed tracklet stays confident until it ends"
+        assert t.score <= score
+        score = t.score
+    assert ended and score - config.probe_penalty < config.end_score
+
+
+def test_score_is_capped_so_lost_animals_end_in_bounded_time():
+    config = TrackerConfig(windows_per_frame=24, score_cap=1.1)
+    scene = Scene(640, 480, [(320, 240, 30, 20, 0, 0)], seed=4)
+    tracker = WildLiveTracker((640, 480), config)
+    run(scene, tracker, range(1, 30))
+    history = run(scene, tracker, range(30, 60), skip={0})
+    alive = [i for i, tracks in history if tracks]
+    # Full-frame probes every frame: it survives while cap - k * penalty >= end.
+    assert len(alive) == int((config.score_cap - config.end_score) / config.probe_penalty)
+
+
+@pytest.mark.parametrize("velocity", [(-9, 0), (9, 0), (0, -9), (0, 9)], ids=["left", "right", "top", "bottom"])
+def test_points_leaving_any_edge_are_removed_and_the_track_ends(velocity):
+    scene = Scene(480, 360, [(240, 180, 25, 20, *velocity)], seed=6)
+    tracker = WildLiveTracker((480, 360), TrackerConfig(probe_penalty=0.0))
+    seen_points = False
+    for index, tracks in run(scene, tracker, [1]) + run(scene, tracker, range(2, 40), skip={0}):
+        for t in tracks:
+            seen_points = True
+            assert ((t.points >= 0) & (t.points < (480, 360))).all()
+    assert seen_points and tracks == []
+
+
+def test_window_clipped_detection_is_evidence_only():
+    config = TrackerConfig()
+    scene = Scene(640, 480, [(320, 240, 30, 20, 0, 0)], seed=4)
+    tracker = WildLiveTracker((640, 480), config)
+    (_, [t1]), = run(scene, tracker, [1])
+    frame, masks = scene.render(2)
+    (full,) = scene.detections(masks)
+    x1, y1, x2, y2 = full.box
+    window = Window(0, 0, int((x1 + x2) / 2), 480, WindowKind.BORDER)
+    clipped = Detection((x1, y1, window.width, y2), 0.9, 22, "zebra", full.mask[:, : window.width - int(x1)],
+                        full.mask_offset, at_window_edge=True)
+    (t2,) = tracker.update(frame, [(window, [clipped])])
+    assert t2.track_id == t1.track_id
+    assert t2.score == pytest.approx(t1.score + 0.9 - config.min_detection_score)
+    assert np.allclose(t2.box, t1.box, atol=0.5), "a clipped box must not reset the anchor"
+
+
+def test_new_tracklet_rules():
+    config = TrackerConfig()
+    scene = Scene(640, 480, [(100, 100, 30, 20, 0, 0), (400, 300, 30, 20, 0, 0), (600, 200, 4, 4, 0, 0)], seed=8)
+    frame, masks = scene.render(1)
+    big, other, tiny = scene.detections(masks)
+    weak = Detection(other.box, 0.15, 22, "zebra", other.mask, other.mask_offset)
+    overlapping = Detection((big.box[0] + 5, big.box[1] + 5, big.box[2] - 5, big.box[3] - 5), 0.8, 22, "zebra")
+    full = Window(0, 0, 640, 480, WindowKind.FULL)
+    tracks = WildLiveTracker((640, 480), config).update(frame, {full: [big, weak, tiny, overlapping]})
+    assert tiny.area < config.new_track_min_area
+    assert [t.box for t in tracks] == [big.box]
+
+
+def test_an_animal_cut_by_the_frame_edge_starts_a_tracklet_and_is_confirmed():
+    scene = Scene(640, 480, [(5, 240, 30, 20, 0, 0)], seed=9)
+    tracker = WildLiveTracker((640, 480))
+    (_, tracks), = run(scene, tracker, [1])
+    assert len(tracks) == 1 and tracks[0].box[0] == 0.0 and tracks[0].confident
+
+
+def test_point_upkeep_drops_points_in_another_animals_mask_and_tops_up():
+    config = TrackerConfig(windows_per_frame=24)
+    scene = Scene(640, 480, [(200, 240, 30, 20, 0, 0), (400, 240, 30, 20, 0, 0)], seed=10)
+    tracker = WildLiveTracker((640, 480), config)
+    (_, tracks), = run(scene, tracker, [1])
+    assert [len(t.points) for t in tracks] == [5, 5]
+    frame, masks = scene.render(2)
+    dets = scene.detections(masks)
+    # Move one of animal 1's points onto animal 2.
+    tracklet = tracker._tracklets[0]
+    tracklet.points[0] = (400, 240)
+    tracklet.anchor_points[0] = (400, 240)
+    full = Window(0, 0, 640, 480, WindowKind.FULL)
+    tracks = tracker.update(frame, {full: dets})
+    t1 = next(t for t in tracks if t.track_id == 1)
+    assert len(t1.points) == config.points_per_track
+    assert dets[0].contains(t1.points).all()
+
+
+def test_points_outside_their_mask_for_m_matches_are_dropped():
+    config = TrackerConfig(windows_per_frame=24, point_outside_probes=2)
+    scene = Scene(640, 480, [(300, 240, 30, 20, 0, 0)], seed=11)
+    tracker = WildLiveTracker((640, 480), config)
+    run(scene, tracker, [1])
+    tracklet = tracker._tracklets[0]
+    stray = np.array([340.0, 240.0], np.float32)  # just right of the animal, on the background
+    tracklet.points[0] = stray
+    tracklet.anchor_points[0] = stray
+    run(scene, tracker, [2])
+    assert any(np.allclose(p, stray, atol=1.0) for p in tracker._tracklets[0].points), "kept after one miss"
+    run(scene, tracker, [3])
+    assert not any(np.allclose(p, stray, atol=1.0) for p in tracker._tracklets[0].points), "dropped after M"
+
+
+def test_black_and_frozen_frames_do_not_break_tracking():
+    scene = Scene(640, 480, [(300, 240, 30, 20, 2, 0)], seed=12)
+    tracker = WildLiveTracker((640, 480))
+    run(scene, tracker, [1, 2])
+    black = np.zeros((480, 640, 3), np.uint8)
+    for index in (3, 4):
+        tracks = tracker.update(black, [(w, []) for w in tracker.plan_windows(index)])
+        assert [t.track_id for t in tracks] == [1]
+    frozen, _ = scene.render(2)
+    for index in (5, 6):
+        tracker.update(frozen, [(w, []) for w in tracker.plan_windows(index)])
+    (_, tracks), = run(scene, tracker, [7])
+    assert [t.track_id for t in tracks] == [1]
+
+
+def test_wrong_frame_size_is_rejected():
+    tracker = WildLiveTracker((640, 480))
+    with pytest.raises(ValueError, match="640x480"):
+        tracker.update(np.zeros((100, 100, 3), np.uint8), [])

@@ -1,0 +1,95 @@
+import numpy as np
+import pytest
+
+from perception.tracker import TrackerConfig
+from perception.tracker.windows import WindowScheduler, coverage, grid_windows, track_window
+from perception.types import WindowKind
+from tests.perception.tracker_scenes import Scene
+
+
+@pytest.mark.parametrize("size,grid,border", [((3840, 2160), (6, 4), 16), ((1920, 1080), (3, 2), 6)])
+def test_grid_is_evenly_spaced_and_touches_every_edge(size, grid, border):
+    width, height = size
+    windows = grid_windows(width, height, 640)
+    assert len(windows) == grid[0] * grid[1]
+    xs = sorted({w.x for w in windows})
+    ys = sorted({w.y for w in windows})
+    assert len(xs) == grid[0] and len(ys) == grid[1]
+    assert xs[0] == 0 and xs[-1] + 640 == width and ys[0] == 0 and ys[-1] + 640 == height
+    assert np.ptp(np.diff(xs)) <= 1 and (len(ys) < 3 or np.ptp(np.diff(ys)) <= 1)
+    assert sum(w.kind is WindowKind.BORDER for w in windows) == border
+    for w in windows:
+        on_edge = w.x in (xs[0], xs[-1]) or w.y in (ys[0], ys[-1])
+        assert (w.kind is WindowKind.BORDER) == on_edge
+
+
+@pytest.mark.parametrize("size", [(3840, 2160), (1920, 1080)])
+@pytest.mark.parametrize("per_frame", [1, 2, 4, 8, 16])
+def test_every_grid_window_is_visited_within_k_frames(size, per_frame):
+    config = TrackerConfig(windows_per_frame=per_frame)
+    scheduler = WindowScheduler(*size, config)
+    k = scheduler.coverage_period
+    grid = {(w.x, w.y) for w in scheduler.grid}
+    # A track that is always there takes every track slot: the worst case for grid coverage.
+    tracks = [(1, (100.0, 100.0, 150.0, 150.0), 1.0)]
+    frames = [scheduler.plan(tracks) for _ in range(4 * k + 7)]
+    for plan in frames:
+        assert len(plan) == (1 if scheduler.full_frame_each_frame else per_frame)
+    if scheduler.full_frame_each_frame:
+        assert k == 1 and all(p[0].kind is WindowKind.FULL for p in frames)
+        return
+    for start in range(len(frames) - k + 1):
+        seen = {(w.x, w.y) for plan in frames[start : start + k] for w in plan if w.kind is not WindowKind.TRACK}
+        assert grid <= seen, f"frames {start}..{start + k - 1} miss {grid - seen}"
+
+
+def test_documented_period_at_4k_one_window():
+    assert WindowScheduler(3840, 2160, TrackerConfig()).coverage_period == 40
+
+
+def test_schedule_is_deterministic_and_probes_tracks():
+    config = TrackerConfig(windows_per_frame=2)
+    tracks = [(1, (100.0, 100.0, 150.0, 150.0), 1.0), (2, (2000.0, 1000.0, 2050.0, 1060.0), 5.0)]
+    a, b = WindowScheduler(3840, 2160, config), WindowScheduler(3840, 2160, config)
+    plans_a = [a.plan(tracks) for _ in range(30)]
+    plans_b = [b.plan(tracks) for _ in range(30)]
+    assert plans_a == plans_b
+    track_windows = [w for plan in plans_a for w in plan if w.kind is WindowKind.TRACK]
+    assert track_windows, "track slots must produce track-centred windows"
+    # The higher-priority track is probed first.
+    assert coverage(tracks[1][1], track_windows[0]) == 1.0
+
+
+def test_without_tracks_track_slots_go_to_border_windows():
+    scheduler = WindowScheduler(3840, 2160, TrackerConfig(windows_per_frame=4))
+    plan = scheduler.plan([])
+    assert all(w.kind in (WindowKind.BORDER, WindowKind.INTERIOR) for w in plan)
+    assert len({(w.x, w.y) for w in plan}) == 4
+
+
+@pytest.mark.parametrize(
+    "box",
+    [(0.0, 0.0, 40.0, 30.0), (3800.0, 2130.0, 3840.0, 2160.0), (3790.0, 5.0, 3835.0, 45.0), (10.0, 2100.0, 60.0, 2150.0)],
+)
+def test_track_window_is_clamped_inside_the_frame_and_holds_the_box(box):
+    w = track_window(box, 3840, 2160, 640)
+    assert (w.width, w.height) == (640, 640)
+    assert 0 <= w.x <= 3840 - 640 and 0 <= w.y <= 2160 - 640
+    assert coverage(box, w) == 1.0
+
+
+def test_clamped_track_window_maps_detections_back_exactly():
+    # A bright blob in a corner: find it in the window crop, map crop coordinates back with the window origin.
+    scene = Scene(1280, 720, [(1250, 700, 20, 12, 0, 0), (40, 30, 18, 14, 0, 0)], seed=3)
+    frame, masks = scene.render(1)
+    for mask in masks:
+        rows, cols = np.nonzero(mask)
+        truth = (cols.min(), rows.min(), cols.max() + 1, rows.max() + 1)
+        w = track_window(tuple(float(v) for v in truth), 1280, 720, 640)
+        assert w.x in (0, 1280 - 640) and w.y in (0, 720 - 640)
+        crop = frame[w.y : w.y + w.height, w.x : w.x + w.width, 0]
+        near = np.zeros_like(crop, dtype=bool)
+        near[truth[1] - w.y : truth[3] - w.y, truth[0] - w.x : truth[2] - w.x] = True
+        r, c = np.nonzero((crop >= 130) & near)
+        found = (c.min() + w.x, r.min() + w.y, c.max() + 1 + w.x, r.max() + 1 + w.y)
+        assert found == truth
