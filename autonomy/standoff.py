@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import lru_cache
 from typing import Sequence
 
 import numpy as np
@@ -105,6 +106,11 @@ class _Animal:
     closing_mps: float  # the animal's own speed towards the vehicle
 
 
+@lru_cache(maxsize=64)
+def _pairs(count: int) -> tuple[np.ndarray, np.ndarray]:
+    return np.triu_indices(count, k=1)
+
+
 def project_to_halfplanes(target: np.ndarray, a: np.ndarray, b: np.ndarray) -> np.ndarray | None:
     """The point closest to ``target`` with a @ v <= b, or None when empty.
 
@@ -116,7 +122,7 @@ def project_to_halfplanes(target: np.ndarray, a: np.ndarray, b: np.ndarray) -> n
     norms2 = np.einsum("ij,ij->i", a, a)
     excess = a @ target - b
     projections = target - (excess / norms2)[:, None] * a
-    i, j = np.triu_indices(len(b), k=1)
+    i, j = _pairs(len(b))
     det = a[i, 0] * a[j, 1] - a[i, 1] * a[j, 0]
     ok = np.abs(det) > 1e-12
     i, j, det = i[ok], j[ok], det[ok]
@@ -157,6 +163,10 @@ class SafetyGovernor:
             if len(geofence) < 3:
                 raise ValueError(f"geofence needs at least 3 (lat, lon) vertices, got {len(geofence)}")
             self.fence_ne = np.array([home.to_ned(lat, lon, home.alt_amsl_m)[:2] for lat, lon in geofence])
+            self._fence_edges = np.roll(self.fence_ne, -1, axis=0) - self.fence_ne
+            self._fence_edge_len2 = np.einsum("ij,ij->i", self._fence_edges, self._fence_edges)
+            if np.any(self._fence_edge_len2 <= 0.0):
+                raise ValueError("geofence has repeated consecutive vertices")
         angles = np.arange(_SPEED_POLYGON_SIDES) * 2 * math.pi / _SPEED_POLYGON_SIDES
         self._speed_rows = np.stack([np.cos(angles), np.sin(angles)], axis=1)
         self._last_time_s: float | None = None
@@ -173,9 +183,14 @@ class SafetyGovernor:
         self._last_time_s = state.time_s
         velocity = np.asarray(state.vel_ned_mps, dtype=np.float64)
         slew = cfg.command_accel_mps2 * step_s if step_s > 0 and np.all(np.isfinite(velocity)) else None
-        pos = self.home.to_ned(state.lat_deg, state.lon_deg, state.alt_amsl_m)
+        points = self.home.to_ned_many(
+            [state.lat_deg, *(t.lat_deg for t in tracks)],
+            [state.lon_deg, *(t.lon_deg for t in tracks)],
+            [state.alt_amsl_m, *(t.alt_amsl_m for t in tracks)],
+        )
+        pos = points[0]
         agl = state.alt_rel_m
-        animals = self._animals(tracks, pos, state.time_s)
+        animals = self._animals(tracks, points[1:, :2], pos, state.time_s)
         intruders = [a for a in animals if a.distance_m < cfg.min_distance_m]
         reasons: list[str] = []
         retreat = bool(intruders) or agl < cfg.min_agl_m
@@ -209,12 +224,7 @@ class SafetyGovernor:
             action = "pass"
         return GovernorVerdict(setpoint, action, tuple(reasons), proposed)
 
-    def _animals(self, tracks: Sequence[GeoTrack], pos: np.ndarray, now_s: float) -> list[_Animal]:
-        if not tracks:
-            return []
-        where = self.home.to_ned_many(
-            [t.lat_deg for t in tracks], [t.lon_deg for t in tracks], [t.alt_amsl_m for t in tracks]
-        )[:, :2]
+    def _animals(self, tracks: Sequence[GeoTrack], where: np.ndarray, pos: np.ndarray, now_s: float) -> list[_Animal]:
         rel = pos[:2] - where
         dist = np.hypot(rel[:, 0], rel[:, 1])
         animals = []
@@ -331,9 +341,8 @@ class SafetyGovernor:
 
     def _fence_constraints(self, here: np.ndarray, rows: list, bounds: list, labels: list) -> None:
         cfg = self.config
-        start = self.fence_ne
-        edge = np.roll(start, -1, axis=0) - start
-        t = np.clip(np.einsum("ij,ij->i", here - start, edge) / np.einsum("ij,ij->i", edge, edge), 0.0, 1.0)
+        start, edge = self.fence_ne, self._fence_edges
+        t = np.clip(np.einsum("ij,ij->i", here - start, edge) / self._fence_edge_len2, 0.0, 1.0)
         offset = here - (start + t[:, None] * edge)
         gap = np.hypot(offset[:, 0], offset[:, 1])
         keep = gap > 1e-6

@@ -12,9 +12,8 @@ from __future__ import annotations
 
 import csv
 import io
-import logging
 import time
-from collections.abc import Iterable, Mapping
+from collections.abc import Iterable
 from datetime import datetime, timezone
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -31,8 +30,6 @@ from autonomy.types import GeoTrack
 
 if TYPE_CHECKING:
     from autonomy.config import AppConfig
-
-log = logging.getLogger(__name__)
 
 
 def _csv_line(values: Iterable[object]) -> str:
@@ -179,12 +176,16 @@ class RunWriter:
         if self._closed:
             return
         self._closed = True
-        try:
-            self.flush()
-        finally:
-            for handle in (self._geotags, self._frames, self._mot, self._events):
-                handle.close()
-            self._write_manifest(ended=datetime.now(timezone.utc))
+        errors: list[OSError] = []
+        steps = [self.flush, *(h.close for h in (self._geotags, self._frames, self._mot, self._events))]
+        steps.append(lambda: self._write_manifest(ended=datetime.now(timezone.utc)))
+        for step in steps:
+            try:
+                step()
+            except OSError as exc:
+                errors.append(exc)
+        if errors:
+            raise errors[0]
 
     def _write_manifest(self, ended: datetime | None) -> None:
         manifest = build_manifest(

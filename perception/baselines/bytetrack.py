@@ -143,10 +143,14 @@ class ByteTrackTracker(BaselineTracker):
         unconfirmed_match_thresh: float = 0.7,
         fuse_score: bool = True,
     ) -> None:
-        require(0.0 <= low_score_thresh < track_thresh <= 1.0, (
-            f"need 0 <= low_score_thresh < track_thresh <= 1, got {low_score_thresh} and {track_thresh}"
-        ))
-        require(int(track_buffer) == track_buffer and track_buffer >= 0, f"track_buffer must be an integer >= 0, got {track_buffer}")
+        require(
+            0.0 <= low_score_thresh < track_thresh <= 1.0,
+            f"need 0 <= low_score_thresh < track_thresh <= 1, got {low_score_thresh} and {track_thresh}",
+        )
+        require(
+            int(track_buffer) == track_buffer and track_buffer >= 0,
+            f"track_buffer must be an integer >= 0, got {track_buffer}",
+        )
         require(frame_rate > 0, f"frame_rate must be > 0, got {frame_rate}")
         require(new_track_margin >= 0, f"new_track_margin must be >= 0, got {new_track_margin}")
         for label, value in (

@@ -62,9 +62,8 @@ def xyxy_to_xysr(box: np.ndarray, height_epsilon: float = 0.0) -> np.ndarray:
     """Column (4, 1) of centre x, centre y, area, aspect ratio w / (h + epsilon)."""
     width = box[2] - box[0]
     height = box[3] - box[1]
-    return np.array([box[0] + width / 2.0, box[1] + height / 2.0, width * height, width / float(height + height_epsilon)]).reshape(
-        (4, 1)
-    )
+    centre_x, centre_y = box[0] + width / 2.0, box[1] + height / 2.0
+    return np.array([centre_x, centre_y, width * height, width / float(height + height_epsilon)]).reshape((4, 1))
 
 
 def xysr_to_xyxy(state: np.ndarray) -> np.ndarray:
@@ -76,4 +75,5 @@ def xysr_to_xyxy(state: np.ndarray) -> np.ndarray:
     with np.errstate(invalid="ignore", divide="ignore"):
         width = np.sqrt(state[2] * state[3])
         height = state[2] / width
-    return np.array([state[0] - width / 2.0, state[1] - height / 2.0, state[0] + width / 2.0, state[1] + height / 2.0]).reshape(4)
+    x, y = state[0], state[1]
+    return np.array([x - width / 2.0, y - height / 2.0, x + width / 2.0, y + height / 2.0]).reshape(4)

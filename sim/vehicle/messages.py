@@ -73,14 +73,19 @@ class MessageFactory:
     def __init__(self, controller: FlightController, home: tuple[float, float, float]) -> None:
         self._fc = controller
         self.home = home
+        self._geodetic_at: tuple[float, tuple[float, float, float]] | None = None
 
     @property
     def time_boot_ms(self) -> int:
         return int(self._fc.time_s * 1000) & 0xFFFFFFFF
 
     def geodetic(self) -> tuple[float, float, float]:
-        n, e, d = self._fc.model.position_ned
-        return pymap3d.ned2geodetic(n, e, d, *self.home)
+        """(lat, lon, alt AMSL) of the vehicle now; converted once per step, as pymap3d is not cheap."""
+        if self._geodetic_at is None or self._geodetic_at[0] != self._fc.time_s:
+            n, e, d = self._fc.model.position_ned
+            lat, lon, alt = pymap3d.ned2geodetic(n, e, d, *self.home)
+            self._geodetic_at = (self._fc.time_s, (float(lat), float(lon), float(alt)))
+        return self._geodetic_at[1]
 
     def heartbeat(self) -> mavlink.MAVLink_heartbeat_message:
         fc = self._fc

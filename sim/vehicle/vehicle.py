@@ -7,8 +7,6 @@ import threading
 import time
 from dataclasses import asdict, dataclass
 
-import pymap3d
-
 from perception.camera import CameraConfig
 from sim.vehicle.autopilot import FlightController
 from sim.vehicle.flavours import VehicleFlavour, flavour_spec
@@ -157,14 +155,13 @@ class SimVehicle:
     def _snapshot(self) -> VehicleTruth:
         fc = self.controller
         model = fc.model
-        n, e, d = model.position_ned
-        lat, lon, alt = pymap3d.ned2geodetic(n, e, d, *self.home)
+        lat, lon, alt = self._endpoint.factory.geodetic()
         gimbal = fc.gimbal
         return VehicleTruth(
             time_s=fc.time_s,
-            lat=float(lat),
-            lon=float(lon),
-            alt_amsl=float(alt),
+            lat=lat,
+            lon=lon,
+            alt_amsl=alt,
             alt_agl=model.height_m,
             vel_ned=tuple(float(v) for v in model.velocity_ned),
             roll=model.roll_deg,

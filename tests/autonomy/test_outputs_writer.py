@@ -1,4 +1,5 @@
 import csv
+import errno
 import hashlib
 import json
 import math
@@ -17,7 +18,7 @@ import numpy as np
 import pytest
 
 from autonomy.config import AppConfig
-from autonomy.outputs import layout
+from autonomy.outputs.atomic import AppendFile
 from autonomy.outputs.events import EventKind, RunEvent
 from autonomy.outputs.writer import RunWriter
 from autonomy.types import GeoTrack
@@ -226,3 +227,15 @@ def test_sigkill_loses_at_most_the_last_flush_interval(tmp_path: Path):
         assert json.loads(line)["kind"] == "heartbeat"
     assert geojson.loads((run_dir / "tracks.geojson").read_text()).is_valid
     assert json.loads((run_dir / "manifest.json").read_text())["ended_utc"] is None
+
+
+def test_a_full_disk_keeps_unwritten_lines_for_the_next_flush():
+    full = Path("/dev/full")
+    if not full.exists():
+        pytest.skip("/dev/full is absent")
+    handle = AppendFile(full)
+    handle.append("time_s,track_id")
+    with pytest.raises(OSError) as err:
+        handle.flush(sync=False)
+    assert err.value.errno == errno.ENOSPC
+    assert handle.pending_bytes == len("time_s,track_id\n")

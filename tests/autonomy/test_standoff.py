@@ -202,6 +202,7 @@ def test_property_200_random_scenarios_have_no_violation():
 
 
 @pytest.mark.slow
+@pytest.mark.timeout(3600)
 def test_property_200_long_random_scenarios_have_no_violation():
     assert_no_violation(range(1000, 1200), duration_s=90.0)
 

@@ -95,22 +95,23 @@ def test_baselines_run_on_detections_and_on_video(scene_dir, tmp_path):
 
 def test_sigint_writes_valid_outputs_for_the_frames_done(tmp_path):
     root = tmp_path / "long"
-    write_scene(Scene(320, 240, [(100, 100, 20, 10, 1, 0)], seed=3), root, 300)
+    write_scene(Scene(160, 120, [(40, 60, 12, 6, 0.05, 0)], seed=3), root, 600, video=True)
     out = tmp_path / "out"
     env = {**os.environ, "PYTHONPATH": str(Path(__file__).resolve().parents[2])}
     proc = subprocess.Popen(
         [sys.executable, "-c", "import sys; from autonomy.cli import main; sys.exit(main(sys.argv[1:]))",
-         "track", str(root / "frames"), "--model", f"sim-gt:{root}", "--out", str(out)],
-        env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+         "track", str(root / "video.mp4"), "--model", f"sim-gt:{root}", "--out", str(out)],
+        env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
     )  # fmt: skip
-    deadline = time.time() + 60
-    while time.time() < deadline and not (out / "tracks.txt").exists():
-        time.sleep(0.1)
-    time.sleep(1.0)
+    # The sim-gt warning is logged just before the frame loop starts.
+    for line in proc.stderr:
+        if "simulated ground-truth detector" in line:
+            break
+    time.sleep(0.5)
     proc.send_signal(signal.SIGINT)
     proc.communicate(timeout=60)
     assert proc.returncode == 130
     summary = json.loads((out / "summary.json").read_text())
-    assert summary["interrupted"] is True and 0 < summary["frames"] < 300
+    assert summary["interrupted"] is True and 0 < summary["frames"] < 600
     rows = read_mot(out / "tracks.txt")
-    assert rows[:, 0].max() <= summary["frames"]
+    assert len(rows) and rows[:, 0].max() <= summary["frames"]

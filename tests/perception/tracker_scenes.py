@@ -7,6 +7,7 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
+from perception.frames import VideoWriter
 from perception.types import Detection
 
 
@@ -86,10 +87,11 @@ class Scene:
         return out
 
 
-def write_scene(scene: Scene, root, frames: int) -> None:
-    """Write ``frames`` frames as a rendered scene: frames/NNNNNN.png, masks/NNNNNN.png (uint16 ids), gt/gt.txt."""
+def write_scene(scene: Scene, root, frames: int, video: bool = False) -> None:
+    """Write a rendered scene: frames/NNNNNN.png (or video.mp4), masks/NNNNNN.png (uint16 ids), gt/gt.txt."""
     for sub in ("frames", "masks", "gt"):
         (root / sub).mkdir(parents=True, exist_ok=True)
+    writer = VideoWriter(root / "video.mp4", 30.0) if video else None
     rows = []
     for index in range(1, frames + 1):
         image, masks = scene.render(index)
@@ -100,6 +102,11 @@ def write_scene(scene: Scene, root, frames: int) -> None:
                 r, c = np.nonzero(mask)
                 x, y, w, h = c.min(), r.min(), c.max() + 1 - c.min(), r.max() + 1 - r.min()
                 rows.append(f"{index},{animal},{x},{y},{w},{h},1,22,1.0")
-        cv2.imwrite(str(root / "frames" / f"{index:06d}.png"), image)
+        if writer is None:
+            cv2.imwrite(str(root / "frames" / f"{index:06d}.png"), image)
+        else:
+            writer.write(image)
         cv2.imwrite(str(root / "masks" / f"{index:06d}.png"), ids)
+    if writer is not None:
+        writer.close()
     (root / "gt" / "gt.txt").write_text("\n".join(rows) + "\n")

@@ -162,11 +162,11 @@ def test_geofence_from_params_returns_the_vehicle(make_vehicle):
 
 def test_battery_drains_in_flight_and_forces_return(make_vehicle):
     vehicle = make_vehicle("ardupilot")
-    vehicle.set_param("SIM_BAT_DRAIN", 100.0)  # 100 s from full to empty
+    vehicle.set_param("SIM_BAT_DRAIN", 60.0)  # a minute from full to empty
     airborne(vehicle, 5.0)
     after_takeoff = vehicle.truth().battery_pct
     assert after_takeoff < 100.0
-    advance(vehicle, 85.0)
+    advance(vehicle, 45.0)
     fc = vehicle.controller
     assert fc.battery_pct < 10.0
     assert fc.mode.name in ("RTL", "LOITER")  # RTL, and once landed, the hold mode
