@@ -36,7 +36,8 @@ class World:
             i + 1: make_sprite(species, coat_rng) for i, species in enumerate(self._herds.species)
         }
         self._shadow_heights = {i + 1: SPECIES[s].shadow_height_m for i, s in enumerate(self._herds.species)}
-        self._renderer = SceneRenderer(_ground_texture(ground, seed), sun_shadow_vector(ground))
+        self._ground_config, self._seed = ground, seed
+        self._renderer: SceneRenderer | None = None  # built on the first render: motion-only users skip it
 
     @classmethod
     def from_scenario(cls, scenario: Scenario, seed: int | None = None) -> "World":
@@ -67,6 +68,9 @@ class World:
 
     def render(self, pose: CameraPose, camera: CameraConfig) -> RenderedFrame:
         """The image, instance id map and ground-truth boxes seen from ``pose``."""
+        if self._renderer is None:
+            texture = _ground_texture(self._ground_config, self._seed)
+            self._renderer = SceneRenderer(texture, sun_shadow_vector(self._ground_config))
         return self._renderer.render(PinholeView(pose, camera), list(self.animals), self._sprites, self._shadow_heights)
 
 
