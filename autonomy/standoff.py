@@ -79,7 +79,8 @@ class StandoffConfig(StrictModel):
     def _consistent(self) -> "StandoffConfig":
         if self.min_agl_m + 2 * self.margin_m >= self.max_agl_m:
             raise ValueError(
-                f"min_agl_m + 2*margin_m ({self.min_agl_m + 2 * self.margin_m}) must be below max_agl_m ({self.max_agl_m})"
+                f"min_agl_m + 2*margin_m ({self.min_agl_m + 2 * self.margin_m}) "
+                f"must be below max_agl_m ({self.max_agl_m})"
             )
         if self.speed_margin_mps >= self.max_approach_speed_mps:
             raise ValueError("speed_margin_mps must be below max_approach_speed_mps")
@@ -364,7 +365,11 @@ class SafetyGovernor:
         self, down: float, horizontal: np.ndarray, current: np.ndarray, animals: list[_Animal], reasons: list[str]
     ) -> float:
         cfg = self.config
-        if down <= 0.0 or not any(a.distance_m <= cfg.approach_zone_m for a in animals):
+        # Start limiting early enough to shed the fastest descent before the zone's edge.
+        stop_s = cfg.max_descent_mps / cfg.command_accel_mps2
+        reach = cfg.approach_zone_m + cfg.margin_m
+        near = any(a.distance_m <= reach + (cfg.cruise_speed_mps + max(a.closing_mps, 0.0)) * stop_s for a in animals)
+        if down <= 0.0 or not near:
             return down
         steepest = math.tan(math.radians(cfg.max_approach_angle_deg - cfg.angle_margin_deg))
         # While the vehicle turns from its current velocity to the command, its

@@ -31,7 +31,8 @@ def register(commands: argparse._SubParsersAction) -> None:
     parser.add_argument("--target", default=DEFAULT_TARGET, help="where the client listens (udp://HOST:PORT)")
     parser.add_argument(
         "--home", type=_home, default=DEFAULT_HOME, metavar="LAT,LON,ALT",
-        help="home position, degrees and metres AMSL (default: the synthetic world's origin)",
+        help="home position, degrees and metres AMSL; write --home=LAT,... when LAT is negative "
+        "(default: the synthetic world's origin)",
     )
     parser.add_argument("--gimbal", action="store_true", help="add a gimbal manager, gimbal and camera")
     parser.add_argument("--speedup", type=float, default=1.0, help="simulated seconds per wall-clock second")

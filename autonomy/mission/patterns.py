@@ -20,7 +20,8 @@ def lawnmower(centre_ne: np.ndarray, search: SearchConfig) -> list[np.ndarray]:
     offsets = np.linspace(-search.width_m / 2, search.width_m / 2, legs) if legs > 1 else np.zeros(1)
     points = []
     for k, offset in enumerate(offsets):
-        ends = (-search.length_m / 2, search.length_m / 2) if k % 2 == 0 else (search.length_m / 2, -search.length_m / 2)
+        half = search.length_m / 2
+        ends = (-half, half) if k % 2 == 0 else (half, -half)
         points.extend(centre_ne + offset * across + end * along for end in ends)
     return points
 

@@ -109,7 +109,9 @@ class MissionProfile(StrictModel):
     follow: FollowConfig = Field(default_factory=FollowConfig, description="follow: keep station on a moving herd")
     orbit: OrbitConfig = Field(default_factory=OrbitConfig, description="orbit: circle the herd")
     battery_reserve_pct: float = Field(25.0, ge=5.0, le=90.0, description="return home below this battery level")
-    lost_herd_timeout_s: float = Field(20.0, gt=0.0, le=600.0, description="search again after losing the herd this long")
+    lost_herd_timeout_s: float = Field(
+        20.0, gt=0.0, le=600.0, description="search again after losing the herd this long"
+    )
     max_duration_s: float = Field(1200.0, gt=0.0, le=14400.0, description="return home after this mission time")
     geofence: tuple[Place, ...] = Field(
         default_factory=_default_geofence, min_length=3, description="polygon the vehicle must stay inside"

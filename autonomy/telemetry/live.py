@@ -12,7 +12,6 @@ from __future__ import annotations
 
 import asyncio
 import dataclasses
-import logging
 import math
 import time
 from collections.abc import AsyncIterator, Callable
@@ -23,9 +22,6 @@ from mavsdk.asyncio.plugins.telemetry import TelemetryAsync
 from autonomy.telemetry.base import StateHistory
 from autonomy.telemetry.validation import RawFields, build_state
 from autonomy.types import GimbalFrame, VehicleState
-
-log = logging.getLogger(__name__)
-
 
 class MavsdkTelemetry:
     def __init__(

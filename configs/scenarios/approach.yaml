@@ -3,7 +3,7 @@ description: >
   A herd of zebras walks towards the point under a hovering drone and starts
   grazing when it gets there: the standoff case.
 seed: 37
-duration_s: 10.0
+duration_s: 12.0
 trajectory:
   kind: hover
   east_m: 0.0
@@ -14,8 +14,8 @@ trajectory:
 herds:
   - species: zebra
     count: 14
-    center_east_m: -12.0
-    center_north_m: -38.0
+    center_east_m: -6.0
+    center_north_m: -24.0
     spread_m: 8.0
     behaviour: walk
     speed_m_s: 2.5

@@ -8,15 +8,15 @@ trajectory:
   kind: hover
   east_m: 0.0
   north_m: 0.0
-  alt_rel_m: 60.0
+  alt_rel_m: 50.0
   yaw_deg: 0.0
   gimbal_pitch_deg: -90.0
 herds:
   - species: zebra
     count: 18
-    center_east_m: -22.0
+    center_east_m: 8.0
     center_north_m: 2.0
     spread_m: 12.0
     heading_deg: 90.0
     behaviour: walk
-    speed_m_s: 3.2
+    speed_m_s: 2.8

@@ -38,6 +38,14 @@ class TrackerConfig(StrictModel):
     lk_fb_max_error_px: float = Field(
         1.0, gt=0.0, le=100.0, description="reject a point whose forward-backward LK error exceeds this"
     )
+    lk_max_deviation_px: float = Field(
+        2.0, gt=0.0, le=1000.0, description="reject a point whose motion differs from its animal's median motion by more"
+    )
+    lk_motion_prior: bool = Field(True, description="start LK from each animal's last motion instead of zero")
+    velocity_gain_frames: float = Field(
+        2.0, ge=0.0, le=1000.0,
+        description="a trusted re-detection d frames after the last corrects the motion prior by d/(d + this) of its miss",
+    )
     lk_use_crops: bool = Field(True, description="run LK on crops around the tracks instead of the whole frame")
     lk_crop_margin_px: int = Field(
         128, ge=16, le=2048, description="crop margin around a track's points; bounds the motion LK can follow"

@@ -47,6 +47,8 @@ class _Tracklet:
     confident: bool
     first_frame: int
     last_probed: int
+    last_trusted: int
+    velocity: np.ndarray
 
     @property
     def box(self) -> tuple[float, float, float, float]:
@@ -143,7 +145,8 @@ class WildLiveTracker:
         return out
 
     def _propagate(self, prev_gray: np.ndarray, gray: np.ndarray) -> None:
-        moved = track_points(prev_gray, gray, [t.points for t in self._tracklets], self.config)
+        motions = [t.velocity for t in self._tracklets] if self.config.lk_motion_prior else None
+        moved = track_points(prev_gray, gray, [t.points for t in self._tracklets], self.config, motions)
         survivors = []
         for t, (points, keep) in zip(self._tracklets, moved):
             inside = (points[:, 0] >= 0) & (points[:, 0] < self.width) & (points[:, 1] >= 0) & (points[:, 1] < self.height)
@@ -177,6 +180,13 @@ class WildLiveTracker:
     def _refresh(self, gray: np.ndarray, t: _Tracklet, det: Detection, others: list[Detection]) -> None:
         """Point upkeep after a trusted match, then reset the anchor to the detection."""
         cfg = self.config
+        # Alpha-beta velocity: the miss between prediction and detection, spread over the frames since the last
+        # trusted one, corrects LK's starting guess (repetitive stripes alias LK when it starts from zero motion).
+        elapsed = self._frame - t.last_trusted
+        if elapsed > 0:
+            miss = _centre(det.box) - _centre(t.box)
+            t.velocity = t.velocity + miss / (elapsed + cfg.velocity_gain_frames)
+        t.last_trusted = self._frame
         own = det.contains(t.points)
         t.outside = np.where(own, 0, t.outside + 1)
         keep = t.outside < cfg.point_outside_probes
@@ -235,10 +245,16 @@ class WildLiveTracker:
                     confident=score >= cfg.confirm_score,
                     first_frame=self._frame,
                     last_probed=self._frame,
+                    last_trusted=self._frame,
+                    velocity=np.zeros(2),
                 )
             )
             self._next_id += 1
             boxes.append(det.box)
+
+
+def _centre(box) -> np.ndarray:
+    return np.array([(box[0] + box[2]) / 2.0, (box[1] + box[3]) / 2.0])
 
 
 def run_detector(detector, frame: np.ndarray, windows: list[Window]) -> list[tuple[Window, list[Detection]]]:

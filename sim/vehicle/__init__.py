@@ -21,9 +21,18 @@ Use in-process (the demo renders the world from ``truth()``)::
 
 ``vehicle.step()`` advances one step without the thread (deterministic, for
 tests and lock-step rendering). ``set_uplink_lost(True)`` drops everything the
-ground sends, to exercise the failsafes. ``vehicle.camera`` is the
-perception.camera.CameraConfig that CAMERA_INFORMATION describes (None without
-a gimbal).
+ground sends, to exercise the failsafes. ``set_param(name, value)`` changes a
+parameter (SIM_WIND_N/E, SIM_BAT_DRAIN, SIM_GMB_SLEW, the flavour's failsafe
+and fence params); ``vehicle.params.names()`` lists them.
+``vehicle.controller.announcements`` holds every STATUSTEXT said so far.
+``vehicle.camera`` is the perception.camera.CameraConfig that
+CAMERA_INFORMATION describes (None without a gimbal); ``vehicle.local_port`` is
+the UDP port it sends from.
+
+Conventions: roll, pitch, yaw are ZYX Euler angles of the body in NED (yaw
+clockwise from north, nose-down pitch negative); gimbal pitch -90 looks
+straight down; terrain is flat at the home altitude, so alt_agl is height above
+home. ``truth().time_s`` is simulated seconds since the vehicle was built.
 
 A client connects with MAVSDK 4.x listening on the target port::
 

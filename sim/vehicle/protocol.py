@@ -6,7 +6,6 @@ import logging
 import math
 from collections.abc import Callable
 
-import numpy as np
 import pymap3d
 from pymavlink.dialects.v20 import common as mavlink
 
@@ -171,8 +170,10 @@ class VehicleEndpoint:
         handler = self._commands.get(message.command)
         result = handler(message, params) if handler else mavlink.MAV_RESULT_UNSUPPORTED
         self._ack(message, result, AUTOPILOT_COMPONENT_ID)
-        if handler is self._commands[mavlink.MAV_CMD_REQUEST_MESSAGE] and result == mavlink.MAV_RESULT_ACCEPTED:
-            self.send(self._builders[int(params[0])]())
+        requested = int(params[0]) if math.isfinite(params[0]) else -1
+        if message.command == mavlink.MAV_CMD_REQUEST_MESSAGE and result == mavlink.MAV_RESULT_ACCEPTED \
+                and requested in self._builders:
+            self.send(self._builders[requested]())
 
     def _ack(self, message: mavlink.MAVLink_message, result: int, component_id: int) -> None:
         ack = mavlink.MAVLink_command_ack_message(
@@ -220,6 +221,8 @@ class VehicleEndpoint:
         return self._fc.set_mode(mode)
 
     def _cmd_request_message(self, _message: mavlink.MAVLink_message, params: list[float]) -> int:
+        if not math.isfinite(params[0]):
+            return mavlink.MAV_RESULT_DENIED
         msg_id = int(params[0])
         if msg_id in self._builders:
             return mavlink.MAV_RESULT_ACCEPTED
@@ -229,6 +232,8 @@ class VehicleEndpoint:
         return mavlink.MAV_RESULT_UNSUPPORTED
 
     def _cmd_set_message_interval(self, _message: mavlink.MAVLink_message, params: list[float]) -> int:
+        if not (math.isfinite(params[0]) and math.isfinite(params[1])):
+            return mavlink.MAV_RESULT_DENIED
         msg_id, interval_us = int(params[0]), params[1]
         if msg_id not in self._builders:
             return mavlink.MAV_RESULT_UNSUPPORTED

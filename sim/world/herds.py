@@ -21,11 +21,12 @@ BEHAVIOURS = ("graze", "walk", "run")
 # Probability of each behaviour (graze, walk, run) given the herd's dominant one.
 _BEHAVIOUR_MIX = {
     "graze": (0.8, 0.2, 0.0),
-    "walk": (0.2, 0.8, 0.0),
+    "walk": (0.1, 0.9, 0.0),
     "run": (0.0, 0.1, 0.9),
 }
 _SWITCH_RATE_HZ = 1.0 / 8.0
 _GOAL_REACHED_M = 4.0
+_STRAY_FRACTION = 0.8  # a grazer this far out (relative to the herd radius) walks back to the herd
 
 
 @dataclass(frozen=True)
@@ -113,7 +114,11 @@ class HerdSimulation:
             travel = math.radians(self._travel_heading(herd, centre))
             direction = np.array([math.sin(travel), math.cos(travel)])
             spec = SPECIES[herd.species]
+            spread = max(herd.spread_m, spec.spacing_m * math.sqrt(herd.count))
             for animal in np.nonzero(members)[0]:
+                to_centre = centre - self.positions[animal]
+                if self.behaviour[animal] == 0 and np.linalg.norm(to_centre) > _STRAY_FRACTION * spread:
+                    self.behaviour[animal] = 1
                 behaviour = self.behaviour[animal]
                 speed = self._gait_speed(animal, behaviour)
                 if behaviour == 0 or self._arrived[index]:
@@ -121,8 +126,6 @@ class HerdSimulation:
                     heading = np.array([math.sin(wander), math.cos(wander)])
                 else:
                     heading = direction
-                to_centre = centre - self.positions[animal]
-                spread = max(herd.spread_m, spec.spacing_m * math.sqrt(herd.count))
                 cohesion = to_centre * min(1.0, 0.6 * np.linalg.norm(to_centre) / spread) / max(np.linalg.norm(to_centre), 1e-6)
                 desired[animal] = heading * speed + cohesion * max(speed, spec.walk_speed_m_s * 0.5)
             desired[members] += self._separation(np.nonzero(members)[0], spec.spacing_m)

@@ -56,9 +56,11 @@ class Client:
 
 
 @asynccontextmanager
-async def connected(flavour: str, gimbal: bool = False, speedup: float = SPEEDUP):
+async def connected(flavour: str, gimbal: bool = False, speedup: float = SPEEDUP, params: dict | None = None):
     port = free_udp_port()
     vehicle = SimVehicle(flavour=flavour, target=f"udp://127.0.0.1:{port}", gimbal=gimbal, speedup=speedup)
+    for name, value in (params or {}).items():
+        vehicle.set_param(name, value)
     mavsdk = Mavsdk(Configuration.create_with_component_type(ComponentType.COMPANION_COMPUTER))
     vehicle.start()
     try:
@@ -112,7 +114,7 @@ def test_connects_and_reports_matching_state(flavour):
 def test_arm_takeoff_land(flavour):
     async def scenario():
         async with connected(flavour) as client:
-            await client.take_off(6.0)
+            await client.take_off(4.0)
             assert client.vehicle.truth().armed
             assert await client.first(client.telemetry.subscribe_in_air(), bool)
             await client.action.land()
@@ -126,8 +128,11 @@ def test_arm_takeoff_land(flavour):
 
 @pytest.mark.parametrize("flavour", FLAVOURS)
 def test_offboard_position_then_velocity(flavour):
+    # sped-up time shrinks the setpoint-loss margin; this test is about tracking, so widen it
+    params = {"COM_OF_LOSS_T": 3.0} if flavour == "px4" else {}
+
     async def scenario():
-        async with connected(flavour) as client:
+        async with connected(flavour, params=params) as client:
             await client.take_off(5.0)
             await client.offboard.set_position_ned(PositionNedYaw(0.0, 0.0, -5.0, 0.0))
             await client.offboard.start()
@@ -267,5 +272,15 @@ def test_gimbal_follows_set_angles_and_roi_within_slew_limits(flavour):
                 timeout_s=10.0,
             )
             assert attitude.euler_angle_north.pitch_deg == pytest.approx(expected_pitch, abs=1.0)
+
+            # STREAM mode goes out as GIMBAL_MANAGER_SET_ATTITUDE; yaw follow is relative to the nose
+            await gimbal.set_angles(gimbal_id, 0.0, -45.0, -30.0, GimbalMode.YAW_FOLLOW, SendMode.STREAM)
+            await client.first(
+                gimbal.subscribe_attitude(),
+                lambda a: abs(a.euler_angle_forward.pitch_deg + 45.0) < 0.5 and abs(a.euler_angle_forward.yaw_deg + 30.0) < 0.5,
+                timeout_s=10.0,
+            )
+            truth = client.vehicle.truth()
+            assert truth.gimbal_yaw == pytest.approx(truth.yaw - 30.0, abs=1.0)
 
     run(scenario())

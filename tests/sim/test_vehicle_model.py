@@ -216,3 +216,17 @@ def test_bad_constructor_arguments_are_named(make_vehicle):
         make_vehicle(flavour="betaflight")
     with pytest.raises(ValueError, match="udp://"):
         SimVehicle(target="tcp://127.0.0.1:5760")
+
+
+def test_gimbal_yaw_frames_follow_or_ignore_the_vehicles_heading(make_vehicle):
+    vehicle = make_vehicle(gimbal=True)
+    airborne(vehicle, 5.0)
+    fly_offboard(vehicle, Guidance(position_ned=(0.0, 0.0, -5.0), yaw_deg=90.0), 3.0)
+    gimbal = vehicle.controller.gimbal
+    gimbal.target = AngleTarget(pitch_deg=-60.0, yaw_deg=10.0, yaw_in_earth_frame=False)
+    fly_offboard(vehicle, Guidance(position_ned=(0.0, 0.0, -5.0), yaw_deg=90.0), 3.0)
+    assert vehicle.truth().yaw == pytest.approx(90.0, abs=0.1)
+    assert vehicle.truth().gimbal_yaw == pytest.approx(100.0, abs=0.1)  # 10 degrees right of the nose
+    gimbal.target = AngleTarget(pitch_deg=-60.0, yaw_deg=10.0, yaw_in_earth_frame=True)
+    fly_offboard(vehicle, Guidance(position_ned=(0.0, 0.0, -5.0), yaw_deg=90.0), 3.0)
+    assert vehicle.truth().gimbal_yaw == pytest.approx(10.0, abs=0.1)  # 10 degrees east of north

@@ -50,9 +50,13 @@ def station_and_vehicle():
     station.socket.close()
 
 
-def run_for(vehicle: SimVehicle, seconds: float) -> None:
+def run_for(vehicle: SimVehicle, seconds: float, station: RawGroundStation) -> list:
+    """Step the vehicle, draining the socket as we go (its buffer holds only a few hundred datagrams)."""
+    messages = []
     for _ in range(int(round(seconds / vehicle.step_s))):
         vehicle.step()
+        messages.extend(station.received())
+    return messages
 
 
 def of_type(messages, kind: str) -> list:
@@ -61,11 +65,10 @@ def of_type(messages, kind: str) -> list:
 
 def test_streams_leave_at_their_rates_from_the_autopilot_and_camera(station_and_vehicle):
     station, vehicle = station_and_vehicle
-    run_for(vehicle, 2.0)
-    messages = station.received()
+    messages = run_for(vehicle, 2.0, station)
     heartbeats = of_type(messages, "HEARTBEAT")
     autopilot = [h for h in heartbeats if h.get_srcComponent() == 1]
-    assert len(autopilot) == 2 and autopilot[0].autopilot == mavlink.MAV_AUTOPILOT_PX4
+    assert len(autopilot) in (2, 3) and autopilot[0].autopilot == mavlink.MAV_AUTOPILOT_PX4  # 1 Hz over (0, 2] s
     assert autopilot[0].type == mavlink.MAV_TYPE_QUADROTOR and autopilot[0].base_mode & 1
     assert any(h.get_srcComponent() == mavlink.MAV_COMP_ID_CAMERA for h in heartbeats)
     for kind in ("GLOBAL_POSITION_INT", "ATTITUDE"):
@@ -102,13 +105,11 @@ def test_set_message_interval_changes_a_stream_rate(station_and_vehicle):
     station.command(mavlink.MAV_CMD_SET_MESSAGE_INTERVAL, mavlink.MAVLINK_MSG_ID_GLOBAL_POSITION_INT, 500_000)
     vehicle.step()
     station.received()
-    run_for(vehicle, 4.0)
-    assert len(of_type(station.received(), "GLOBAL_POSITION_INT")) == pytest.approx(8, abs=1)
+    assert len(of_type(run_for(vehicle, 4.0, station), "GLOBAL_POSITION_INT")) == pytest.approx(8, abs=1)
     station.command(mavlink.MAV_CMD_SET_MESSAGE_INTERVAL, mavlink.MAVLINK_MSG_ID_GLOBAL_POSITION_INT, -1)
     vehicle.step()
     station.received()
-    run_for(vehicle, 1.0)
-    assert not of_type(station.received(), "GLOBAL_POSITION_INT")
+    assert not of_type(run_for(vehicle, 1.0, station), "GLOBAL_POSITION_INT")
 
 
 def test_params_list_and_rejected_set(station_and_vehicle):
@@ -129,7 +130,7 @@ def test_global_setpoint_and_roi_location(station_and_vehicle):
     fc = vehicle.controller
     fc.arm()
     fc.takeoff(10.0)
-    run_for(vehicle, 10.0)
+    run_for(vehicle, 10.0, station)
     lat, lon, alt = pymap3d.ned2geodetic(30.0, -20.0, -15.0, *vehicle.home)
     setpoint = mavlink.MAVLink_set_position_target_global_int_message(
         0, 1, 1, mavlink.MAV_FRAME_GLOBAL_INT, 0b110111111000, int(lat * 1e7), int(lon * 1e7), alt,
@@ -146,6 +147,7 @@ def test_global_setpoint_and_roi_location(station_and_vehicle):
         if step % 5 == 0:
             station.send(setpoint)
         vehicle.step()
+        station.received()
     truth = vehicle.truth()
     assert truth.mode == "OFFBOARD"
     north, east, down = pymap3d.geodetic2ned(truth.lat, truth.lon, truth.alt_amsl, *vehicle.home)

@@ -51,7 +51,7 @@ def test_approach_herd_closes_on_the_point_under_the_drone():
         return np.linalg.norm(np.mean([[a.east_m, a.north_m] for a in animals], axis=0) - under)
 
     distances = [distance(animals) for _, animals, _ in history]
-    assert distances[0] > 25.0 and distances[-1] < 8.0
+    assert distances[0] > 20.0 and distances[-1] < 8.0
     assert all(b <= a + 0.05 for a, b in zip(distances[::30], distances[30::30]))
 
 
