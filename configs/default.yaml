@@ -30,6 +30,11 @@ tracker:  # WildLive tracker
   lk_max_iterations: 30  # LK iterations per pyramid level
   lk_epsilon: 0.01  # LK convergence threshold in pixels
   lk_fb_max_error_px: 1.0  # reject a point whose forward-backward LK error exceeds this
+  lk_fit_levels: true  # use only pyramid levels at which the LK window still fits inside the animal
+  motion_init_search_px: 24  # a new tracklet's first motion is found by matching its masked appearance this far (0 = off)
+  lk_max_deviation_px: 2.0  # reject a point whose motion differs from its animal's median motion by more
+  lk_motion_prior: true  # start LK from each animal's last motion instead of zero
+  velocity_gain_frames: 2.0  # a trusted re-detection d frames after the last corrects the motion prior by d/(d + this) of its miss
   lk_use_crops: true  # run LK on crops around the tracks instead of the whole frame
   lk_crop_margin_px: 128  # crop margin around a track's points; bounds the motion LK can follow
   windows_per_frame: 1  # re-detection windows per frame (24 = full 4K frame)

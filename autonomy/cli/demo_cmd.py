@@ -13,7 +13,7 @@ from autonomy.cli.errors import CliError
 from autonomy.cli.sim_render import describe
 
 _SCENARIO = Path(__file__).resolve().parents[2] / "configs" / "scenarios" / "mixed_species.yaml"
-_DEMO_FRAMES = 60  # two seconds at 30 fps: quick on two cores, long enough to see the herds move
+_DEMO_FRAMES = 90  # three seconds at 30 fps: quick on two cores, long enough to see the herds move
 
 
 def register(commands: argparse._SubParsersAction) -> None:

@@ -34,7 +34,10 @@ def run(args: argparse.Namespace) -> int:
     scenario = resolve_scenario(load_scenario(args.scenario), args.resolution, args.frames, args.seed)
     if args.out.exists() and not args.out.is_dir():
         raise CliError(f"--out {args.out}: exists and is not a folder")
-    summary = render_sequence(scenario, args.out, args.format)
+    try:
+        summary = render_sequence(scenario, args.out, args.format)
+    except ValueError as exc:  # a valid scenario the camera cannot render, e.g. one that shows the horizon
+        raise CliError(f"{args.scenario}: {exc}") from None
     print(describe(summary, scenario.name))
     return 0
 

@@ -38,6 +38,13 @@ class TrackerConfig(StrictModel):
     lk_fb_max_error_px: float = Field(
         1.0, gt=0.0, le=100.0, description="reject a point whose forward-backward LK error exceeds this"
     )
+    lk_fit_levels: bool = Field(
+        True, description="use only pyramid levels at which the LK window still fits inside the animal"
+    )
+    motion_init_search_px: int = Field(
+        24, ge=0, le=512,
+        description="a new tracklet's first motion is found by matching its masked appearance this far (0 = off)",
+    )
     lk_max_deviation_px: float = Field(
         2.0, gt=0.0, le=1000.0, description="reject a point whose motion differs from its animal's median motion by more"
     )

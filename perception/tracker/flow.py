@@ -3,9 +3,21 @@
 Building a full 4K pyramid costs about 30 ms per call; a crop around a few
 animals about 2 ms. Overlapping crops are merged so each pixel is processed
 once per frame.
+
+Two safeguards matter for small, striped animals (zebras seen from 60 m):
+- at pyramid levels where the LK window is larger than the animal, the window
+  sees mostly the static ground and drags the estimate to zero motion, so
+  each track uses only the levels at which the window still fits the animal
+  (``lk_fit_levels``; ``lk_max_level`` stays the upper bound);
+- stripes repeat every few pixels, so LK started from zero motion locks onto
+  the stripe one period off; it starts instead from the animal's expected
+  motion (``motions``), which ``match_motion`` initialises from the whole
+  animal's masked appearance.
 """
 
 from __future__ import annotations
+
+import math
 
 import cv2
 import numpy as np
@@ -15,26 +27,30 @@ from perception.tracker.config import TrackerConfig
 Rect = tuple[int, int, int, int]
 
 
-def _lk_params(config: TrackerConfig) -> dict:
-    return {
-        "winSize": (config.lk_window, config.lk_window),
-        "maxLevel": config.lk_max_level,
-        "criteria": (cv2.TERM_CRITERIA_EPS | cv2.TERM_CRITERIA_COUNT, config.lk_max_iterations, config.lk_epsilon),
-    }
+def pyramid_levels(box: tuple[float, float, float, float], config: TrackerConfig) -> int:
+    """The deepest pyramid level whose LK window still fits the animal (its geometric-mean size)."""
+    if not config.lk_fit_levels:
+        return config.lk_max_level
+    size = math.sqrt(max(box[2] - box[0], 1.0) * max(box[3] - box[1], 1.0))
+    fitting = int(math.floor(math.log2(max(size / config.lk_window, 1.0))))
+    return max(0, min(config.lk_max_level, fitting))
 
 
 def _flow(
-    prev: np.ndarray, cur: np.ndarray, points: np.ndarray, guess: np.ndarray, config: TrackerConfig
+    prev: np.ndarray, cur: np.ndarray, points: np.ndarray, guess: np.ndarray, level: int, config: TrackerConfig
 ) -> tuple[np.ndarray, np.ndarray]:
     """Forward LK from ``points + guess`` plus the backward check; returns new points and a keep mask."""
-    params = _lk_params(config)
+    params = {
+        "winSize": (config.lk_window, config.lk_window),
+        "maxLevel": level,
+        "criteria": (cv2.TERM_CRITERIA_EPS | cv2.TERM_CRITERIA_COUNT, config.lk_max_iterations, config.lk_epsilon),
+        "flags": cv2.OPTFLOW_USE_INITIAL_FLOW,
+    }
     start = points.reshape(-1, 1, 2).astype(np.float32)
     initial = (points + guess).reshape(-1, 1, 2).astype(np.float32)
-    flags = cv2.OPTFLOW_USE_INITIAL_FLOW
-    moved, status, _ = cv2.calcOpticalFlowPyrLK(prev, cur, start, initial.copy(), flags=flags, **params)
-    back, back_status, _ = cv2.calcOpticalFlowPyrLK(
-        cur, prev, moved, (moved.reshape(-1, 2) - guess).reshape(-1, 1, 2).astype(np.float32), flags=flags, **params
-    )
+    moved, status, _ = cv2.calcOpticalFlowPyrLK(prev, cur, start, initial, **params)
+    back_start = (moved.reshape(-1, 2) - guess).reshape(-1, 1, 2).astype(np.float32)
+    back, back_status, _ = cv2.calcOpticalFlowPyrLK(cur, prev, moved, back_start, **params)
     moved = moved.reshape(-1, 2)
     error = np.linalg.norm(back.reshape(-1, 2) - points.reshape(-1, 2), axis=1)
     keep = (
@@ -72,10 +88,12 @@ def track_points(
     point_sets: list[np.ndarray],
     config: TrackerConfig,
     motions: list[np.ndarray] | None = None,
+    levels: list[int] | None = None,
 ) -> list[tuple[np.ndarray, np.ndarray]]:
     """Move each (K, 2) point set from ``prev_gray`` to ``gray``; returns (moved points, keep mask) per set.
 
-    ``motions`` gives each set's expected (dx, dy), LK's starting guess; zero without it.
+    ``motions`` gives each set's expected (dx, dy), LK's starting point (zero without it);
+    ``levels`` each set's deepest pyramid level (``lk_max_level`` without it).
     """
     results: list[tuple[np.ndarray, np.ndarray]] = [
         (np.zeros((0, 2), np.float32), np.zeros(0, bool)) for _ in point_sets
@@ -83,36 +101,41 @@ def track_points(
     live = [i for i, pts in enumerate(point_sets) if len(pts)]
     if not live:
         return results
-    guesses = [
-        np.broadcast_to(np.zeros(2) if motions is None else np.asarray(motions[i], np.float32), point_sets[i].shape)
-        for i in range(len(point_sets))
-    ]
-    height, width = gray.shape[:2]
-    if not config.lk_use_crops:
-        stacked = np.concatenate([point_sets[i] for i in live]).astype(np.float32)
-        guess = np.concatenate([guesses[i] for i in live]).astype(np.float32)
-        moved, keep = _flow(prev_gray, gray, stacked, guess, config)
-        _split(results, live, point_sets, moved, keep, config.lk_max_deviation_px)
-        return results
-    margin = config.lk_crop_margin_px
+    guesses = {
+        i: np.broadcast_to(np.zeros(2) if motions is None else np.asarray(motions[i], np.float32), point_sets[i].shape)
+        for i in live
+    }
+    depth = {i: config.lk_max_level if levels is None else int(levels[i]) for i in live}
+    for level in sorted(set(depth.values())):
+        members = [i for i in live if depth[i] == level]
+        if config.lk_use_crops:
+            batches = _crops(gray.shape[:2], point_sets, guesses, members, config.lk_crop_margin_px)
+        else:
+            batches = [((0, 0, gray.shape[1], gray.shape[0]), members)]
+        for (x0, y0, x1, y1), sets in batches:
+            offset = np.array([x0, y0], dtype=np.float32)
+            stacked = np.concatenate([point_sets[i] for i in sets]).astype(np.float32) - offset
+            guess = np.concatenate([guesses[i] for i in sets]).astype(np.float32)
+            moved, keep = _flow(
+                np.ascontiguousarray(prev_gray[y0:y1, x0:x1]),
+                np.ascontiguousarray(gray[y0:y1, x0:x1]),
+                stacked, guess, level, config,
+            )  # fmt: skip
+            _split(results, sets, point_sets, moved + offset, keep, config.lk_max_deviation_px)
+    return results
+
+
+def _crops(shape, point_sets, guesses, members: list[int], margin: int) -> list[tuple[Rect, list[int]]]:
+    height, width = shape
     rects = []
-    for i in live:
+    for i in members:
         pts = np.concatenate([point_sets[i], point_sets[i] + guesses[i]])
         x0 = int(np.floor(pts[:, 0].min())) - margin
         y0 = int(np.floor(pts[:, 1].min())) - margin
         x1 = int(np.ceil(pts[:, 0].max())) + margin + 1
         y1 = int(np.ceil(pts[:, 1].max())) + margin + 1
         rects.append((max(x0, 0), max(y0, 0), min(x1, width), min(y1, height)))
-    for (x0, y0, x1, y1), members in _merge(rects):
-        sets = [live[m] for m in members]
-        offset = np.array([x0, y0], dtype=np.float32)
-        stacked = np.concatenate([point_sets[i] for i in sets]).astype(np.float32) - offset
-        guess = np.concatenate([guesses[i] for i in sets]).astype(np.float32)
-        moved, keep = _flow(
-            np.ascontiguousarray(prev_gray[y0:y1, x0:x1]), np.ascontiguousarray(gray[y0:y1, x0:x1]), stacked, guess, config
-        )
-        _split(results, sets, point_sets, moved + offset, keep, config.lk_max_deviation_px)
-    return results
+    return [(rect, [members[k] for k in absorbed]) for rect, absorbed in _merge(rects)]
 
 
 def _split(results, indices, point_sets, moved, keep, max_deviation: float) -> None:
@@ -121,10 +144,34 @@ def _split(results, indices, point_sets, moved, keep, max_deviation: float) -> N
         n = len(point_sets[i])
         points, ok = moved[start : start + n].astype(np.float32), keep[start : start + n].copy()
         if ok.sum() >= 3:
-            # Stripes and other repetitive texture let single points lock one period off, and the
-            # forward-backward check passes them; the animal moves as one, so its median motion outvotes them.
+            # Repetitive texture lets single points lock one period off and still pass the
+            # forward-backward check; the animal moves as one, so its median motion outvotes them.
             shift = points - point_sets[i]
             median = np.median(shift[ok], axis=0)
             ok &= np.linalg.norm(shift - median, axis=1) <= max_deviation
         results[i] = (points, ok)
         start += n
+
+
+def match_motion(
+    prev_gray: np.ndarray, gray: np.ndarray, mask: np.ndarray, offset: tuple[int, int], search: int
+) -> np.ndarray | None:
+    """The (dx, dy) that best moves the animal's masked appearance from ``prev_gray`` onto ``gray``.
+
+    Matching the whole animal, outline included, is not fooled by its stripes the way a
+    21-pixel LK window is. Returns None when the animal is too close to the frame edge to match.
+    """
+    height, width = gray.shape[:2]
+    ox, oy = offset
+    h, w = mask.shape
+    if ox < 0 or oy < 0 or ox + w > width or oy + h > height or not mask.any():
+        return None
+    x0, y0 = max(ox - search, 0), max(oy - search, 0)
+    x1, y1 = min(ox + w + search, width), min(oy + h + search, height)
+    template = prev_gray[oy : oy + h, ox : ox + w]
+    area = gray[y0:y1, x0:x1]
+    if area.shape[0] < h or area.shape[1] < w:
+        return None
+    cost = cv2.matchTemplate(area, template, cv2.TM_SQDIFF, mask=mask.astype(np.uint8))
+    _, _, (bx, by), _ = cv2.minMaxLoc(cost)
+    return np.array([bx + x0 - ox, by + y0 - oy], dtype=np.float64)

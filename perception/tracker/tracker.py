@@ -26,8 +26,8 @@ import numpy as np
 
 from perception.tracker.association import Candidate, associate, intersection_over_smaller
 from perception.tracker.config import TrackerConfig
-from perception.tracker.flow import track_points
-from perception.tracker.points import select_points, to_gray
+from perception.tracker.flow import match_motion, pyramid_levels, track_points
+from perception.tracker.points import detection_mask, select_points, to_gray
 from perception.tracker.windows import WindowScheduler, coverage, full_window
 from perception.types import Detection, Track, Window, WindowKind
 
@@ -49,6 +49,7 @@ class _Tracklet:
     last_probed: int
     last_trusted: int
     velocity: np.ndarray
+    seed: tuple[np.ndarray, tuple[int, int]] | None = None
 
     @property
     def box(self) -> tuple[float, float, float, float]:
@@ -145,8 +146,17 @@ class WildLiveTracker:
         return out
 
     def _propagate(self, prev_gray: np.ndarray, gray: np.ndarray) -> None:
-        motions = [t.velocity for t in self._tracklets] if self.config.lk_motion_prior else None
-        moved = track_points(prev_gray, gray, [t.points for t in self._tracklets], self.config, motions)
+        cfg = self.config
+        for t in self._tracklets:
+            if t.seed is not None:
+                mask, origin = t.seed
+                t.seed = None
+                found = match_motion(prev_gray, gray, mask, origin, cfg.motion_init_search_px)
+                if found is not None:
+                    t.velocity = found
+        motions = [t.velocity for t in self._tracklets] if cfg.lk_motion_prior else None
+        levels = [pyramid_levels(t.box, cfg) for t in self._tracklets]
+        moved = track_points(prev_gray, gray, [t.points for t in self._tracklets], cfg, motions, levels)
         survivors = []
         for t, (points, keep) in zip(self._tracklets, moved):
             inside = (points[:, 0] >= 0) & (points[:, 0] < self.width) & (points[:, 1] >= 0) & (points[:, 1] < self.height)
@@ -202,6 +212,12 @@ class WildLiveTracker:
         t.anchor_box = np.asarray(det.box, dtype=np.float64)
         t.class_id, t.class_name = det.class_id, det.class_name
 
+    def _seed(self, det: Detection, shape: tuple[int, int]) -> tuple[np.ndarray, tuple[int, int]] | None:
+        if self.config.motion_init_search_px == 0 or not self.config.lk_motion_prior:
+            return None
+        mask, x0, y0 = detection_mask(det, shape)
+        return (mask, (x0, y0)) if mask.size else None
+
     def _penalise_unfound(self, windows: list[Window], matched: dict[int, int]) -> None:
         if not windows:
             return
@@ -247,6 +263,7 @@ class WildLiveTracker:
                     last_probed=self._frame,
                     last_trusted=self._frame,
                     velocity=np.zeros(2),
+                    seed=self._seed(det, gray.shape[:2]),
                 )
             )
             self._next_id += 1

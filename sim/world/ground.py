@@ -31,7 +31,7 @@ _MACRO_SUBSAMPLE = 8         # the macro tint is smooth, so it is warped at 1/8 
 # BGR colours of the Laikipia plateau in the dry season.
 _DRY_GRASS = np.array([92, 152, 172], np.float32)
 _GREEN_GRASS = np.array([70, 128, 118], np.float32)
-_SOIL = np.array([78, 98, 128], np.float32)
+_SOIL = np.array([78, 112, 146], np.float32)
 _BUSH = np.array([42, 78, 58], np.float32)
 
 

@@ -27,6 +27,7 @@ import cv2
 import numpy as np
 
 from perception.camera import CameraConfig
+from perception.configuration import validate_mapping
 from sim.scenario import Scenario
 from sim.world.geometry import GeodeticFrame
 from sim.world.renderer import RenderedFrame
@@ -77,16 +78,15 @@ def resolve_scenario(scenario: Scenario, resolution: str | None = None, frames: 
         if frames < 1:
             raise ValueError(f"frames must be at least 1, got {frames}")
         data["duration_s"] = frames / camera.fps
-    return Scenario.model_validate(data)
+    return validate_mapping(data, Scenario, f"scenario {scenario.name!r} with overrides")
 
 
 class _MediaWriter:
-    """Encodes video (or colour PNGs) and mask PNGs on a background thread."""
+    """Encodes video (or colour PNGs) and mask PNGs on two background threads."""
 
     def __init__(self, out_dir: Path, camera: CameraConfig, fmt: Literal["video", "frames"]):
         self._fmt = fmt
         self._out = out_dir
-        self._queue: queue.Queue = queue.Queue(maxsize=4)
         self._error: BaseException | None = None
         self._container = None
         if fmt == "video":
@@ -95,36 +95,49 @@ class _MediaWriter:
             stream.width, stream.height = camera.width, camera.height
             stream.pix_fmt = "yuv420p"
             stream.bit_rate = bitrate_for(camera)
-            stream.options = {"preset": "veryfast", "maxrate": str(int(stream.bit_rate * 1.5)),
-                              "bufsize": str(int(stream.bit_rate * 2))}
+            # Constant bitrate, as drone cameras record: x264 pads easy (hovering) scenes up to it.
+            rate = str(stream.bit_rate)
+            stream.options = {"preset": "veryfast", "minrate": rate, "maxrate": rate,
+                              "bufsize": str(stream.bit_rate // 2), "x264-params": "nal-hrd=cbr"}
             self._stream = stream
         else:
             (out_dir / "frames").mkdir(exist_ok=True)
-        self._thread = threading.Thread(target=self._run, name="sim-render-writer", daemon=True)
-        self._thread.start()
+        self._queues = {"image": queue.Queue(maxsize=3), "mask": queue.Queue(maxsize=3)}
+        self._threads = [
+            threading.Thread(target=self._run, args=(self._queues["image"], self._write_image), daemon=True),
+            threading.Thread(target=self._run, args=(self._queues["mask"], self._write_mask), daemon=True),
+        ]
+        for thread in self._threads:
+            thread.start()
 
     def put(self, index: int, frame: RenderedFrame) -> None:
         if self._error is not None:
             raise RuntimeError(f"writing frame output failed: {self._error}") from self._error
-        self._queue.put((index, frame.image, frame.id_map))
+        self._queues["image"].put((index, frame.image))
+        self._queues["mask"].put((index, frame.id_map))
 
-    def _run(self) -> None:
-        while (item := self._queue.get()) is not None:
-            index, image, id_map = item
+    def _run(self, jobs: queue.Queue, write) -> None:
+        while (item := jobs.get()) is not None:
             try:
-                name = f"{index:06d}.png"
-                if self._fmt == "video":
-                    for packet in self._stream.encode(av.VideoFrame.from_ndarray(image, format="bgr24")):
-                        self._container.mux(packet)
-                else:
-                    _write_png(self._out / "frames" / name, image)
-                _write_png(self._out / "masks" / name, id_map)
+                write(*item)
             except BaseException as exc:  # reported to the rendering thread on its next put
                 self._error = exc
 
+    def _write_image(self, index: int, image: np.ndarray) -> None:
+        if self._fmt == "video":
+            for packet in self._stream.encode(av.VideoFrame.from_ndarray(image, format="bgr24")):
+                self._container.mux(packet)
+        else:
+            _write_png(self._out / "frames" / f"{index:06d}.png", image)
+
+    def _write_mask(self, index: int, id_map: np.ndarray) -> None:
+        _write_png(self._out / "masks" / f"{index:06d}.png", id_map)
+
     def close(self) -> None:
-        self._queue.put(None)
-        self._thread.join()
+        for jobs in self._queues.values():
+            jobs.put(None)
+        for thread in self._threads:
+            thread.join()
         if self._container is not None:
             if self._error is None:
                 for packet in self._stream.encode(None):

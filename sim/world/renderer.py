@@ -129,7 +129,7 @@ class SceneRenderer:
         if (corners[:, 0].max() < -margin or corners[:, 1].max() < -margin or corners[:, 0].min() > view.camera.width + margin
                 or corners[:, 1].min() > view.camera.height + margin):
             return None
-        metres_per_px = _metres_per_pixel(to_image, sprite, corners)
+        metres_per_px = _metres_per_pixel(sprite, corners)
         level = sprite.level_for(metres_per_px)
         matrix = to_image @ _level_matrix(level)
         roi = _warp_into_roi(sprite.levels[level], matrix, corners, None)
@@ -147,7 +147,7 @@ class SceneRenderer:
         width, h = sprite.size_px
         corners = _project(to_image, np.array([[0, 0], [width, 0], [0, h], [width, h]], float))
         # One mip level coarser than needed gives the shadow a soft penumbra.
-        level = min(sprite.level_for(_metres_per_pixel(to_image, sprite, corners)) + 1, len(sprite.levels) - 1)
+        level = min(sprite.level_for(_metres_per_pixel(sprite, corners)) + 1, len(sprite.levels) - 1)
         roi = _warp_into_roi(sprite.levels[level][..., 3], to_image @ _level_matrix(level), corners,
                              (view.camera.width, view.camera.height))
         if roi is None:
@@ -179,7 +179,7 @@ def _project(matrix: np.ndarray, points: np.ndarray) -> np.ndarray:
     return homogeneous[:, :2] / homogeneous[:, 2:3]
 
 
-def _metres_per_pixel(to_image: np.ndarray, sprite: Sprite, corners: np.ndarray) -> float:
+def _metres_per_pixel(sprite: Sprite, corners: np.ndarray) -> float:
     width, height = sprite.size_px
     diagonal_px = max(np.linalg.norm(corners[3] - corners[0]), np.linalg.norm(corners[2] - corners[1]), 1e-6)
     return math.hypot(width, height) * sprite.m_per_px / diagonal_px

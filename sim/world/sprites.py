@@ -99,7 +99,7 @@ def _centre_on_box_centres(bgra: np.ndarray, angles: int = 24) -> np.ndarray:
 
 
 class _Canvas:
-    """A sprite canvas in body metres-ish pixel units: x right, y towards the tail."""
+    """A sprite canvas: x to the animal's right, y towards its tail, in sprite pixels."""
 
     def __init__(self, width: int, height: int):
         self.alpha = np.zeros((height, width), np.uint8)

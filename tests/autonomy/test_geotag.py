@@ -151,3 +151,37 @@ def test_geotagger_stops_while_telemetry_is_stale():
     tagger = Geotagger(CAMERA)
     assert tagger.update([box_at(0, 0, 100.0)], pose(height=100.0, stale=True)) == []
     assert len(tagger.update([box_at(0, 0, 100.0)], pose(height=100.0))) == 1
+
+
+@pytest.mark.parametrize("stabilized", [True, False])
+def test_agrees_with_the_simulators_forward_projection(stabilized):
+    """Ground points projected by the renderer's camera model geotag back to themselves."""
+    geometry = pytest.importorskip("sim.world.geometry")
+    frame = geometry.GeodeticFrame(lat_deg=LAT, lon_deg=LON, ground_alt_amsl_m=GROUND)
+    rng = np.random.default_rng(3)
+    tagger = Geotagger(CAMERA, GeotagConfig(gimbal_stabilized=stabilized))
+    checked = 0
+    for _ in range(20):
+        angles = dict(roll_deg=rng.uniform(-8, 8), pitch_deg=rng.uniform(-8, 8), yaw_deg=rng.uniform(0, 360),
+                      gimbal_pitch_deg=rng.uniform(-90, -30), gimbal_yaw_deg=rng.uniform(-60, 60))
+        up = rng.uniform(60, 120)
+        cam = geometry.CameraPose(0.0, 0.0, up, gimbal_frame="earth" if stabilized else "body", **angles)
+        view = geometry.PinholeView(cam, CAMERA)
+        u, v = rng.uniform(100, 1820), rng.uniform(100, 980)
+        # Where that pixel's ray meets the ground, from the renderer's homography.
+        east, north, w = np.linalg.solve(view.plane_homography(0.0), np.array([u, v, 1.0]))
+        lat, lon, _ = frame.to_geodetic(east / w, north / w, 0.0)
+        vlat, vlon, valt = frame.to_geodetic(0.0, 0.0, up)
+        state = VehicleState(
+            0.0, float(vlat), float(vlon), float(valt), up, (0.0, 0.0, 0.0), angles["roll_deg"],
+            angles["pitch_deg"], angles["yaw_deg"], gimbal_pitch_deg=angles["gimbal_pitch_deg"],
+            gimbal_yaw_deg=angles["gimbal_yaw_deg"],
+            gimbal_frame=GimbalFrame.EARTH if stabilized else GimbalFrame.VEHICLE,
+        )
+        if w <= 0:  # the pixel looks above the horizon
+            continue
+        fix = tagger.locate(u, v, state)
+        n, e, _ = pymap3d.geodetic2ned(fix.lat_deg, fix.lon_deg, GROUND, float(lat), float(lon), GROUND)
+        assert math.hypot(n, e) < 1e-5 * fix.slant_range_m, (n, e, fix.slant_range_m)
+        checked += 1
+    assert checked >= 15

@@ -1,0 +1,41 @@
+"""Settings of the onboard application: where its inputs come from and how fast it runs."""
+
+from __future__ import annotations
+
+from pydantic import Field
+
+from perception.configuration import StrictModel
+
+
+class AppSettings(StrictModel):
+    source: str = Field(
+        "0", min_length=1, description="camera: device index, video file, image folder or rtsp:// URL"
+    )
+    mavlink_url: str = Field(
+        "udpin://0.0.0.0:14540", min_length=1,
+        description="MAVSDK connection URL, e.g. udpin://0.0.0.0:14540 or serial:///dev/ttyACM0:57600",
+    )
+    profile: str = Field("configs/missions/follow_herd.yaml", min_length=1, description="mission profile YAML")
+    run_dir: str = Field("runs", min_length=1, description="folder that receives one run folder per start")
+    connect_timeout_s: float = Field(30.0, gt=0.0, le=600.0, description="give up when no autopilot is heard this long")
+    command_timeout_s: float = Field(3.0, gt=0.0, le=30.0, description="a MAVSDK command without an answer fails after this")
+    auto_arm: bool = Field(
+        False, description="arm the vehicle at start (simulation); False waits for the pilot to arm"
+    )
+    control_rate_hz: float = Field(10.0, ge=2.0, le=50.0, description="mission, governor and setpoint rate")
+    geotag_height_m: float = Field(
+        1.0, ge=0.0, le=10.0,
+        description="height above ground of the point geotagged (a box centre lies about mid-body)",
+    )
+    track_memory_s: float = Field(
+        30.0, gt=0.0, le=600.0, description="the governor keeps avoiding a track this long after it was last seen"
+    )
+    herd_fresh_s: float = Field(
+        2.0, gt=0.0, le=60.0, description="tracks seen this recently count as the herd for mission and gimbal"
+    )
+    search_gimbal_pitch_deg: float = Field(
+        -25.0, ge=-90.0, le=0.0, description="gimbal pitch while no herd is in view (yaw follows the vehicle)"
+    )
+    perception_restart_s: float = Field(
+        0.5, ge=0.0, le=60.0, description="pause before a failed perception worker is restarted"
+    )

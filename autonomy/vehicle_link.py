@@ -1,0 +1,187 @@
+"""Commanding the vehicle through MAVSDK 4.x: connection, offboard setpoints, gimbal, STATUSTEXT.
+
+Only governed setpoints reach :meth:`VehicleLink.send_setpoint` (the app takes
+them from the SafetyGovernor). The link records when each one went out while
+offboard was active, so the largest gap in the setpoint stream can be
+reported. Every MAVSDK call that waits for the vehicle has a timeout, so a
+silent vehicle never blocks the app; a failed command is logged and reported
+as False, never raised into the control loop.
+
+Connection URLs are MAVSDK's: ``udpin://0.0.0.0:14540`` (listen, as for PX4
+SITL or a telemetry radio bridge), ``udpout://HOST:PORT``, ``tcpout://HOST:PORT``
+and ``serial:///dev/ttyACM0:57600``.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import logging
+import time
+from collections.abc import Callable
+
+from mavsdk.asyncio import ComponentType, Configuration, Mavsdk
+from mavsdk.asyncio.plugins.action import ActionAsync
+from mavsdk.asyncio.plugins.gimbal import ControlMode, GimbalAsync, GimbalMode, SendMode
+from mavsdk.asyncio.plugins.offboard import OffboardAsync, VelocityNedYaw
+from mavsdk.asyncio.plugins.server_utility import ServerUtilityAsync, StatusTextType
+from mavsdk.asyncio.plugins.telemetry import TelemetryAsync
+
+from autonomy.gimbal import GimbalCommand, GimbalMode as PointingMode
+from autonomy.types import Setpoint, SetpointKind
+
+log = logging.getLogger(__name__)
+
+_STATUSTEXT_TYPES = {
+    "info": StatusTextType.INFO,
+    "notice": StatusTextType.NOTICE,
+    "warning": StatusTextType.WARNING,
+    "critical": StatusTextType.CRITICAL,
+}
+
+
+class LinkError(RuntimeError):
+    """The vehicle could not be reached; the message names the URL."""
+
+
+class SetpointStream:
+    """Times of the setpoints sent while offboard was active, and the largest gap between two."""
+
+    def __init__(self) -> None:
+        self.count = 0
+        self.max_gap_s = 0.0
+        self._last_s: float | None = None
+
+    def record(self, time_s: float) -> None:
+        if self._last_s is not None:
+            self.max_gap_s = max(self.max_gap_s, time_s - self._last_s)
+        self._last_s = time_s
+        self.count += 1
+
+    def pause(self) -> None:
+        """Offboard ended: the next setpoint starts a new stream."""
+        self._last_s = None
+
+
+class VehicleLink:
+    """One vehicle reached over MAVLink: offboard, actions, gimbal and GCS messages."""
+
+    def __init__(self, system, command_timeout_s: float = 3.0, clock: Callable[[], float] = time.monotonic) -> None:
+        self.system = system
+        self.command_timeout_s = command_timeout_s
+        self._clock = clock
+        self.action = ActionAsync(system)
+        self.offboard = OffboardAsync(system)
+        self.gimbal = GimbalAsync(system)
+        self.telemetry = TelemetryAsync(system)
+        self._server = ServerUtilityAsync(system)
+        self.offboard_active = False
+        self.stream = SetpointStream()
+        self.gimbal_id: int | None = None
+        self._last_setpoint: Setpoint | None = None
+
+    @classmethod
+    async def connect(cls, url: str, timeout_s: float = 10.0, **kwargs) -> tuple["VehicleLink", Mavsdk]:
+        """Connect to the first autopilot on ``url``; the caller destroys the returned Mavsdk."""
+        mavsdk = Mavsdk(Configuration.create_with_component_type(ComponentType.COMPANION_COMPUTER))
+        try:
+            await mavsdk.add_any_connection(url)
+            system = await mavsdk.first_autopilot(timeout_s=timeout_s)
+        except Exception as exc:
+            mavsdk.destroy()
+            raise LinkError(f"{url}: cannot connect ({exc})") from exc
+        if system is None:
+            mavsdk.destroy()
+            raise LinkError(f"{url}: no autopilot heard within {timeout_s:.0f} s")
+        return cls(system, **kwargs), mavsdk
+
+    async def _call(self, what: str, coroutine) -> bool:
+        try:
+            await asyncio.wait_for(coroutine, self.command_timeout_s)
+            return True
+        except asyncio.CancelledError:
+            raise
+        except Exception as exc:  # MAVSDK raises one error class per plugin; any failure is reported alike
+            log.warning("%s failed: %s", what, exc or type(exc).__name__)
+            return False
+
+    async def arm(self) -> bool:
+        return await self._call("arm", self.action.arm())
+
+    async def start_offboard(self, first: Setpoint) -> bool:
+        """Enter offboard with ``first`` as the initial setpoint (MAVSDK needs one before start)."""
+        await self.send_setpoint(first, record=False)
+        if not await self._call("offboard start", self.offboard.start()):
+            return False
+        self.offboard_active = True
+        self.stream.record(self._clock())
+        return True
+
+    async def send_setpoint(self, setpoint: Setpoint, record: bool = True) -> None:
+        if setpoint.kind is not SetpointKind.VELOCITY_NED:
+            raise ValueError(f"the governor sends velocity setpoints only, got {setpoint.kind.value}")
+        command = VelocityNedYaw(setpoint.north, setpoint.east, setpoint.down, setpoint.yaw_deg)
+        if await self._call("setpoint", self.offboard.set_velocity_ned(command)) and record and self.offboard_active:
+            self.stream.record(self._clock())
+        self._last_setpoint = setpoint
+
+    async def stop_offboard(self) -> bool:
+        """Leave offboard (MAVSDK switches the autopilot to HOLD); True when the vehicle acknowledged."""
+        if not self.offboard_active:
+            return True
+        self.offboard_active = False
+        self.stream.pause()
+        return await self._call("offboard stop", self.offboard.stop())
+
+    def offboard_lost(self) -> None:
+        """The autopilot left offboard on its own (failsafe or pilot): stop counting the stream."""
+        self.offboard_active = False
+        self.stream.pause()
+
+    async def hold(self) -> bool:
+        return await self._call("hold", self.action.hold())
+
+    async def return_to_launch(self) -> bool:
+        return await self._call("return to launch", self.action.return_to_launch())
+
+    async def take_gimbal(self) -> bool:
+        """Find the first gimbal and take primary control of it."""
+        async def first_gimbal():
+            async for listing in self.gimbal.subscribe_gimbal_list():
+                if listing.gimbals:
+                    return listing.gimbals[0].gimbal_id
+        try:
+            self.gimbal_id = await asyncio.wait_for(first_gimbal(), self.command_timeout_s)
+        except asyncio.TimeoutError:
+            log.warning("no gimbal found: the camera will not be pointed")
+            return False
+        return await self._call("gimbal take control", self.gimbal.take_control(self.gimbal_id, ControlMode.PRIMARY))
+
+    async def point_gimbal(self, command: GimbalCommand) -> bool:
+        if self.gimbal_id is None:
+            return False
+        if command.mode is PointingMode.ROI:
+            return await self._call(
+                "gimbal roi",
+                self.gimbal.set_roi_location(
+                    self.gimbal_id, command.target_lat_deg, command.target_lon_deg, command.target_alt_amsl_m
+                ),
+            )
+        return await self._call(
+            "gimbal angles",
+            self.gimbal.set_angles(
+                self.gimbal_id, 0.0, command.pitch_deg, command.yaw_deg, GimbalMode.YAW_LOCK, SendMode.STREAM
+            ),
+        )
+
+    async def point_gimbal_at(self, pitch_deg: float, yaw_deg: float) -> bool:
+        """Earth-frame pitch and yaw (yaw from north), e.g. the search gaze."""
+        if self.gimbal_id is None:
+            return False
+        return await self._call(
+            "gimbal angles",
+            self.gimbal.set_angles(self.gimbal_id, 0.0, pitch_deg, yaw_deg, GimbalMode.YAW_LOCK, SendMode.STREAM),
+        )
+
+    async def status_text(self, text: str, severity: str = "info") -> bool:
+        """Send a STATUSTEXT to the GCS (MAVLink limits it to 50 characters)."""
+        return await self._call("statustext", self._server.send_status_text(_STATUSTEXT_TYPES[severity], text[:50]))
