@@ -11,7 +11,9 @@ from perception.configuration import StrictModel, load_yaml
 from perception.detector.config import DetectorConfig
 from perception.tracker.config import TrackerConfig
 
+from autonomy.app.config import AppSettings
 from autonomy.export.config import ExportConfig
+from autonomy.failsafe import FailsafeConfig
 from autonomy.outputs.config import OutputsConfig
 from autonomy.geotag import GeotagConfig
 from autonomy.gimbal import GimbalConfig
@@ -29,6 +31,8 @@ class AppConfig(StrictModel):
     geotag: GeotagConfig = Field(default_factory=GeotagConfig, description="pixel to ground geotagging")
     standoff: StandoffConfig = Field(default_factory=StandoffConfig, description="SafetyGovernor standoff limits")
     gimbal: GimbalConfig = Field(default_factory=GimbalConfig, description="gimbal pointing at the herd")
+    app: AppSettings = Field(default_factory=AppSettings, description="onboard service: camera, MAVLink, mission, rates")
+    failsafe: FailsafeConfig = Field(default_factory=FailsafeConfig, description="companion-computer failsafes")
 
 
 def load_config(path: Path | str | None = None) -> AppConfig:

@@ -76,6 +76,14 @@ class FailsafeMonitor:
         self.battery_reserve_pct = battery_reserve_pct
         self._active: dict[str, bool] = {PERCEPTION_STALLED: False, TELEMETRY_STALE: False, BATTERY_LOW: False}
         self._bad_state_since: float | None = None
+        self._failed_at: float | None = None
+
+    def perception_failed(self, now_s: float, error: str) -> list[FailsafeChange]:
+        """The perception worker raised: perception counts as stalled until a later result arrives."""
+        self._failed_at = now_s
+        changes: list[FailsafeChange] = []
+        self._set(PERCEPTION_STALLED, True, now_s, f"perception worker failed: {error}", changes)
+        return changes
 
     def update(
         self, now_s: float, state: VehicleState | None, last_perception_s: float | None, started_s: float
@@ -85,7 +93,9 @@ class FailsafeMonitor:
         changes: list[FailsafeChange] = []
         since = started_s if last_perception_s is None else last_perception_s
         silent_s = now_s - since
-        self._set(PERCEPTION_STALLED, silent_s > cfg.perception_stall_s, now_s,
+        if self._failed_at is not None and last_perception_s is not None and last_perception_s > self._failed_at:
+            self._failed_at = None
+        self._set(PERCEPTION_STALLED, self._failed_at is not None or silent_s > cfg.perception_stall_s, now_s,
                   f"no perception result for {silent_s:.1f} s", changes)
         fresh = state is not None and state.valid
         if fresh:

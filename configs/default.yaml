@@ -118,3 +118,22 @@ gimbal:  # gimbal pointing at the herd
   min_pitch_deg: -90.0  # lowest gimbal pitch (-90 = nadir)
   max_pitch_deg: 0.0  # highest gimbal pitch
   deadband_deg: 1.0  # angle changes smaller than this keep the previous command
+app:  # onboard service: camera, MAVLink, mission, rates
+  source: '0'  # camera: device index, video file, image folder or rtsp:// URL
+  mavlink_url: udpin://0.0.0.0:14540  # MAVSDK connection URL, e.g. udpin://0.0.0.0:14540 or serial:///dev/ttyACM0:57600
+  profile: configs/missions/follow_herd.yaml  # mission profile YAML
+  run_dir: runs  # folder that receives one run folder per start
+  connect_timeout_s: 30.0  # give up when no autopilot is heard this long
+  command_timeout_s: 3.0  # a MAVSDK command without an answer fails after this
+  auto_arm: false  # arm the vehicle at start (simulation); False waits for the pilot to arm
+  control_rate_hz: 10.0  # mission, governor and setpoint rate
+  geotag_height_m: 1.0  # height above ground of the point geotagged (a box centre lies about mid-body)
+  track_memory_s: 30.0  # the governor keeps avoiding a track this long after it was last seen
+  herd_fresh_s: 2.0  # tracks seen this recently count as the herd for mission and gimbal
+  search_gimbal_pitch_deg: -25.0  # gimbal pitch while no herd is in view (yaw follows the vehicle)
+  perception_restart_s: 0.5  # pause before a failed perception worker is restarted
+failsafe:  # companion-computer failsafes
+  perception_stall_s: 1.0  # hold when no perception result arrived for this long
+  telemetry_stale_s: 1.0  # hold when the vehicle state has been stale or invalid for this long
+  resume_after_link_loss: true  # re-enter offboard once the link returns after an autopilot link-loss failsafe
+  resume_retry_s: 2.0  # seconds between attempts to re-enter offboard after a link loss

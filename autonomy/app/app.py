@@ -1,0 +1,506 @@
+"""The onboard autonomy service: an asyncio.TaskGroup of frame source, perception, telemetry, mission and outputs.
+
+Data flow::
+
+    camera --read()--> [frames task] --LatestFrame (1 slot, drops stale)--> [perception thread]
+        --result--> [perception task: telemetry.state_at(capture time) -> geotag] --> [writer task]
+    [telemetry task: MAVSDK streams, autopilot mode changes]
+    [mission task, control_rate_hz: failsafes -> mission step -> SafetyGovernor -> offboard; gimbal]
+
+Every frame carries its capture time on the app clock, and the vehicle state
+is interpolated to that instant before geotagging. The only path to an
+offboard setpoint is ``SafetyGovernor.filter``. SIGINT and SIGTERM (or
+:meth:`App.request_stop`) end the task group; the shutdown then stops
+offboard, commands hold, writes the summary and flushes every output.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import contextlib
+import dataclasses
+import logging
+import math
+import re
+import signal
+import time
+from collections.abc import Callable
+from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+from autonomy.app.perception_worker import (
+    CapturedFrame,
+    Detector,
+    LatestFrame,
+    PerceptionFailure,
+    PerceptionResult,
+    PerceptionWorker,
+)
+from autonomy.app.sources import AppFrameSource
+from autonomy.failsafe import FailsafeChange, FailsafeMonitor
+from autonomy.geo import LocalFrame
+from autonomy.geotag import Geotagger
+from autonomy.gimbal import GimbalController
+from autonomy.mission import MissionEvent, MissionPhase, MissionProfile, MissionStateMachine
+from autonomy.outputs.events import EventKind
+from autonomy.outputs.writer import RunWriter
+from autonomy.standoff import GovernorVerdict, SafetyGovernor
+from autonomy.telemetry import MavsdkTelemetry
+from autonomy.types import GeoTrack, Setpoint, SetpointKind, VehicleState
+from autonomy.vehicle_link import VehicleLink
+
+if TYPE_CHECKING:
+    from autonomy.config import AppConfig
+
+log = logging.getLogger(__name__)
+
+_HOLD_MODES = frozenset({"HOLD", "LOITER", "POSHOLD", "BRAKE"})
+_OFFBOARD_SETTLE_S = 2.0  # the autopilot's mode report may trail an accepted offboard start
+_WATCH_PERIOD_S = 0.2
+_MEASUREMENTS = re.compile(r"\s*\([^)]*\)")  # "(45.3 m AGL)": changes every tick, not a new verdict
+
+
+class _StopRequested(Exception):
+    """Raised inside the task group to end it."""
+
+
+class App:
+    """One mission run: connects, flies ``profile`` and writes ``run_dir``.
+
+    Args:
+        config: the resolved configuration (``app``, ``failsafe``, ``standoff``, ...).
+        profile: the mission profile.
+        source: the camera (see ``autonomy.app.sources``); closed at the end.
+        detector: answers ``detect_windows`` / ``detect_sliced``.
+        run_dir: the run folder.
+        select_frame: told each frame index before detection (simulated detectors).
+        clock: the app clock; frames, telemetry and outputs share it. Its zero is the run's time zero.
+        model: what the detector is, for the summary and manifest.
+    """
+
+    def __init__(
+        self,
+        config: AppConfig,
+        profile: MissionProfile,
+        source: AppFrameSource,
+        detector: Detector,
+        run_dir: Path | str,
+        select_frame: Callable[[int], None] | None = None,
+        clock: Callable[[], float] = time.monotonic,
+        model: str = "",
+    ) -> None:
+        self.config = config
+        self.profile = profile
+        self.source = source
+        self.detector = detector
+        self.run_dir = Path(run_dir)
+        self.select_frame = select_frame
+        self.clock = clock
+        self.model = model
+        self.slot = LatestFrame()
+        self.failsafe = FailsafeMonitor(config.failsafe, profile.battery_reserve_pct)
+        self.geotagger = Geotagger(config.camera, config.geotag)
+        self.gimbal = GimbalController(config.gimbal)
+        self.started = asyncio.Event()
+        self.mission_done = asyncio.Event()
+        self.link: VehicleLink | None = None
+        self.mission: MissionStateMachine | None = None
+        self.writer: RunWriter | None = None
+        self.geotracks: dict[int, GeoTrack] = {}
+        self._geotagged_ids: set[int] = set()
+        self.stats = _Stats()
+        self._stop = asyncio.Event()
+        self._stop_reason = "mission complete"
+        self._results: asyncio.Queue = asyncio.Queue(maxsize=8)
+        self._outputs: asyncio.Queue = asyncio.Queue()
+        self._worker: PerceptionWorker | None = None
+        self._last_result_s: float | None = None
+        self._started_s = 0.0
+        self._last_verdict: tuple[str, tuple[str, ...]] | None = None
+        self._vehicle_mode = ""
+        self._offboard_since_s = -math.inf
+        self._resume_wanted = False
+        self._pilot_override = False
+        self._rtl_sent = False
+        self._telemetry: MavsdkTelemetry | None = None
+        self._loop: asyncio.AbstractEventLoop | None = None
+
+    # ---- lifecycle ----------------------------------------------------------------------
+
+    def vehicle_state(self) -> VehicleState | None:
+        """The newest vehicle state, once telemetry runs."""
+        return self._telemetry.latest() if self._telemetry is not None else None
+
+    def request_stop(self, reason: str = "stop requested") -> None:
+        self._stop_reason = reason
+        self._stop.set()
+
+    async def run(self) -> dict:
+        """Fly the mission until it ends in RTL, a stop is requested or a signal arrives; returns the summary."""
+        self._loop = asyncio.get_running_loop()
+        self._install_signal_handlers()
+        cfg = self.config.app
+        link, mavsdk = await VehicleLink.connect(
+            cfg.mavlink_url, cfg.connect_timeout_s, command_timeout_s=cfg.command_timeout_s, clock=self.clock
+        )
+        self.link = link
+        try:
+            self._telemetry = MavsdkTelemetry(link.system, stale_after_s=self.config.failsafe.telemetry_stale_s,
+                                              clock=self.clock)
+            await self._telemetry.start()
+            state = await self._telemetry.wait_for_position(cfg.connect_timeout_s)
+            home = await self._home(state)
+            self.governor = SafetyGovernor(home, self.config.standoff, self.profile.geofence_lat_lon(home))
+            self.mission = MissionStateMachine(self.profile, home)
+            self.writer = RunWriter(self.run_dir, self.config, model_path=self._model_path())
+            self._started_s = self.clock()
+            self._event(EventKind.MODE_CHANGE, source="app", to="started", profile=self.profile.name,
+                        model=self.model, home=[home.lat_deg, home.lon_deg, home.alt_amsl_m])
+            await link.take_gimbal()
+            if cfg.auto_arm:
+                await link.arm()
+            self.started.set()
+            await self._run_tasks()
+        finally:
+            await self._shutdown()
+            mavsdk.destroy()
+        return self.summary()
+
+    async def _run_tasks(self) -> None:
+        frames_executor = ThreadPoolExecutor(max_workers=1, thread_name_prefix="frames")
+        try:
+            async with asyncio.TaskGroup() as group:
+                group.create_task(self._frames_task(frames_executor), name="frames")
+                group.create_task(self._perception_task(), name="perception")
+                group.create_task(self._telemetry_task(), name="telemetry")
+                group.create_task(self._mission_task(), name="mission")
+                group.create_task(self._writer_task(), name="writer")
+                group.create_task(self._stop_task(), name="stop")
+        except* _StopRequested:
+            pass
+        finally:
+            self.slot.close()
+            frames_executor.shutdown(wait=False, cancel_futures=True)
+
+    async def _stop_task(self) -> None:
+        await self._stop.wait()
+        raise _StopRequested
+
+    def _install_signal_handlers(self) -> None:
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            with contextlib.suppress(NotImplementedError, RuntimeError, ValueError):
+                self._loop.add_signal_handler(sig, self.request_stop, f"signal {sig.name}")
+
+    async def _home(self, state: VehicleState) -> LocalFrame:
+        async def first_home():
+            async for home in self.link.telemetry.subscribe_home():
+                if all(math.isfinite(v) for v in (home.latitude_deg, home.longitude_deg, home.absolute_altitude_m)):
+                    return LocalFrame(home.latitude_deg, home.longitude_deg, home.absolute_altitude_m)
+        try:
+            return await asyncio.wait_for(first_home(), self.config.app.command_timeout_s)
+        except asyncio.TimeoutError:
+            log.warning("no HOME_POSITION heard: taking home as the ground under the vehicle now")
+            return LocalFrame(state.lat_deg, state.lon_deg, state.alt_amsl_m - state.alt_rel_m)
+
+    def _model_path(self) -> Path | None:
+        path = Path(self.model) if self.model else None
+        return path if path is not None and path.is_file() else None
+
+    async def _shutdown(self) -> None:
+        if self._worker is not None:
+            self._worker.stop(timeout_s=2.0)
+        offboard_stopped = False
+        held = False
+        link = self.link
+        if link is not None and link.offboard_active:
+            state = self._telemetry.latest() if self._telemetry else None
+            yaw = state.yaw_deg if state is not None and math.isfinite(state.yaw_deg) else 0.0
+            await link.send_setpoint(Setpoint(self.clock(), SetpointKind.VELOCITY_NED, 0.0, 0.0, 0.0, yaw))
+            offboard_stopped = await link.stop_offboard()
+            held = await link.hold()
+        if self.writer is not None:
+            self._drain_outputs()
+            self._event(EventKind.SHUTDOWN, reason=self._stop_reason, offboard_stopped=offboard_stopped, held=held)
+            self.writer.write_summary(self.summary())
+            self.writer.close()
+        if self._telemetry is not None:
+            await self._telemetry.stop()
+        with contextlib.suppress(Exception):
+            self.source.close()
+
+    # ---- frames and perception ----------------------------------------------------------
+
+    async def _frames_task(self, executor: ThreadPoolExecutor) -> None:
+        loop = asyncio.get_running_loop()
+        self._start_worker()
+        while True:
+            frame = await loop.run_in_executor(executor, self.source.read)
+            if frame is None:
+                self._event(EventKind.PERCEPTION_ERROR, error="frame source ended")
+                return
+            index, capture_time_s, image = frame
+            self.slot.put(CapturedFrame(index, capture_time_s, image))
+            self.stats.frames += 1
+
+    def _start_worker(self) -> None:
+        def deliver(item: PerceptionResult | PerceptionFailure) -> None:
+            self._loop.call_soon_threadsafe(self._accept_result, item)
+
+        self._worker = PerceptionWorker(
+            self.slot, self.detector, self.config.tracker, deliver, self.select_frame, self.clock
+        ).start()
+
+    def _accept_result(self, item: PerceptionResult | PerceptionFailure) -> None:
+        if self._results.full():
+            self._results.get_nowait()
+            self.stats.results_dropped += 1
+        self._results.put_nowait(item)
+
+    async def _perception_task(self) -> None:
+        while True:
+            item = await self._results.get()
+            now = self.clock()
+            if isinstance(item, PerceptionFailure):
+                self.stats.perception_failures += 1
+                self._report_failsafe(self.failsafe.perception_failed(now, item.error))
+                self._event(EventKind.PERCEPTION_ERROR, frame=item.frame_index, error=item.error)
+                await self._status_text("WL perception failed: restarting", "warning")
+                await asyncio.sleep(self.config.app.perception_restart_s)
+                self._start_worker()
+                self.stats.perception_restarts += 1
+                self._event("perception_restarted", restarts=self.stats.perception_restarts)
+                continue
+            self._last_result_s = now
+            self.stats.processed += 1
+            self.stats.latency_s.append(item.latency_s)
+            geotracks = self._geotag(item)
+            self._outputs.put_nowait((item, geotracks))
+
+    def _geotag(self, result: PerceptionResult) -> list[GeoTrack]:
+        if not self.failsafe.status().geotag or self._telemetry is None:
+            return []
+        try:
+            state = self._telemetry.state_at(result.frame.capture_time_s)
+        except LookupError:
+            return []
+        # The geotagged point sits geotag_height_m above the ground, not on it.
+        plane = dataclasses.replace(state, alt_rel_m=state.alt_rel_m - self.config.app.geotag_height_m)
+        geotracks = self.geotagger.update(list(result.tracks), plane)
+        for track in geotracks:
+            self.geotracks[track.track_id] = track
+            self._geotagged_ids.add(track.track_id)
+        return geotracks
+
+    async def _writer_task(self) -> None:
+        while True:
+            try:
+                item = await asyncio.wait_for(self._outputs.get(), timeout=0.25)
+            except asyncio.TimeoutError:
+                self.writer.flush_if_due()
+                continue
+            self._write(item)
+
+    def _write(self, item: tuple[PerceptionResult, list[GeoTrack]]) -> None:
+        result, geotracks = item
+        self.writer.write_tracks(result.frame.index, result.tracks)
+        self.writer.write_geotags(result.frame.capture_time_s, result.frame.index, geotracks)
+
+    def _drain_outputs(self) -> None:
+        while not self._outputs.empty():
+            self._write(self._outputs.get_nowait())
+
+    # ---- telemetry -----------------------------------------------------------------------
+
+    async def _telemetry_task(self) -> None:
+        while True:
+            state = self._telemetry.latest()
+            if state.flight_mode != self._vehicle_mode:
+                self._event(EventKind.MODE_CHANGE, source="autopilot", mode_from=self._vehicle_mode or None,
+                            to=state.flight_mode)
+                self._vehicle_mode = state.flight_mode
+            await asyncio.sleep(_WATCH_PERIOD_S)
+
+    # ---- mission and control --------------------------------------------------------------
+
+    async def _mission_task(self) -> None:
+        period = 1.0 / self.config.app.control_rate_hz
+        next_tick = self.clock()
+        while True:
+            await self._control_step()
+            next_tick += period
+            delay = next_tick - self.clock()
+            if delay < -period:
+                next_tick = self.clock()
+            await asyncio.sleep(max(delay, 0.0))
+
+    async def _control_step(self) -> None:
+        now = self.clock()
+        state = self._telemetry.latest()
+        status, changes = self.failsafe.update(now, state, self._last_result_s, self._started_s)
+        self._report_failsafe(changes)
+        for change in changes:
+            await self._status_text(change.statustext, "critical" if change.active else "info")
+        mission = self.mission
+        if status.return_home and mission.phase is not MissionPhase.RTL:
+            event = mission.abort(now, "battery below reserve")
+            if event is not None:
+                await self._mission_events([event])
+        await self._watch_offboard(state, now)
+        if mission.phase is MissionPhase.RTL:
+            await self._return_home()
+            return
+        if self._pilot_override:
+            return
+        herd = self._herd_tracks(now)
+        if status.hold:
+            proposal = Setpoint(now, SetpointKind.VELOCITY_NED, 0.0, 0.0, 0.0, _finite(state.yaw_deg))
+            if mission.phase is MissionPhase.PREFLIGHT:
+                proposal = None
+        else:
+            step = mission.step(state, herd, now)
+            await self._mission_events(step.events)
+            if mission.phase is MissionPhase.RTL:
+                await self._return_home()
+                return
+            proposal = step.setpoint
+        if proposal is not None:
+            verdict = self.governor.filter(proposal, state, self._remembered_tracks(now))
+            self._log_verdict(verdict, now)
+            await self._command(verdict.setpoint, now)
+        await self._point_gimbal(state, herd)
+
+    async def _command(self, setpoint: Setpoint, now: float) -> None:
+        link = self.link
+        if link.offboard_active:
+            await link.send_setpoint(setpoint)
+            return
+        if self._resume_wanted and now - self._offboard_since_s < self.config.failsafe.resume_retry_s:
+            return
+        self._offboard_since_s = now
+        if await link.start_offboard(setpoint):
+            self._event(EventKind.LINK_RESTORED if self._resume_wanted else EventKind.MODE_CHANGE,
+                        source="app", to="offboard")
+            self._resume_wanted = False
+
+    async def _watch_offboard(self, state: VehicleState, now: float) -> None:
+        """The autopilot left offboard by itself: a link-loss failsafe (resume later) or the pilot (stand back)."""
+        link = self.link
+        if not link.offboard_active or now - self._offboard_since_s < _OFFBOARD_SETTLE_S or state.stale:
+            return
+        mode = state.flight_mode
+        if mode == "OFFBOARD":
+            return
+        link.offboard_lost()
+        if mode in _HOLD_MODES and self.config.failsafe.resume_after_link_loss:
+            self._resume_wanted = True
+            self._offboard_since_s = now
+            self._event(EventKind.LINK_LOST, mode=mode, action="autopilot failsafe; resuming when the link returns")
+        else:
+            self._pilot_override = True
+            self._event(EventKind.FORCED, mode=mode, action="pilot took over; app stops commanding")
+
+    async def _return_home(self) -> None:
+        if self._rtl_sent:
+            return
+        self._rtl_sent = True
+        await self.link.stop_offboard()
+        await self.link.return_to_launch()
+        self.mission_done.set()
+
+    async def _point_gimbal(self, state: VehicleState, herd: list[GeoTrack]) -> None:
+        command = self.gimbal.command(state, herd)
+        if command is not None:
+            self.stats.gimbal_commands += 1
+            await self.link.point_gimbal(command)
+        elif state.attitude_valid:
+            await self.link.point_gimbal_at(self.config.app.search_gimbal_pitch_deg, state.yaw_deg)
+
+    def _herd_tracks(self, now: float) -> list[GeoTrack]:
+        fresh = self.config.app.herd_fresh_s
+        return [t for t in self.geotracks.values() if now - t.last_seen_s <= fresh]
+
+    def _remembered_tracks(self, now: float) -> list[GeoTrack]:
+        memory = self.config.app.track_memory_s
+        for track_id in [k for k, t in self.geotracks.items() if now - t.last_seen_s > memory]:
+            del self.geotracks[track_id]
+        return list(self.geotracks.values())
+
+    # ---- events ----------------------------------------------------------------------------
+
+    def _event(self, kind: EventKind | str, **fields: object) -> None:
+        if self.writer is not None:
+            self.writer.log_event(self.clock(), kind, **fields)
+        log.info("event %s", kind.value if isinstance(kind, EventKind) else kind, extra={"event": fields})
+
+    def _report_failsafe(self, changes: list[FailsafeChange]) -> None:
+        for change in changes:
+            self.stats.failsafes += int(change.active)
+            kind = EventKind.FAILSAFE if change.active else EventKind.FAILSAFE_CLEARED
+            self._event(kind, condition=change.condition, detail=change.detail,
+                        action="hold, geotagging paused" if change.active else "resume")
+
+    async def _mission_events(self, events: tuple[MissionEvent, ...] | list[MissionEvent]) -> None:
+        for event in events:
+            self._event(EventKind.MODE_CHANGE, source="mission", mode_from=event.from_phase.value,
+                        to=event.to_phase.value, reason=event.reason)
+            await self._status_text(event.statustext)
+
+    def _log_verdict(self, verdict: GovernorVerdict, now: float) -> None:
+        self.stats.setpoints += 1
+        key = (verdict.action, tuple(_MEASUREMENTS.sub("", reason) for reason in verdict.reasons))
+        if verdict.action != "pass":
+            self.stats.interventions += 1
+        if key != self._last_verdict and verdict.action != "pass":
+            sp = verdict.setpoint
+            self._event(EventKind.GOVERNOR_INTERVENTION, action=verdict.action, reasons=list(verdict.reasons),
+                        velocity_ned=[round(sp.north, 2), round(sp.east, 2), round(sp.down, 2)])
+        self._last_verdict = key
+
+    async def _status_text(self, text: str, severity: str = "info") -> None:
+        if self.link is not None:
+            await self.link.status_text(text, severity)
+
+    # ---- summary ---------------------------------------------------------------------------
+
+    def summary(self) -> dict:
+        duration = max(self.clock() - self._started_s, 1e-9)
+        stats = self.stats
+        latency = sorted(stats.latency_s)
+        return {
+            "profile": self.profile.name,
+            "model": self.model,
+            "mission_phase": self.mission.phase.value if self.mission else None,
+            "duration_s": round(duration, 3),
+            "frames": stats.frames,
+            "frames_processed": stats.processed,
+            "frames_dropped": self.slot.dropped + stats.results_dropped,
+            "fps": round(stats.processed / duration, 3),
+            "perception_latency_median_s": round(latency[len(latency) // 2], 4) if latency else None,
+            "perception_failures": stats.perception_failures,
+            "perception_restarts": stats.perception_restarts,
+            "failsafes": stats.failsafes,
+            "governor_interventions": stats.interventions,
+            "setpoints": self.link.stream.count if self.link else 0,
+            "setpoint_max_gap_s": round(self.link.stream.max_gap_s, 4) if self.link else None,
+            "tracks_geotagged": len(self._geotagged_ids),
+            "stop_reason": self._stop_reason,
+        }
+
+
+@dataclasses.dataclass
+class _Stats:
+    frames: int = 0
+    processed: int = 0
+    results_dropped: int = 0
+    perception_failures: int = 0
+    perception_restarts: int = 0
+    failsafes: int = 0
+    interventions: int = 0
+    setpoints: int = 0
+    gimbal_commands: int = 0
+    latency_s: list[float] = dataclasses.field(default_factory=list)
+
+
+def _finite(value: float, default: float = 0.0) -> float:
+    return value if math.isfinite(value) else default
