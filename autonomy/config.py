@@ -14,6 +14,9 @@ from perception.tracker.config import TrackerConfig
 from autonomy.app.config import AppSettings
 from autonomy.export.config import ExportConfig
 from autonomy.failsafe import FailsafeConfig
+from autonomy.gcs import GcsConfig
+from autonomy.preflight.config import PreflightConfig
+from autonomy.security.config import SecurityConfig
 from autonomy.outputs.config import OutputsConfig
 from autonomy.geotag import GeotagConfig
 from autonomy.gimbal import GimbalConfig
@@ -33,6 +36,9 @@ class AppConfig(StrictModel):
     gimbal: GimbalConfig = Field(default_factory=GimbalConfig, description="gimbal pointing at the herd")
     app: AppSettings = Field(default_factory=AppSettings, description="onboard service: camera, MAVLink, mission, rates")
     failsafe: FailsafeConfig = Field(default_factory=FailsafeConfig, description="companion-computer failsafes")
+    preflight: PreflightConfig = Field(default_factory=PreflightConfig, description="wildlive preflight thresholds")
+    security: SecurityConfig = Field(default_factory=SecurityConfig, description="MAVLink 2 message signing")
+    gcs: GcsConfig = Field(default_factory=GcsConfig, description="tracking status and counts sent to the GCS")
 
 
 def load_config(path: Path | str | None = None) -> AppConfig:

@@ -35,6 +35,7 @@ tracker:  # WildLive tracker
   lk_max_deviation_px: 2.0  # reject a point whose motion differs from its animal's median motion by more
   lk_motion_prior: true  # start LK from each animal's last motion instead of zero
   velocity_gain_frames: 2.0  # a trusted re-detection d frames after the last corrects the motion prior by d/(d + this) of its miss
+  velocity_lk_weight: 0.5  # weight of each frame's LK median motion in the motion prior (0 = detections only)
   lk_use_crops: true  # run LK on crops around the tracks instead of the whole frame
   lk_crop_margin_px: 128  # crop margin around a track's points; bounds the motion LK can follow
   windows_per_frame: 1  # re-detection windows per frame (24 = full 4K frame)
@@ -128,8 +129,9 @@ app:  # onboard service: camera, MAVLink, mission, rates
   auto_arm: false  # arm the vehicle at start (simulation); False waits for the pilot to arm
   control_rate_hz: 10.0  # mission, governor and setpoint rate
   geotag_height_m: 1.0  # height above ground of the point geotagged (a box centre lies about mid-body)
-  track_memory_s: 30.0  # the governor keeps avoiding a track this long after it was last seen
-  herd_fresh_s: 2.0  # tracks seen this recently count as the herd for mission and gimbal
+  track_memory_s: 30.0  # the governor keeps avoiding a confirmed track this long after it was last seen
+  max_animal_speed_mps: 15.0  # ground speeds above this are geotag noise: clamped before the governor extrapolates a track
+  herd_fresh_s: 2.0  # tracks seen this recently count as the herd; unconfirmed tracks are forgotten after this
   search_gimbal_pitch_deg: -25.0  # gimbal pitch while no herd is in view (yaw follows the vehicle)
   perception_restart_s: 0.5  # pause before a failed perception worker is restarted
 failsafe:  # companion-computer failsafes
@@ -137,3 +139,24 @@ failsafe:  # companion-computer failsafes
   telemetry_stale_s: 1.0  # hold when the vehicle state has been stale or invalid for this long
   resume_after_link_loss: true  # re-enter offboard once the link returns after an autopilot link-loss failsafe
   resume_retry_s: 2.0  # seconds between attempts to re-enter offboard after a link loss
+preflight:  # wildlive preflight thresholds
+  connect_timeout_s: 10.0  # FAIL when no autopilot heartbeat within this
+  telemetry_timeout_s: 5.0  # wait this long for GPS fix, home, battery, gimbal and GPS time
+  min_satellites: 6  # a 3D fix with fewer satellites FAILs
+  min_battery_pct: 60.0  # FAIL below this battery charge
+  require_gimbal: true  # FAIL (not WARN) when no gimbal is discovered
+  max_inference_ms: 1000.0  # WARN when one detector window takes longer than this
+  planned_mission_s: 0.0  # mission length to plan disk for; 0 takes the profile's max_duration_s
+  output_mb_per_s: 0.5  # megabytes the run folder grows per second of mission (video, crops, logs)
+  disk_margin: 1.5  # free disk needed = planned size times this
+  max_clock_skew_s: 2.0  # FAIL when the system clock and GPS time differ by more than this
+security:  # MAVLink 2 message signing
+  signing: false  # sign every MAVLink message sent and drop unsigned or badly signed ones received
+  key_file: ''  # file with the 32-byte signing key as 64 hex characters, mode 600 (required when signing)
+  link_id: 1  # MAVLink signing link id of the app's link
+gcs:  # tracking status and counts sent to the GCS
+  enabled: true  # send tracking status and counts to the ground station
+  tracking_interval_s: 1.0  # CAMERA_TRACKING_GEO_STATUS period while a target is followed
+  counts_interval_s: 10.0  # STATUSTEXT period of the confirmed counts
+  counts_prefix: WL  # first word of every counts STATUSTEXT
+  component_id: 191  # MAVLink component id the messages come from (191: onboard computer)

@@ -58,6 +58,7 @@ log = logging.getLogger(__name__)
 _HOLD_MODES = frozenset({"HOLD", "LOITER", "POSHOLD", "BRAKE"})
 _OFFBOARD_SETTLE_S = 2.0  # the autopilot's mode report may trail an accepted offboard start
 _WATCH_PERIOD_S = 0.2
+_FLUSH_POLL_S = 0.25
 _MEASUREMENTS = re.compile(r"\s*\([^)]*\)")  # "(45.3 m AGL)": changes every tick, not a new verdict
 
 
@@ -109,11 +110,12 @@ class App:
         self.writer: RunWriter | None = None
         self.geotracks: dict[int, GeoTrack] = {}
         self._geotagged_ids: set[int] = set()
+        self._confirmed_ids: set[int] = set()
         self.stats = _Stats()
         self._stop = asyncio.Event()
         self._stop_reason = "mission complete"
         self._results: asyncio.Queue = asyncio.Queue(maxsize=8)
-        self._outputs: asyncio.Queue = asyncio.Queue()
+        self._io = ThreadPoolExecutor(max_workers=1, thread_name_prefix="outputs")
         self._worker: PerceptionWorker | None = None
         self._last_result_s: float | None = None
         self._started_s = 0.0
@@ -210,20 +212,21 @@ class App:
     async def _shutdown(self) -> None:
         if self._worker is not None:
             self._worker.stop(timeout_s=2.0)
-        offboard_stopped = False
-        held = False
         link = self.link
-        if link is not None and link.offboard_active:
+        was_offboard = link is not None and link.offboard_active
+        offboard_stopped, held = not was_offboard, False
+        if was_offboard:
             state = self._telemetry.latest() if self._telemetry else None
             yaw = state.yaw_deg if state is not None and math.isfinite(state.yaw_deg) else 0.0
             await link.send_setpoint(Setpoint(self.clock(), SetpointKind.VELOCITY_NED, 0.0, 0.0, 0.0, yaw))
             offboard_stopped = await link.stop_offboard()
             held = await link.hold()
         if self.writer is not None:
-            self._drain_outputs()
-            self._event(EventKind.SHUTDOWN, reason=self._stop_reason, offboard_stopped=offboard_stopped, held=held)
-            self.writer.write_summary(self.summary())
-            self.writer.close()
+            self._event(EventKind.SHUTDOWN, reason=self._stop_reason, offboard_was_active=was_offboard,
+                        offboard_stopped=offboard_stopped, held=held)
+            self._submit(self.writer.write_summary, self.summary())
+            self._submit(self.writer.close)
+        self._io.shutdown(wait=True)
         if self._telemetry is not None:
             await self._telemetry.stop()
         with contextlib.suppress(Exception):
@@ -275,7 +278,7 @@ class App:
             self.stats.processed += 1
             self.stats.latency_s.append(item.latency_s)
             geotracks = self._geotag(item)
-            self._outputs.put_nowait((item, geotracks))
+            self._submit(self._write, item, geotracks)
 
     def _geotag(self, result: PerceptionResult) -> list[GeoTrack]:
         if not self.failsafe.status().geotag or self._telemetry is None:
@@ -287,28 +290,25 @@ class App:
         # The geotagged point sits geotag_height_m above the ground, not on it.
         plane = dataclasses.replace(state, alt_rel_m=state.alt_rel_m - self.config.app.geotag_height_m)
         geotracks = self.geotagger.update(list(result.tracks), plane)
+        speed_cap = self.config.app.max_animal_speed_mps
         for track in geotracks:
+            if track.ground_speed_mps > speed_cap:
+                track = dataclasses.replace(track, ground_speed_mps=speed_cap)
             self.geotracks[track.track_id] = track
             self._geotagged_ids.add(track.track_id)
+            if track.confident:
+                self._confirmed_ids.add(track.track_id)
         return geotracks
 
     async def _writer_task(self) -> None:
+        # Files are written (and fsync'd) on their own thread: a slow disk must not stall the control loop.
         while True:
-            try:
-                item = await asyncio.wait_for(self._outputs.get(), timeout=0.25)
-            except asyncio.TimeoutError:
-                self.writer.flush_if_due()
-                continue
-            self._write(item)
+            await asyncio.sleep(_FLUSH_POLL_S)
+            self._submit(self.writer.flush_if_due)
 
-    def _write(self, item: tuple[PerceptionResult, list[GeoTrack]]) -> None:
-        result, geotracks = item
+    def _write(self, result: PerceptionResult, geotracks: list[GeoTrack]) -> None:
         self.writer.write_tracks(result.frame.index, result.tracks)
         self.writer.write_geotags(result.frame.capture_time_s, result.frame.index, geotracks)
-
-    def _drain_outputs(self) -> None:
-        while not self._outputs.empty():
-            self._write(self._outputs.get_nowait())
 
     # ---- telemetry -----------------------------------------------------------------------
 
@@ -421,16 +421,27 @@ class App:
         return [t for t in self.geotracks.values() if now - t.last_seen_s <= fresh]
 
     def _remembered_tracks(self, now: float) -> list[GeoTrack]:
-        memory = self.config.app.track_memory_s
-        for track_id in [k for k, t in self.geotracks.items() if now - t.last_seen_s > memory]:
-            del self.geotracks[track_id]
+        """Every track the governor must avoid: confirmed ones for track_memory_s, others while fresh."""
+        cfg = self.config.app
+        for track_id, track in list(self.geotracks.items()):
+            memory = cfg.track_memory_s if track_id in self._confirmed_ids else cfg.herd_fresh_s
+            if now - track.last_seen_s > memory:
+                del self.geotracks[track_id]
         return list(self.geotracks.values())
 
     # ---- events ----------------------------------------------------------------------------
 
+    def _submit(self, function, *args, **kwargs) -> None:
+        """Run an output call on the outputs thread; a failure is logged, never lost."""
+        def check(future) -> None:
+            if future.exception() is not None:
+                log.error("writing outputs failed: %s", future.exception())
+
+        self._io.submit(function, *args, **kwargs).add_done_callback(check)
+
     def _event(self, kind: EventKind | str, **fields: object) -> None:
         if self.writer is not None:
-            self.writer.log_event(self.clock(), kind, **fields)
+            self._submit(self.writer.log_event, self.clock(), kind, **fields)
         log.info("event %s", kind.value if isinstance(kind, EventKind) else kind, extra={"event": fields})
 
     def _report_failsafe(self, changes: list[FailsafeChange]) -> None:

@@ -28,10 +28,15 @@ class AppSettings(StrictModel):
         description="height above ground of the point geotagged (a box centre lies about mid-body)",
     )
     track_memory_s: float = Field(
-        30.0, gt=0.0, le=600.0, description="the governor keeps avoiding a track this long after it was last seen"
+        30.0, gt=0.0, le=600.0,
+        description="the governor keeps avoiding a confirmed track this long after it was last seen",
+    )
+    max_animal_speed_mps: float = Field(
+        15.0, gt=0.0, le=40.0,
+        description="ground speeds above this are geotag noise: clamped before the governor extrapolates a track",
     )
     herd_fresh_s: float = Field(
-        2.0, gt=0.0, le=60.0, description="tracks seen this recently count as the herd for mission and gimbal"
+        2.0, gt=0.0, le=60.0, description="tracks seen this recently count as the herd; unconfirmed tracks are forgotten after this"
     )
     search_gimbal_pitch_deg: float = Field(
         -25.0, ge=-90.0, le=0.0, description="gimbal pitch while no herd is in view (yaw follows the vehicle)"

@@ -46,12 +46,15 @@ class TrackerConfig(StrictModel):
         description="a new tracklet's first motion is found by matching its masked appearance this far (0 = off)",
     )
     lk_max_deviation_px: float = Field(
-        2.0, gt=0.0, le=1000.0, description="reject a point whose motion differs from its animal's median motion by more"
+        4.0, gt=0.0, le=1000.0, description="reject a point whose motion differs from its animal's median motion by more"
     )
     lk_motion_prior: bool = Field(True, description="start LK from each animal's last motion instead of zero")
     velocity_gain_frames: float = Field(
-        2.0, ge=0.0, le=1000.0,
+        8.0, ge=0.0, le=1000.0,
         description="a trusted re-detection d frames after the last corrects the motion prior by d/(d + this) of its miss",
+    )
+    velocity_lk_weight: float = Field(
+        0.5, ge=0.0, le=1.0, description="weight of each frame's LK median motion in the motion prior (0 = detections only)"
     )
     lk_use_crops: bool = Field(True, description="run LK on crops around the tracks instead of the whole frame")
     lk_crop_margin_px: int = Field(

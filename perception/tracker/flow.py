@@ -28,10 +28,10 @@ Rect = tuple[int, int, int, int]
 
 
 def pyramid_levels(box: tuple[float, float, float, float], config: TrackerConfig) -> int:
-    """The deepest pyramid level whose LK window still fits the animal (its geometric-mean size)."""
+    """The deepest pyramid level whose LK window still fits across the animal (its shorter side)."""
     if not config.lk_fit_levels:
         return config.lk_max_level
-    size = math.sqrt(max(box[2] - box[0], 1.0) * max(box[3] - box[1], 1.0))
+    size = max(min(box[2] - box[0], box[3] - box[1]), 1.0)
     fitting = int(math.floor(math.log2(max(size / config.lk_window, 1.0))))
     return max(0, min(config.lk_max_level, fitting))
 

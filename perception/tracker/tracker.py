@@ -94,9 +94,17 @@ class WildLiveTracker:
         """
         if self.needs_full_scan(frame_index):
             return [full_window(self.width, self.height)]
-        boost = self.config.unconfirmed_probe_boost
+        # Unconfirmed tracklets and those whose points are running out wait less for a track window:
+        # the first need evidence, the second a re-detection to top their points up before they end.
+        cfg = self.config
         priorities = [
-            (t.track_id, t.box, (frame_index - t.last_probed) * (1.0 if t.confident else boost))
+            (
+                t.track_id,
+                t.box,
+                (frame_index - t.last_probed)
+                * (1.0 if t.confident else cfg.unconfirmed_probe_boost)
+                * (cfg.points_per_track / max(len(t.points), 1)),
+            )
             for t in self._tracklets
         ]
         return self.scheduler.plan(priorities)
@@ -160,8 +168,12 @@ class WildLiveTracker:
         survivors = []
         for t, (points, keep) in zip(self._tracklets, moved):
             inside = (points[:, 0] >= 0) & (points[:, 0] < self.width) & (points[:, 1] >= 0) & (points[:, 1] < self.height)
+            survived = keep & inside
+            if survived.any():
+                shift = np.median(points[survived] - t.points[survived], axis=0)
+                t.velocity = (1.0 - cfg.velocity_lk_weight) * t.velocity + cfg.velocity_lk_weight * shift
             t.points = points
-            t.keep(keep & inside)
+            t.keep(survived)
             if not len(t.points):
                 continue
             x1, y1, x2, y2 = t.box
@@ -233,10 +245,11 @@ class WildLiveTracker:
         cfg = self.config
         used = set(matched.values())
         boxes = [t.box for t in self._tracklets]
-        # Whole detections before clipped ones, then by score, so the best view of an animal starts its tracklet.
+        # A detection clipped by its window has the wrong box for a new tracklet's anchor; the animal is
+        # seen whole in another window soon. Strongest first, so the best view of an animal starts it.
         order = sorted(
-            (j for j in range(len(detections)) if j not in used),
-            key=lambda j: (detections[j][1].at_window_edge, -detections[j][1].score, j),
+            (j for j in range(len(detections)) if j not in used and not detections[j][1].at_window_edge),
+            key=lambda j: (-detections[j][1].score, j),
         )
         for j in order:
             _, det = detections[j]

@@ -24,6 +24,10 @@ tests and lock-step rendering). ``set_uplink_lost(True)`` drops everything the
 ground sends, to exercise the failsafes. ``set_param(name, value)`` changes a
 parameter (SIM_WIND_N/E, SIM_BAT_DRAIN, SIM_GMB_SLEW, the flavour's failsafe
 and fence params); ``vehicle.params.names()`` lists them.
+``SimVehicle(..., signing_key=KEY)`` turns on MAVLink 2 signing with a 32-byte
+key: everything sent is signed and anything received unsigned or badly signed
+is dropped (``vehicle.rejected_unsigned`` counts them). ``gps_fix=False`` or
+``set_gps_fix(False)`` makes GPS_RAW_INT report no fix and SYSTEM_TIME no UTC.
 ``vehicle.controller.announcements`` holds every STATUSTEXT said so far.
 ``vehicle.camera`` is the perception.camera.CameraConfig that
 CAMERA_INFORMATION describes (None without a gimbal); ``vehicle.local_port`` is

@@ -4,12 +4,15 @@ from __future__ import annotations
 
 import logging
 import socket
+import time
 from dataclasses import dataclass
 from urllib.parse import urlparse
 
 from pymavlink.dialects.v20 import common as mavlink
 
 log = logging.getLogger(__name__)
+
+_SIGNING_EPOCH_S = 1420070400  # MAVLink signing timestamps count 10 µs steps from 2015-01-01 UTC
 
 
 @dataclass(frozen=True)
@@ -26,10 +29,21 @@ class UdpTarget:
         return cls(parsed.hostname, parsed.port)
 
 
-class MavlinkLink:
-    """One UDP socket and the MAVLink framing for one component id."""
+def _signing_now() -> int:
+    return int(max(time.time() - _SIGNING_EPOCH_S, 0.0) * 100_000)
 
-    def __init__(self, target: UdpTarget, system_id: int = 1) -> None:
+
+class MavlinkLink:
+    """One UDP socket and the MAVLink framing for one component id.
+
+    With a ``signing_key`` (32 bytes) every message sent is signed, and every
+    message received without a valid signature is dropped and counted in
+    ``rejected``, as an autopilot with MAVLink 2 signing enabled does.
+    """
+
+    def __init__(self, target: UdpTarget, system_id: int = 1, signing_key: bytes | None = None) -> None:
+        if signing_key is not None and len(signing_key) != 32:
+            raise ValueError(f"a MAVLink signing key is 32 bytes, got {len(signing_key)}")
         self.target = target
         self._socket = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         self._socket.bind(("0.0.0.0", 0))
@@ -38,7 +52,18 @@ class MavlinkLink:
         self._encoders: dict[int, mavlink.MAVLink] = {}
         self._parser = mavlink.MAVLink(None)
         self._parser.robust_parsing = True
+        self._signing_key = signing_key
+        if signing_key is not None:
+            self._parser.signing.secret_key = signing_key
+            self._parser.signing.timestamp = _signing_now()
+            # a callback refusing everything, so pymavlink counts each rejection
+            self._parser.signing.allow_unsigned_callback = lambda _mav, _msg_id: False
         self.uplink_blocked = False
+
+    @property
+    def rejected(self) -> int:
+        """Messages dropped for a missing or wrong signature."""
+        return self._parser.signing.reject_count
 
     @property
     def local_port(self) -> int:
@@ -48,7 +73,12 @@ class MavlinkLink:
         encoder = self._encoders.get(component_id)
         if encoder is None:
             encoder = mavlink.MAVLink(None, srcSystem=self._system_id, srcComponent=component_id)
+            if self._signing_key is not None:
+                encoder.signing.secret_key = self._signing_key
+                encoder.signing.sign_outgoing = True
             self._encoders[component_id] = encoder
+        if self._signing_key is not None:
+            encoder.signing.timestamp = max(encoder.signing.timestamp, _signing_now())
         try:
             self._socket.sendto(message.pack(encoder), (self.target.host, self.target.port))
         except OSError as exc:

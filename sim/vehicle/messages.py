@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import time
 
 import numpy as np
 import pymap3d
@@ -74,6 +75,7 @@ class MessageFactory:
         self._fc = controller
         self.home = home
         self._geodetic_at: tuple[float, tuple[float, float, float]] | None = None
+        self.gps_fix = True
 
     @property
     def time_boot_ms(self) -> int:
@@ -126,10 +128,16 @@ class MessageFactory:
         v = self._fc.model.velocity_ned
         ground_speed = math.hypot(v[0], v[1])
         course = (math.degrees(math.atan2(v[1], v[0])) % 360.0) if ground_speed > 0.2 else 0.0
+        fix, satellites = (mavlink.GPS_FIX_TYPE_3D_FIX, 16) if self.gps_fix else (mavlink.GPS_FIX_TYPE_NO_FIX, 0)
         return mavlink.MAVLink_gps_raw_int_message(
-            int(self._fc.time_s * 1e6), mavlink.GPS_FIX_TYPE_3D_FIX, int(lat * 1e7), int(lon * 1e7),
-            int(alt * 1000), 80, 120, int(ground_speed * 100), int(course * 100), 16,
+            int(self._fc.time_s * 1e6), fix, int(lat * 1e7), int(lon * 1e7),
+            int(alt * 1000), 80, 120, int(ground_speed * 100), int(course * 100), satellites,
         )
+
+    def system_time(self) -> mavlink.MAVLink_system_time_message:
+        """UTC from the GPS receiver (here the host clock), or 0 while there is no fix, as PX4 sends it."""
+        unix_us = int(time.time() * 1e6) if self.gps_fix else 0
+        return mavlink.MAVLink_system_time_message(unix_us, self.time_boot_ms)
 
     def global_position_int(self) -> mavlink.MAVLink_global_position_int_message:
         lat, lon, alt = self.geodetic()

@@ -36,6 +36,7 @@ _DEFAULT_RATES_HZ = {
     mavlink.MAVLINK_MSG_ID_BATTERY_STATUS: 1.0,
     mavlink.MAVLINK_MSG_ID_HOME_POSITION: 0.5,
     mavlink.MAVLINK_MSG_ID_EXTENDED_SYS_STATE: 2.0,
+    mavlink.MAVLINK_MSG_ID_SYSTEM_TIME: 1.0,
 }
 _GIMBAL_RATES_HZ = {
     mavlink.MAVLINK_MSG_ID_GIMBAL_DEVICE_ATTITUDE_STATUS: 20.0,
@@ -81,6 +82,7 @@ class VehicleEndpoint:
             mavlink.MAVLINK_MSG_ID_BATTERY_STATUS: self.factory.battery_status,
             mavlink.MAVLINK_MSG_ID_HOME_POSITION: self.factory.home_position,
             mavlink.MAVLINK_MSG_ID_EXTENDED_SYS_STATE: self.factory.extended_sys_state,
+            mavlink.MAVLINK_MSG_ID_SYSTEM_TIME: self.factory.system_time,
             mavlink.MAVLINK_MSG_ID_AUTOPILOT_VERSION: self.factory.autopilot_version,
         }
         if controller.gimbal is not None:

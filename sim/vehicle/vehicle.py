@@ -63,6 +63,8 @@ class SimVehicle:
         speedup: float = 1.0,
         step_hz: float = 50.0,
         camera: CameraConfig | None = None,
+        signing_key: bytes | None = None,
+        gps_fix: bool = True,
     ) -> None:
         lat, lon, alt = home
         if not (-90 <= lat <= 90 and -180 <= lon <= 180 and -500 <= alt <= 9000):
@@ -79,8 +81,9 @@ class SimVehicle:
         gimbal_device = Gimbal(self.params["SIM_GMB_SLEW"]) if gimbal else None
         self.controller = FlightController(self.spec, self.params, gimbal_device)
         self.camera = (camera or CameraConfig()) if gimbal else None
-        self._link = MavlinkLink(UdpTarget.parse(target), SYSTEM_ID)
+        self._link = MavlinkLink(UdpTarget.parse(target), SYSTEM_ID, signing_key)
         self._endpoint = VehicleEndpoint(self.controller, self._link, self.home, self.camera)
+        self._endpoint.factory.gps_fix = gps_fix
         self._lock = threading.Lock()
         self._truth = self._snapshot()
         self._stop = threading.Event()
@@ -133,6 +136,15 @@ class SimVehicle:
     def set_uplink_lost(self, lost: bool) -> None:
         """Fault injection: drop everything the ground sends (telemetry still flows), as a radio fade would."""
         self._link.uplink_blocked = lost
+
+    def set_gps_fix(self, fixed: bool) -> None:
+        """Fault injection: without a fix GPS_RAW_INT reports NO_FIX with no satellites, and SYSTEM_TIME no UTC."""
+        self._endpoint.factory.gps_fix = fixed
+
+    @property
+    def rejected_unsigned(self) -> int:
+        """Messages dropped for a missing or wrong signature (always 0 without a signing key)."""
+        return self._link.rejected
 
     def set_param(self, name: str, value: float) -> None:
         with self._lock:

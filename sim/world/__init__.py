@@ -9,7 +9,7 @@ Closed-loop use (a vehicle simulator or the mission demo)::
     world = World.from_scenario(scenario, seed=3)
     pose = CameraPose.from_geodetic(world.frame, lat, lon, alt_amsl_m,
                                     yaw_deg=90.0, gimbal_pitch_deg=-90.0, gimbal_yaw_deg=90.0)
-    frame = world.render(pose, scenario.camera)   # RenderedFrame
+    frame = world.render(pose, scenario.camera)   # RenderedFrame; ValueError if the view shows the horizon
     frame.image      # H x W x 3 BGR uint8
     frame.id_map     # H x W uint16, 0 = ground, else the animal id
     frame.boxes      # GroundTruthBox(animal_id, coco_class, x, y, w, h, visibility), visible animals only
@@ -23,7 +23,10 @@ north, clockwise positive; gimbal pitch -90 looks straight down. A
 :class:`CameraPose` holds the vehicle position (ENU, or geodetic via
 ``from_geodetic``), its roll/pitch/yaw, and the gimbal angles in the ``"earth"``
 (stabilised) or ``"body"`` frame. An animal's position is the centre of its
-body at its back height ``up_m`` (``alt_amsl_m`` = ground + ``up_m``).
+body at its back height ``up_m`` (``alt_amsl_m`` = ground + ``up_m``); box
+centres fall within 4 cm (zebra), 6 cm (elephant) or 9 cm (giraffe) of it
+at any heading. Instance masks are exact: a pixel belongs to an animal where
+its sprite's alpha is at least one half, after occlusion by nearer animals.
 
 :func:`sample_trajectory` gives the scenario's hover, linear or orbit pose at a
 time, and :func:`render_sequence` writes a whole scenario to disk (video or

@@ -81,18 +81,27 @@ class GroundTexture:
 
     def render(self, view: PinholeView) -> np.ndarray:
         """BGR uint8 image of the ground seen from ``view`` (ideal pinhole)."""
-        width, height = view.camera.width, view.camera.height
+        size = (view.camera.width, view.camera.height)
         homography = view.plane_homography(0.0)
         gsd = _centre_gsd(view)
-        meso = self._meso.warp(homography, (width, height), gsd)
-        micro = self._micro.warp(homography, (width, height), gsd)
-        k = _MACRO_SUBSAMPLE
-        low_size = (max(1, -(-width // k)), max(1, -(-height // k)))
-        to_low = np.array([[1.0 / k, 0, -(k - 1) / (2 * k)], [0, 1.0 / k, -(k - 1) / (2 * k)], [0, 0, 1]])
-        tint_low = self._macro.warp(to_low @ homography, low_size, gsd * k)
-        tint = cv2.resize(tint_low, (width, height), interpolation=cv2.INTER_LINEAR)
+        # A layer magnified by 2x or more loses nothing when warped at a lower resolution and upsampled.
+        meso_subsample = int(2 ** np.clip(math.floor(math.log2(max(_MESO[1] / gsd, 1.0))), 0, 2))
+        meso = _warp_subsampled(self._meso, homography, size, gsd, meso_subsample)
+        micro = self._micro.warp(homography, size, gsd)
+        tint = _warp_subsampled(self._macro, homography, size, gsd, _MACRO_SUBSAMPLE)
         image = cv2.multiply(meso, tint, scale=1.0 / 128.0)
         return cv2.multiply(image, cv2.cvtColor(micro, cv2.COLOR_GRAY2BGR), scale=1.0 / 128.0)
+
+
+def _warp_subsampled(layer: _Layer, homography: np.ndarray, size: tuple[int, int], gsd: float, k: int) -> np.ndarray:
+    """Warp ``layer`` at 1/k resolution, then upsample bilinearly to ``size``."""
+    if k == 1:
+        return layer.warp(homography, size, gsd)
+    low_size = (max(1, -(-size[0] // k)), max(1, -(-size[1] // k)))
+    # Low-resolution pixel i is centred on full-resolution pixel k*i + (k-1)/2, as cv2.resize assumes.
+    to_low = np.array([[1.0 / k, 0, -(k - 1) / (2 * k)], [0, 1.0 / k, -(k - 1) / (2 * k)], [0, 0, 1]])
+    low = layer.warp(to_low @ homography, low_size, gsd * k)
+    return cv2.resize(low, size, interpolation=cv2.INTER_LINEAR)
 
 
 def _centre_gsd(view: PinholeView) -> float:

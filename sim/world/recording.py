@@ -35,7 +35,7 @@ from sim.world.trajectory import TrajectorySample, sample_trajectory
 from sim.world.world import World
 
 RESOLUTIONS = {"4k": (3840, 2160), "hd": (1920, 1080)}
-_BITRATE_4K_BPS = 48_000_000  # a DJI-class 4K30 stream; scaled by pixel count for other sizes
+_BITRATE_4K_BPS = 52_000_000  # a DJI-class 4K30 stream; scaled by pixel count for other sizes
 _MIN_BITRATE_BPS = 4_000_000
 _PNG_FAST = [cv2.IMWRITE_PNG_COMPRESSION, 1, cv2.IMWRITE_PNG_STRATEGY, cv2.IMWRITE_PNG_STRATEGY_RLE]
 
@@ -192,6 +192,13 @@ class _Progress:
               file=self._stream, flush=True)
 
 
+def _remove_previous_media(out: Path) -> None:
+    """Delete what an earlier render into ``out`` left, so no stale frame outlives this one."""
+    stale = [out / "video.mp4", *(out / "masks").glob("[0-9]" * 6 + ".png"), *(out / "frames").glob("[0-9]" * 6 + ".png")]
+    for path in stale:
+        path.unlink(missing_ok=True)
+
+
 def render_sequence(scenario: Scenario, out_dir: Path | str, fmt: Literal["video", "frames"] = "video",
                     progress: TextIO | None = sys.stderr) -> RenderSummary:
     """Render the (resolved) ``scenario`` into ``out_dir``; see the module docstring for the layout."""
@@ -200,6 +207,7 @@ def render_sequence(scenario: Scenario, out_dir: Path | str, fmt: Literal["video
     out = Path(out_dir)
     (out / "gt").mkdir(parents=True, exist_ok=True)
     (out / "masks").mkdir(exist_ok=True)
+    _remove_previous_media(out)
     (out / "scenario.yaml").write_text(scenario.to_yaml())
     started = time.perf_counter()
     camera = scenario.camera

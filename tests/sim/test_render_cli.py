@@ -172,3 +172,12 @@ def test_shipped_scenarios_validate_and_match_their_briefs():
     assert approach.trajectory.kind == "hover"
     assert all((h.goal_east_m, h.goal_north_m) == (approach.trajectory.east_m, approach.trajectory.north_m)
                for h in approach.herds)
+
+
+def test_rendering_again_into_a_folder_leaves_no_stale_frames(tmp_path: Path):
+    scenario = write_scenario(tmp_path, HOVER)
+    render(tmp_path, scenario, "reused", "--frames", "3")
+    out = render(tmp_path, scenario, "reused", "--frames", "2", "--format", "frames")
+    assert sorted(p.name for p in (out / "masks").iterdir()) == ["000001.png", "000002.png"]
+    assert not (out / "video.mp4").exists()
+    assert {int(r[0]) for r in read_gt(out / "gt" / "gt.txt")} == {1, 2}

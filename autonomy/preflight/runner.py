@@ -1,0 +1,26 @@
+"""Every preflight check in the order a field team reads them."""
+
+from __future__ import annotations
+
+import asyncio
+from pathlib import Path
+
+from autonomy.preflight.local import check_camera, check_clock, check_config, check_disk, check_model, check_signing
+from autonomy.preflight.result import PreflightReport
+from autonomy.preflight.vehicle import check_vehicle
+
+
+async def run_preflight_async(config_path: Path | str) -> PreflightReport:
+    """All checks for the configuration in ``config_path``; an invalid configuration stops at the first row."""
+    config_result, config, profile = check_config(config_path)
+    if config is None:
+        return PreflightReport((config_result,))
+    local = [config_result, check_signing(config), check_model(config), check_camera(config), check_disk(config, profile)]
+    vehicle = await check_vehicle(config.app.mavlink_url, config.security, config.preflight)
+    clock = check_clock(vehicle.gps_unix_s, config.preflight.max_clock_skew_s)
+    return PreflightReport((*local, *vehicle.results, clock))
+
+
+def run_preflight(config_path: Path | str) -> PreflightReport:
+    """:func:`run_preflight_async` from synchronous code (no event loop running)."""
+    return asyncio.run(run_preflight_async(config_path))

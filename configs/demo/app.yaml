@@ -1,0 +1,23 @@
+# Configuration of `wildlive demo`: the closed loop on one machine (simulated PX4, rendered world, sim-gt).
+# Only the keys that differ from configs/default.yaml are given.
+camera:
+  # HD with a 30-degree zoom lens: at the 100-150 m standoff a zebra spans 30-50 px.
+  width: 1920
+  height: 1080
+  hfov_deg: 30.0
+  fps: 5.0
+tracker:
+  windows_per_frame: 2
+  # Distant animals are small: take points close to the mask edge, accept small boxes.
+  point_mask_erosion_px: 1
+  new_track_min_area: 40.0
+geotag:
+  gimbal_stabilized: true
+app:
+  auto_arm: true
+  control_rate_hz: 10.0
+  # Simulated animals are flat silhouettes at their back height (zebra 1.3 m).
+  geotag_height_m: 1.3
+  track_memory_s: 10.0
+  search_gimbal_pitch_deg: -25.0
+  connect_timeout_s: 10.0

@@ -1,0 +1,149 @@
+"""Signing keys on disk, and MAVSDK flying a signing simulator through the app's SigningProxy."""
+
+from __future__ import annotations
+
+import asyncio
+import os
+import socket
+import time
+
+import pytest
+from mavsdk.asyncio import ComponentType, Configuration, Mavsdk
+from mavsdk.asyncio.plugins.action import ActionAsync
+from mavsdk.asyncio.plugins.offboard import OffboardAsync, VelocityNedYaw
+from mavsdk.asyncio.plugins.telemetry import TelemetryAsync
+from pymavlink.dialects.v20 import common as mavlink
+
+from autonomy.security import (
+    SecurityConfig,
+    SigningKeyError,
+    key_from_passphrase,
+    load_signing_key,
+    mavlink_endpoint,
+    write_signing_key,
+)
+from sim.vehicle import SimVehicle
+
+
+def free_udp_port() -> int:
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as probe:
+        probe.bind(("127.0.0.1", 0))
+        return probe.getsockname()[1]
+
+
+def test_key_round_trips_through_an_owner_only_file(tmp_path):
+    key = os.urandom(32)
+    path = write_signing_key(tmp_path / "mavlink.key", key)
+    assert path.stat().st_mode & 0o777 == 0o600
+    assert load_signing_key(path) == key
+
+
+@pytest.mark.parametrize("mode", [0o640, 0o604, 0o660, 0o644])
+def test_key_readable_by_group_or_others_is_refused(tmp_path, mode):
+    path = write_signing_key(tmp_path / "mavlink.key", os.urandom(32))
+    path.chmod(mode)
+    with pytest.raises(SigningKeyError, match="chmod 600"):
+        load_signing_key(path)
+
+
+def test_raw_32_byte_key_file_is_accepted(tmp_path):
+    path = tmp_path / "raw.key"
+    key = os.urandom(32)
+    path.write_bytes(key)
+    path.chmod(0o600)
+    assert load_signing_key(path) == key
+
+
+@pytest.mark.parametrize("content", [b"abc", b"zz" * 32, b"00" * 31])
+def test_malformed_key_is_refused_naming_the_file(tmp_path, content):
+    path = tmp_path / "bad.key"
+    path.write_bytes(content)
+    path.chmod(0o600)
+    with pytest.raises(SigningKeyError, match="bad.key"):
+        load_signing_key(path)
+
+
+def test_missing_key_file_is_a_clear_error(tmp_path):
+    with pytest.raises(SigningKeyError, match="missing.key"):
+        load_signing_key(tmp_path / "missing.key")
+
+
+def test_passphrase_key_is_sha256_of_the_phrase():
+    # the FIPS 180-2 test vector for SHA-256("abc")
+    assert key_from_passphrase("abc").hex() == "ba7816bf8f01cfea414140de5dae2223b00361a396177a9cb410ff61f20015ad"
+
+
+def test_signing_without_key_file_is_a_config_error():
+    with pytest.raises(ValueError, match="key_file"):
+        SecurityConfig(signing=True)
+
+
+async def _first(subscription, predicate, timeout_s: float):
+    async def wait():
+        async for value in subscription:
+            if predicate(value):
+                return value
+    return await asyncio.wait_for(wait(), timeout_s)
+
+
+async def _fly_through_proxy(tmp_path) -> dict:
+    key = os.urandom(32)
+    key_file = write_signing_key(tmp_path / "mavlink.key", key)
+    port = free_udp_port()
+    vehicle = SimVehicle(target=f"udp://127.0.0.1:{port}", gimbal=False, speedup=2.0, signing_key=key).start()
+    security = SecurityConfig(signing=True, key_file=str(key_file), link_id=7)
+    try:
+        with mavlink_endpoint(f"udpin://127.0.0.1:{port}", security) as (mavsdk_url, proxy):
+            mavsdk = Mavsdk(Configuration.create_with_component_type(ComponentType.COMPANION_COMPUTER))
+            try:
+                await mavsdk.add_any_connection(mavsdk_url)
+                system = await mavsdk.first_autopilot(timeout_s=5.0)
+                assert system is not None, "MAVSDK heard no autopilot through the signing proxy"
+                action, offboard, telemetry = ActionAsync(system), OffboardAsync(system), TelemetryAsync(system)
+                await asyncio.wait_for(action.arm(), 5.0)
+                await _first(telemetry.subscribe_armed(), bool, 5.0)
+                climb = VelocityNedYaw(0.0, 0.0, -2.0, 0.0)
+                await offboard.set_velocity_ned(climb)
+                await asyncio.wait_for(offboard.start(), 5.0)
+                position = await _first(telemetry.subscribe_position(), lambda p: p.relative_altitude_m > 3.0, 20.0)
+                # the app's own GCS message goes out signed through the same proxy
+                sent = proxy.send(mavlink.MAVLink_statustext_message(6, b"WL zebra:3", 0, 0), 1, 191)
+                return {"altitude": position.relative_altitude_m, "rejected": vehicle.rejected_unsigned,
+                        "proxy_rejected": proxy.rejected, "statustext_sent": sent, "truth": vehicle.truth()}
+            finally:
+                mavsdk.destroy()
+    finally:
+        vehicle.stop()
+
+
+def test_mavsdk_arms_and_flies_a_signing_vehicle_through_the_proxy(tmp_path):
+    result = asyncio.run(asyncio.wait_for(_fly_through_proxy(tmp_path), 60.0))
+    assert result["truth"].armed and result["truth"].mode == "OFFBOARD"
+    assert result["altitude"] > 3.0
+    assert result["rejected"] == 0, "the vehicle dropped messages the proxy should have signed"
+    assert result["proxy_rejected"] == 0
+    assert result["statustext_sent"]
+
+
+async def _arm_without_proxy() -> tuple[bool, bool]:
+    port = free_udp_port()
+    vehicle = SimVehicle(target=f"udp://127.0.0.1:{port}", gimbal=False, speedup=2.0, signing_key=os.urandom(32)).start()
+    mavsdk = Mavsdk(Configuration.create_with_component_type(ComponentType.COMPANION_COMPUTER))
+    try:
+        await mavsdk.add_any_connection(f"udpin://127.0.0.1:{port}")
+        system = await mavsdk.first_autopilot(timeout_s=5.0)
+        assert system is not None
+        try:
+            await asyncio.wait_for(ActionAsync(system).arm(), 6.0)
+            accepted = True
+        except Exception:  # MAVSDK's ActionError (no answer) or our timeout: either way, not armed by it
+            accepted = False
+        return accepted, vehicle.truth().armed
+    finally:
+        mavsdk.destroy()
+        vehicle.stop()
+
+
+def test_unsigned_mavsdk_cannot_arm_a_signing_vehicle():
+    accepted, armed = asyncio.run(asyncio.wait_for(_arm_without_proxy(), 30.0))
+    assert not accepted and not armed
