@@ -32,9 +32,9 @@ tracker:  # WildLive tracker
   lk_fb_max_error_px: 1.0  # reject a point whose forward-backward LK error exceeds this
   lk_fit_levels: true  # use only pyramid levels at which the LK window still fits inside the animal
   motion_init_search_px: 24  # a new tracklet's first motion is found by matching its masked appearance this far (0 = off)
-  lk_max_deviation_px: 2.0  # reject a point whose motion differs from its animal's median motion by more
+  lk_max_deviation_px: 4.0  # reject a point whose motion differs from its animal's median motion by more
   lk_motion_prior: true  # start LK from each animal's last motion instead of zero
-  velocity_gain_frames: 2.0  # a trusted re-detection d frames after the last corrects the motion prior by d/(d + this) of its miss
+  velocity_gain_frames: 8.0  # a trusted re-detection d frames after the last corrects the motion prior by d/(d + this) of its miss
   velocity_lk_weight: 0.5  # weight of each frame's LK median motion in the motion prior (0 = detections only)
   lk_use_crops: true  # run LK on crops around the tracks instead of the whole frame
   lk_crop_margin_px: 128  # crop margin around a track's points; bounds the motion LK can follow

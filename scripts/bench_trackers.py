@@ -86,46 +86,37 @@ def main(argv: list[str] | None = None) -> int:
     args = _parse(argv)
     logging.basicConfig(level=logging.WARNING, format="%(levelname)s %(name)s: %(message)s")
     frames = args.frames or (QUICK_FRAMES if args.quick else 60)
+    speed_frames = args.speed_frames or frames
     resolutions = ["hd"] if args.quick else args.resolutions
     specs = [TrackerSpec("wildlive", n) for n in args.windows] + [TrackerSpec(name) for name in args.baselines]
-    models = args.models
-    onnx_models = [m for m in models if m != SIM_GT]
+    onnx_models = [m for m in args.models if m != SIM_GT]
+    speed_model = _model_name(args.speed_model or (onnx_models[0] if onnx_models else SIM_GT))
+    accuracy_model = _model_name(args.accuracy_model or (SIM_GT if SIM_GT in args.models else args.models[0]))
+    names = {_model_name(m) for m in args.models}
+    for flag, name in (("--speed-model", speed_model), ("--accuracy-model", accuracy_model)):
+        if name not in names:
+            raise SystemExit(f"{flag} {name}: not one of --models")
     for model in onnx_models:
         if not Path(model).is_file():
             raise SystemExit(f"--models: {model}: no such ONNX file")
     out = Path(args.out)
     (out / "tracks").mkdir(parents=True, exist_ok=True)
 
-    suite = _suite(args, frames, resolutions)
     started = time.perf_counter()
-    rows: list[BenchRow] = []
-    synthetic: list[BenchRow] = []
-    total = sum(len(specs) * len(_models_for(s, models)) for s in suite)
-    done = 0
-    for sequence in suite:
-        for model in _models_for(sequence, models):
-            detector, before_frame = _detector(model, sequence)
-            for spec in specs:
-                done += 1
-                _say(f"[{done}/{total}] {sequence.name} {sequence.resolution} {_model_name(model)} {spec.label}")
-                with open_source(sequence.source) as source:
-                    run = _run(source, detector, spec, frames, before_frame)
-                row = _score(sequence, _model_name(model), run)
-                name = f"{sequence.name}-{sequence.resolution}-{_model_name(model)}-{spec.label}.txt"
-                _write_tracks(out / "tracks" / name, run.rows)
-                _say(f"    {run.frames} frames, {run.fps:.2f} fps (decode {run.decode_s:.1f} s, detect {run.detect_s:.1f} s, "
-                     f"track {run.track_s:.1f} s){_scores_text(row)}")  # fmt: skip
-                rows.append(row)
-                if sequence.scene_dir is not None:
-                    synthetic.append(row)
+    suite = _suite(args, max(frames, speed_frames), resolutions)
+    limits = {SIM_GT: frames}
+    rows = _run_suite(suite, args.models, specs, lambda model: limits.get(_model_name(model), speed_frames), out)
+    synthetic = [r for r, s in rows if s.scene_dir is not None]
+    all_rows = [r for r, _ in rows]
 
     labels = [s.label for s in specs]
-    speed_model = _model_name(args.speed_model or (onnx_models[0] if onnx_models else SIM_GT))
-    accuracy_model = _model_name(args.accuracy_model or (SIM_GT if SIM_GT in models else models[0]))
-    table = markdown_table(synthetic, speed_model, accuracy_model, labels, resolutions)
     cells = summarise(synthetic, speed_model, accuracy_model, labels, resolutions)
     claim = _claim(cells, resolutions)
-    markdown = _markdown(table, rows, speed_model, accuracy_model, frames, claim, args.scenarios)
+    markdown = _markdown(
+        markdown_table(synthetic, speed_model, accuracy_model, labels, resolutions), all_rows,
+        (speed_model, limits.get(speed_model, speed_frames)), (accuracy_model, limits.get(accuracy_model, speed_frames)),
+        claim, args.scenarios,
+    )  # fmt: skip
     print(markdown)
     (out / "table.md").write_text(markdown + "\n")
     plot_points = {
@@ -137,10 +128,11 @@ def main(argv: list[str] | None = None) -> int:
         _say(f"no plot: {exc}")
     result = {
         "frames": frames,
+        "speed_frames": speed_frames,
         "resolutions": resolutions,
         "scenarios": list(args.scenarios),
         "trackers": labels,
-        "models": [_model_name(m) for m in models],
+        "models": sorted(names),
         "speed_model": speed_model,
         "accuracy_model": accuracy_model,
         "sim_gt_noise": SimGtConfig().model_dump(),
@@ -151,7 +143,7 @@ def main(argv: list[str] | None = None) -> int:
             for tracker, by_res in cells.items()
         },
         "claim": claim,
-        "runs": [r.to_dict() for r in rows],
+        "runs": [r.to_dict() for r in all_rows],
     }
     text = json.dumps(result, indent=2) + "\n"
     (out / "results.json").write_text(text)
@@ -161,9 +153,31 @@ def main(argv: list[str] | None = None) -> int:
     return 0
 
 
+def _run_suite(suite: list[Sequence], models: list[str], specs: list[TrackerSpec], frames_for, out: Path):
+    """Every (sequence, model, tracker) run, in that nesting, so one sequence's trackers run side by side."""
+    rows: list[tuple[BenchRow, Sequence]] = []
+    total = sum(len(specs) * len(_models_for(s, models)) for s in suite)
+    for sequence in suite:
+        for model in _models_for(sequence, models):
+            detector, before_frame = _detector(model, sequence)
+            for spec in specs:
+                _say(f"[{len(rows) + 1}/{total}] {sequence.name} {sequence.resolution} {_model_name(model)} {spec.label}")
+                with open_source(sequence.source) as source:
+                    run = _run(source, detector, spec, frames_for(model), before_frame)
+                row = _score(sequence, _model_name(model), run)
+                _write_tracks(out / "tracks" / f"{sequence.name}-{sequence.resolution}-{row.model}-{row.tracker}.txt",
+                              run.rows)  # fmt: skip
+                _say(f"    {run.frames} frames, {run.fps:.2f} fps (decode {run.decode_s:.1f} s, "
+                     f"detect {run.detect_s:.1f} s, track {run.track_s:.1f} s){_scores_text(row)}")  # fmt: skip
+                rows.append((row, sequence))
+    return rows
+
+
 def _parse(argv: list[str] | None) -> argparse.Namespace:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--frames", type=int, help="frames per sequence (default 60; 8 with --quick)")
+    parser.add_argument("--speed-frames", type=int,
+                        help="frames per sequence for the ONNX-model runs, which are slow on a CPU (default --frames)")
     parser.add_argument("--quick", action="store_true", help=f"smoke run: {QUICK_FRAMES} frames, HD only, no real frames")
     parser.add_argument("--scenarios", type=_names, default=list(DEFAULT_SCENARIOS),
                         help=f"comma-separated scenario names from configs/scenarios (default {','.join(DEFAULT_SCENARIOS)})")
@@ -187,6 +201,8 @@ def _parse(argv: list[str] | None) -> argparse.Namespace:
     args = parser.parse_args(argv)
     if args.frames is not None and args.frames < 1:
         parser.error(f"--frames must be >= 1, got {args.frames}")
+    if args.speed_frames is not None and args.speed_frames < 1:
+        parser.error(f"--speed-frames must be >= 1, got {args.speed_frames}")
     for resolution in args.resolutions:
         if resolution not in DEFAULT_RESOLUTIONS:
             parser.error(f"--resolutions: unknown {resolution!r}; choose from {','.join(DEFAULT_RESOLUTIONS)}")
@@ -326,13 +342,15 @@ def _claim(cells, resolutions: list[str]) -> dict:
     }
 
 
-def _markdown(table: str, rows: list[BenchRow], speed_model: str, accuracy_model: str, frames: int, claim: dict,
+def _markdown(table: str, rows: list[BenchRow], speed: tuple[str, int], accuracy: tuple[str, int], claim: dict,
               scenarios: list[str]) -> str:  # fmt: skip
+    (speed_model, speed_frames), (accuracy_model, accuracy_frames) = speed, accuracy
     lines = [
-        f"## Trackers on the synthetic suite ({', '.join(scenarios)}; {frames} frames each)",
+        f"## Trackers on the synthetic suite ({', '.join(scenarios)})",
         "",
-        f"fps: end to end (decode + detect + track) with {speed_model}, pooled over scenarios. "
-        f"MOTA / IDF1 (%, IoU 0.5): {accuracy_model}, mean over scenarios.",
+        f"fps: end to end (decode + detect + track) with {speed_model} over the first {speed_frames} frames, "
+        f"pooled over scenarios. MOTA / IDF1 (%, IoU 0.5): {accuracy_model} over {accuracy_frames} frames, "
+        "mean over scenarios.",
         "",
         table,
         "",

@@ -54,8 +54,8 @@ def check_model(config: AppConfig) -> CheckResult:
         return CheckResult.failed("model", "no model configured (detector.model is empty)")
     try:
         detector = load_detector(detector_config)
-    except (ValueError, OSError) as exc:
-        return CheckResult.failed("model", f"cannot load {detector_config.model}: {exc}")
+    except (ValueError, OSError) as exc:  # the detector's errors and the OS's both name the file
+        return CheckResult.failed("model", f"cannot load the model: {exc}")
     size = detector_config.slice_size
     frame = np.full((size, size, 3), 114, dtype=np.uint8)
     window = [Window(0, 0, size, size)]

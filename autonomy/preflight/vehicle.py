@@ -8,7 +8,7 @@ import time
 from collections.abc import AsyncIterator, Callable
 from dataclasses import dataclass
 
-from mavsdk.asyncio import ComponentType, Configuration, Mavsdk
+from mavsdk.asyncio import ComponentType, Configuration, Mavsdk, MavsdkConnectionError
 from mavsdk.asyncio.plugins.gimbal import GimbalAsync
 from mavsdk.asyncio.plugins.telemetry import FixType, TelemetryAsync
 
@@ -30,8 +30,8 @@ async def check_vehicle(url: str, security: SecurityConfig, limits: PreflightCon
     try:
         with mavlink_endpoint(url, security) as (mavsdk_url, _proxy):
             return await _check_through(mavsdk_url, url, limits)
-    except (SigningKeyError, OSError, ValueError) as exc:
-        return VehicleReport(_all_failed(f"{url}: {exc}"), None)
+    except (SigningKeyError, MavsdkConnectionError, OSError, ValueError) as exc:
+        return VehicleReport(_all_failed(f"{url}: cannot open the link ({exc})"), None)
 
 
 async def _check_through(mavsdk_url: str, url: str, limits: PreflightConfig) -> VehicleReport:

@@ -6,6 +6,12 @@ the configured endpoint and hands MAVSDK the proxy's loopback URL::
     with mavlink_endpoint(config.app.mavlink_url, config.security) as (mavsdk_url, proxy):
         link, mavsdk = await VehicleLink.connect(mavsdk_url)
         ...                      # proxy is None when signing is off
+
+Field setup: ``openssl rand -hex 32 > mavlink.key && chmod 600 mavlink.key``;
+give the same key to the autopilot (ArduPilot: MAVProxy ``signing setup``;
+PX4: SETUP_SIGNING over a wired link) and to the ground station, then set
+``security.signing: true`` and ``security.key_file``. The app's own messages
+(GCS tracking status, counts) are signed through ``proxy.send``.
 """
 
 from __future__ import annotations

@@ -1,14 +1,21 @@
 """Tracker settings; every constant of the method is a value here.
 
 The confidence defaults were tuned on the synthetic ``herd_crossing`` scene
-(4K, sim-gt with 10% misses, 2% false positives, 3 px jitter). A detection
-adds ``score - min_detection_score`` to its tracklet. With the defaults one
-re-detection at 0.55 or better (``0.30 + 0.25``) confirms a tracklet at once,
-so the initial sliced scan confirms clear animals in frame 1; weaker ones need
-a second sighting. A probe that misses costs ``probe_penalty``; as the score is
-capped at ``score_cap``, a confirmed animal that stops being detected ends after
-at most ``(score_cap - end_score) / probe_penalty`` (= 6) missed probes, while a
-single false positive at 0.3-0.5 ends after one or two.
+(4K, 300 frames, sim-gt with 10% misses, 2% false positives, 3 px jitter)
+and checked on the 21 real WildLive frames. A detection adds
+``score - min_detection_score`` to its tracklet. With the defaults one
+detection at 0.55 or better (0.30 + 0.25) confirms a tracklet at once, so the
+initial sliced scan confirms clear animals in frame 1; weaker ones need a
+second sighting, which the scheduler seeks first. A probe that misses costs
+``probe_penalty``; as the score is capped at ``score_cap``, a confirmed animal
+that stops being detected ends after at most
+``(score_cap - end_score) / probe_penalty`` (= 6) missed probes, while a
+false positive at 0.3-0.5 ends after one or two.
+
+Scheduling (see perception.tracker.windows): every grid window is visited at
+least once every K frames, K = 40 at 4K and 12 at HD with one window per
+frame, K = 1 from 24 (4K) or 6 (HD) windows per frame, which scan the full
+frame every frame.
 """
 
 from __future__ import annotations

@@ -4,17 +4,31 @@ The tracker plans which windows the detector should look at and consumes
 what it found; it never calls the detector, so detection can run elsewhere.
 
 Each frame:
-1. every tracklet's points move by pyramidal LK (crops around the tracks);
-   lost points, points failing the forward-backward check and points that
-   left the frame on any edge are removed; the box is the anchor box shifted
-   by the mean displacement of the surviving points since the anchor was set;
+1. every tracklet's points move by pyramidal LK (crops around the tracks),
+   started from the tracklet's expected motion; lost points, points failing
+   the forward-backward check, points far from the animal's median motion and
+   points that left the frame on any edge are removed; the box is the anchor
+   box shifted by the mean displacement of the surviving points since the
+   anchor was set;
 2. detections are matched one-to-one to tracklets (PoA + 0.5 IoU, Hungarian);
 3. a match adds ``score - min_detection_score`` to the tracklet's confidence;
-   a trusted match (not clipped by its window) also resets the anchor and
-   tops the points back up to N inside the new mask; a tracklet whose region
-   was probed but which was not found loses ``probe_penalty``;
-4. unmatched detections start new tracklets; tracklets end below
-   ``end_score``, without points, or when their box leaves the frame.
+   a trusted match (not clipped by its window) also resets the anchor, tops
+   the points back up to N inside the new mask and corrects the motion prior;
+   a tracklet whose region was probed but which was not found loses
+   ``probe_penalty``;
+4. unmatched detections not clipped by a re-detection window start new
+   tracklets; tracklets end below ``end_score``, without points, or when their
+   box leaves the frame.
+
+Departures from the paper's description, each a config value: the motion
+prior (``lk_motion_prior``, ``motion_init_search_px``, ``velocity_*``) and
+fitted pyramid levels (``lk_fit_levels``), because zebra stripes repeat about
+as often as a walking zebra moves per frame at 4K and LK from zero motion
+locks one stripe off; the median-motion check (``lk_max_deviation_px``); and
+track windows going first to tracklets that are unconfirmed or short of
+points. On the synthetic herd_crossing benchmark (4K, 300 frames, sim-gt at
+10% misses, 2% false positives, 3 px jitter) plain LK reached MOTA 0.52 /
+IDF1 0.47 at one window per frame; with these, 0.94 / 0.94.
 """
 
 from __future__ import annotations
@@ -245,10 +259,15 @@ class WildLiveTracker:
         cfg = self.config
         used = set(matched.values())
         boxes = [t.box for t in self._tracklets]
-        # A detection clipped by its window has the wrong box for a new tracklet's anchor; the animal is
-        # seen whole in another window soon. Strongest first, so the best view of an animal starts it.
+        # A detection clipped by a re-detection window has the wrong box for a new tracklet's anchor, and
+        # the animal is seen whole in another window soon; a full sliced scan has no other window, so its
+        # merged boxes may start tracklets. Strongest first, so the best view of an animal starts it.
         order = sorted(
-            (j for j in range(len(detections)) if j not in used and not detections[j][1].at_window_edge),
+            (
+                j
+                for j, (window, det) in enumerate(detections)
+                if j not in used and (not det.at_window_edge or window.kind is WindowKind.FULL)
+            ),
             key=lambda j: (-detections[j][1].score, j),
         )
         for j in order:

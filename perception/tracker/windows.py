@@ -89,13 +89,10 @@ class WindowScheduler:
         }
         if counts[WindowKind.BORDER] == 0 and counts[WindowKind.INTERIOR] == 0:
             counts[WindowKind.BORDER if self.border else WindowKind.INTERIOR] = 1
-        total = sum(counts.values())
         placed: list[tuple[float, int, WindowKind]] = []
         for rank, (kind, n) in enumerate(counts.items()):
             placed += [((k + 0.5) / n, rank, kind) for k in range(n)]
-        cycle = [kind for _, _, kind in sorted(placed)]
-        assert len(cycle) == total
-        return cycle
+        return [kind for _, _, kind in sorted(placed)]
 
     @property
     def coverage_period(self) -> int:

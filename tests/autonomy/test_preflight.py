@@ -12,7 +12,8 @@ import yaml
 
 from autonomy.cli import main
 from autonomy.preflight import CheckStatus, arming_allowed
-from autonomy.preflight.local import check_clock
+from autonomy.config import AppConfig
+from autonomy.preflight.local import check_camera, check_clock, check_model
 from autonomy.preflight.runner import run_preflight
 from autonomy.security import write_signing_key
 from sim.vehicle import SimVehicle
@@ -140,6 +141,16 @@ def test_open_key_file_fails_the_signing_check(tmp_path, vehicle_port):
     key_file.chmod(0o644)
     report = run_preflight(write_config(tmp_path, port, security={"signing": True, "key_file": str(key_file)}))
     assert report.result("signing").status is CheckStatus.FAIL and "chmod 600" in report.result("signing").reason
+
+
+def test_corrupt_model_and_missing_camera_fail_with_reasons(tmp_path):
+    corrupt = tmp_path / "corrupt.onnx"
+    corrupt.write_bytes(b"not a protobuf")
+    result = check_model(AppConfig.model_validate({"detector": {"model": str(corrupt)}}))
+    assert result.status is CheckStatus.FAIL and "corrupt.onnx" in result.reason
+    assert check_model(AppConfig()).reason == "no model configured (detector.model is empty)"
+    camera = check_camera(AppConfig.model_validate({"app": {"source": str(tmp_path / "no-camera.mp4")}}))
+    assert camera.status is CheckStatus.FAIL and "no-camera.mp4" in camera.reason
 
 
 def test_clock_before_the_build_date_fails():

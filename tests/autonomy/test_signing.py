@@ -17,6 +17,7 @@ from pymavlink.dialects.v20 import common as mavlink
 from autonomy.security import (
     SecurityConfig,
     SigningKeyError,
+    SigningProxy,
     key_from_passphrase,
     load_signing_key,
     mavlink_endpoint,
@@ -147,3 +148,25 @@ async def _arm_without_proxy() -> tuple[bool, bool]:
 def test_unsigned_mavsdk_cannot_arm_a_signing_vehicle():
     accepted, armed = asyncio.run(asyncio.wait_for(_arm_without_proxy(), 30.0))
     assert not accepted and not armed
+
+
+async def _listen_to_unsigned_vehicle() -> tuple[bool, int, int]:
+    port = free_udp_port()
+    vehicle = SimVehicle(target=f"udp://127.0.0.1:{port}", gimbal=False, speedup=2.0).start()
+    try:
+        with SigningProxy(f"udpin://127.0.0.1:{port}", os.urandom(32)) as proxy:
+            mavsdk = Mavsdk(Configuration.create_with_component_type(ComponentType.COMPANION_COMPUTER))
+            try:
+                await mavsdk.add_any_connection(proxy.mavsdk_url)
+                system = await mavsdk.first_autopilot(timeout_s=2.0)
+            finally:
+                mavsdk.destroy()
+            return system is not None, proxy.rejected, proxy.passed_to_mavsdk
+    finally:
+        vehicle.stop()
+
+
+def test_proxy_hides_a_vehicle_that_does_not_sign():
+    heard, rejected, passed = asyncio.run(asyncio.wait_for(_listen_to_unsigned_vehicle(), 30.0))
+    assert not heard, "MAVSDK must not see an autopilot whose messages are unsigned"
+    assert rejected > 20 and passed == 0
