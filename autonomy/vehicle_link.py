@@ -77,7 +77,7 @@ class VehicleLink:
         self.offboard_active = False
         self.stream = SetpointStream()
         self.gimbal_id: int | None = None
-        self._last_setpoint: Setpoint | None = None
+        self._pending: set[asyncio.Future] = set()
 
     @classmethod
     async def connect(cls, url: str, timeout_s: float = 10.0, **kwargs) -> tuple["VehicleLink", Mavsdk]:
@@ -95,14 +95,29 @@ class VehicleLink:
         return cls(system, **kwargs), mavsdk
 
     async def _call(self, what: str, coroutine) -> bool:
+        # A MAVSDK call runs on in a worker thread after we stop waiting for it; it is kept
+        # so that close() can let it finish before the Mavsdk instance is destroyed under it.
+        task = asyncio.ensure_future(coroutine)
+        self._pending.add(task)
+        task.add_done_callback(self._settled)
         try:
-            await asyncio.wait_for(coroutine, self.command_timeout_s)
+            await asyncio.wait_for(asyncio.shield(task), self.command_timeout_s)
             return True
         except asyncio.CancelledError:
             raise
         except Exception as exc:  # MAVSDK raises one error class per plugin; any failure is reported alike
             log.warning("%s failed: %s", what, exc or type(exc).__name__)
             return False
+
+    def _settled(self, task: asyncio.Future) -> None:
+        self._pending.discard(task)
+        if not task.cancelled():
+            task.exception()  # retrieved here: a late failure was already logged as a timeout
+
+    async def close(self, timeout_s: float = 10.0) -> None:
+        """Wait for commands still running inside MAVSDK (each ends at MAVSDK's own timeout)."""
+        if self._pending:
+            await asyncio.wait(set(self._pending), timeout=timeout_s)
 
     async def arm(self) -> bool:
         return await self._call("arm", self.action.arm())
@@ -122,7 +137,6 @@ class VehicleLink:
         command = VelocityNedYaw(setpoint.north, setpoint.east, setpoint.down, setpoint.yaw_deg)
         if await self._call("setpoint", self.offboard.set_velocity_ned(command)) and record and self.offboard_active:
             self.stream.record(self._clock())
-        self._last_setpoint = setpoint
 
     async def stop_offboard(self) -> bool:
         """Leave offboard (MAVSDK switches the autopilot to HOLD); True when the vehicle acknowledged."""

@@ -57,6 +57,7 @@ tracker:  # WildLive tracker
   new_track_min_area: 100.0  # an unmatched detection starts a tracklet from this box area (px^2)
   new_track_max_overlap: 0.5  # largest intersection-over-smaller-area of a new box with any existing box
   point_outside_probes: 2  # M: a point outside its own mask for this many matches in a row is dropped
+  max_detection_lag_frames: 8  # detections may be applied this many frames after the frame they were computed on (threaded pipeline)
   blank_frame_std: 1.0  # a frame whose grey-level spread is below this is skipped as blank
 outputs:  # per-run output folder and logs
   flush_interval_s: 0.5  # append files are flushed and fsync'd at least this often (a crash loses at most this much)

@@ -4,6 +4,11 @@ Every source yields ``(index, timestamp_s, frame)`` with a 1-based frame index
 and a BGR uint8 frame. A frame that fails to decode mid-stream is skipped
 with a warning and counted in ``decode_errors``; its index is not reused, so
 indices stay aligned with ground truth.
+
+``planar()`` yields the same frames as :class:`PlanarFrame` instead: for
+yuv420p video the grey image is the decoder's Y plane, with no colour
+conversion, and BGR is made only for the regions asked for (the detection
+windows). A full-frame BGR conversion costs about as much as decoding at 4K.
 """
 
 from __future__ import annotations
@@ -23,6 +28,84 @@ log = logging.getLogger(__name__)
 VIDEO_SUFFIXES = (".mp4", ".mov", ".mkv", ".avi", ".m4v")
 IMAGE_SUFFIXES = (".jpg", ".jpeg", ".png", ".bmp", ".tif", ".tiff")
 Frame = tuple[int, float, np.ndarray]
+_PLANAR_FORMATS = ("yuv420p",)
+
+
+class PlanarFrame:
+    """A decoded frame: its grey image at no cost, BGR converted only for the regions asked for.
+
+    Build one with :meth:`from_yuv420` (a decoder's Y, U, V planes) or :meth:`from_bgr`.
+    """
+
+    def __init__(self, gray: np.ndarray, chroma: tuple[np.ndarray, np.ndarray] | None, bgr: np.ndarray | None) -> None:
+        self.gray = gray
+        self._chroma = chroma
+        self._bgr = bgr
+
+    @classmethod
+    def from_yuv420(cls, y: np.ndarray, u: np.ndarray, v: np.ndarray) -> "PlanarFrame":
+        """From (H, W) luma and (H/2, W/2) chroma planes of limited-range BT.601 yuv420p; H and W even."""
+        height, width = y.shape
+        if height % 2 or width % 2 or u.shape != (height // 2, width // 2) or v.shape != u.shape:
+            raise ValueError(f"yuv420p planes must be HxW (even) and H/2xW/2, got {y.shape}, {u.shape}, {v.shape}")
+        return cls(y, (u, v), None)
+
+    @classmethod
+    def from_bgr(cls, bgr: np.ndarray) -> "PlanarFrame":
+        return cls(cv2.cvtColor(bgr, cv2.COLOR_BGR2GRAY), None, bgr)
+
+    @property
+    def is_bgr(self) -> bool:
+        """Whether the frame is held in BGR already (so bgr() is free)."""
+        return self._bgr is not None
+
+    @property
+    def width(self) -> int:
+        return self.gray.shape[1]
+
+    @property
+    def height(self) -> int:
+        return self.gray.shape[0]
+
+    def bgr_region(self, x0: int, y0: int, x1: int, y1: int, out: np.ndarray | None = None) -> np.ndarray:
+        """BGR pixels [y0, y1) x [x0, x1), written into ``out`` (same shape) when given.
+
+        For yuv420p the region is widened to even bounds internally, as chroma is shared by 2x2 pixels.
+        """
+        x0, y0, x1, y1 = max(x0, 0), max(y0, 0), min(x1, self.width), min(y1, self.height)
+        if x1 <= x0 or y1 <= y0:
+            raise ValueError(f"region ({x0}, {y0})-({x1}, {y1}) is empty or outside the {self.width}x{self.height} frame")
+        if self._bgr is not None:
+            region = self._bgr[y0:y1, x0:x1]
+        else:
+            ex0, ey0 = x0 // 2 * 2, y0 // 2 * 2
+            ex1, ey1 = min((x1 + 1) // 2 * 2, self.width), min((y1 + 1) // 2 * 2, self.height)
+            region = _i420_to_bgr(self.gray, *self._chroma, ex0, ey0, ex1, ey1)[y0 - ey0 : y1 - ey0, x0 - ex0 : x1 - ex0]
+        if out is None:
+            return np.ascontiguousarray(region)
+        out[...] = region
+        return out
+
+    def bgr(self) -> np.ndarray:
+        """The whole frame in BGR."""
+        return self.bgr_region(0, 0, self.width, self.height)
+
+
+def _i420_to_bgr(y, u, v, x0: int, y0: int, x1: int, y1: int) -> np.ndarray:
+    """OpenCV's I420 layout for one even-bounded region: Y rows, then U and V each packed into rows of width w."""
+    h, w = y1 - y0, x1 - x0
+    packed = np.empty((h * 3 // 2, w), np.uint8)
+    packed[:h] = y[y0:y1, x0:x1]
+    chroma = packed[h:].reshape(-1)
+    quarter = (h // 2) * (w // 2)
+    chroma[:quarter] = u[y0 // 2 : y1 // 2, x0 // 2 : x1 // 2].reshape(-1)
+    chroma[quarter:] = v[y0 // 2 : y1 // 2, x0 // 2 : x1 // 2].reshape(-1)
+    return cv2.cvtColor(packed, cv2.COLOR_YUV2BGR_I420)
+
+
+def _plane(frame: av.VideoFrame, index: int, height: int, width: int) -> np.ndarray:
+    plane = frame.planes[index]
+    return np.frombuffer(plane, np.uint8).reshape(height, plane.line_size)[:, :width]
 
 
 class SourceError(ValueError):
@@ -42,6 +125,11 @@ class FrameSource:
     def __iter__(self) -> Iterator[Frame]:
         raise NotImplementedError
 
+    def planar(self) -> Iterator[tuple[int, float, PlanarFrame]]:
+        """The frames as :class:`PlanarFrame` (grey without conversion where the source allows)."""
+        for index, seconds, frame in self:
+            yield index, seconds, PlanarFrame.from_bgr(frame)
+
     def close(self) -> None:
         """Release the underlying file or device."""
 
@@ -57,9 +145,9 @@ class FrameSource:
 
 
 class VideoFileSource(FrameSource):
-    """An mp4/mov/mkv file decoded with PyAV."""
+    """An mp4/mov/mkv file decoded with PyAV; ``threads`` sets the decoder's frame threads (None: PyAV's default)."""
 
-    def __init__(self, path: Path | str) -> None:
+    def __init__(self, path: Path | str, threads: int | None = None) -> None:
         super().__init__()
         self.path = Path(path)
         self.name = str(self.path)
@@ -71,11 +159,32 @@ class VideoFileSource(FrameSource):
             self._container.close()
             raise SourceError(f"{self.path}: no video stream")
         self._stream = self._container.streams.video[0]
+        if threads is not None:
+            if threads < 1:
+                raise ValueError(f"decoder threads must be >= 1, got {threads}")
+            self._stream.codec_context.thread_type = "AUTO"
+            self._stream.codec_context.thread_count = threads
         rate = self._stream.average_rate or self._stream.guessed_rate
         self.fps = float(rate) if rate else 30.0
         self.frame_count = int(self._stream.frames) or None
 
     def __iter__(self) -> Iterator[Frame]:
+        for index, seconds, decoded in self._decoded():
+            yield index, seconds, decoded.to_ndarray(format="bgr24")
+
+    def planar(self) -> Iterator[tuple[int, float, PlanarFrame]]:
+        for index, seconds, decoded in self._decoded():
+            if decoded.format.name in _PLANAR_FORMATS and decoded.width % 2 == 0 and decoded.height % 2 == 0:
+                height, width = decoded.height, decoded.width
+                yield index, seconds, PlanarFrame.from_yuv420(
+                    _plane(decoded, 0, height, width),
+                    _plane(decoded, 1, height // 2, width // 2),
+                    _plane(decoded, 2, height // 2, width // 2),
+                )
+            else:
+                yield index, seconds, PlanarFrame.from_bgr(decoded.to_ndarray(format="bgr24"))
+
+    def _decoded(self) -> Iterator[tuple[int, float, av.VideoFrame]]:
         stream = self._stream
         counter = 0
         start_pts = None
@@ -96,7 +205,7 @@ class VideoFileSource(FrameSource):
                     index = counter + 1
                     seconds = (index - 1) / self.fps
                 counter = index
-                yield index, seconds, decoded.to_ndarray(format="bgr24")
+                yield index, seconds, decoded
 
     def close(self) -> None:
         self._container.close()
@@ -165,8 +274,11 @@ class CaptureSource(FrameSource):
         self._capture.release()
 
 
-def open_source(source: str | Path) -> FrameSource:
-    """The frame source for a video path, a folder, a camera index or a stream URL."""
+def open_source(source: str | Path, decoder_threads: int | None = None) -> FrameSource:
+    """The frame source for a video path, a folder, a camera index or a stream URL.
+
+    ``decoder_threads`` applies to video files (PyAV's default when None).
+    """
     text = str(source)
     if text.isdigit():
         return CaptureSource(int(text))
@@ -178,7 +290,7 @@ def open_source(source: str | Path) -> FrameSource:
     if not path.exists():
         raise SourceError(f"{path}: no such file or folder")
     if path.suffix.lower() in VIDEO_SUFFIXES:
-        return VideoFileSource(path)
+        return VideoFileSource(path, decoder_threads)
     raise SourceError(f"{path}: not a video ({', '.join(VIDEO_SUFFIXES)}), folder, camera index or stream URL")
 
 

@@ -166,6 +166,7 @@ class App:
             await self._run_tasks()
         finally:
             await self._shutdown()
+            await link.close()
             mavsdk.destroy()
         return self.summary()
 

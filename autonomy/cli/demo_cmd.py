@@ -1,33 +1,211 @@
-"""``wildlive demo``: the single end-to-end entry point (for now: a short synthetic render)."""
+"""``wildlive demo``: the closed-loop mission on one machine.
+
+A simulated PX4 multicopter (``sim.vehicle``), the synthetic world rendered
+live at its pose and gimbal angles (``sim.closed_loop``), and the autonomy app
+connected to the vehicle through real MAVSDK over UDP on localhost. The
+``follow_herd`` profile takes off, finds the herd and follows it for about a
+minute, then returns. Perception is the ``sim-gt`` detector on the live truth
+unless ``--model`` names an ONNX model. The run folder keeps the simulator's
+truth in ``world/`` and the summary scores the run against it.
+"""
 
 from __future__ import annotations
 
 import argparse
+import asyncio
+import json
+import logging
+import socket
 import time
+from collections.abc import Awaitable, Callable
 from pathlib import Path
 
+from perception.configuration import ConfigError
+from sim.closed_loop import ClosedLoopCamera, LiveGtDetector, TruthRecorder
 from sim.scenario import load_scenario
-from sim.world.recording import render_sequence, resolve_scenario
+from sim.vehicle import SimVehicle
+from sim.world import World
 
+from autonomy.app import App
+from autonomy.app.perception_worker import Detector
+from autonomy.cli.demo_score import score_run
 from autonomy.cli.errors import CliError
-from autonomy.cli.sim_render import describe
+from autonomy.config import AppConfig, load_config
+from autonomy.mission import MissionProfile, load_profile
+from autonomy.outputs.atomic import atomic_write_json
+from autonomy.outputs.logs import attach_json_log
 
-_SCENARIO = Path(__file__).resolve().parents[2] / "configs" / "scenarios" / "mixed_species.yaml"
-_DEMO_FRAMES = 90  # three seconds at 30 fps: quick on two cores, long enough to see the herds move
+log = logging.getLogger(__name__)
+
+ROOT = Path(__file__).resolve().parents[2]
+DEMO_CONFIG = ROOT / "configs" / "demo" / "app.yaml"
+DEMO_WORLD = ROOT / "configs" / "demo" / "follow_herd_world.yaml"
+DEMO_PROFILE = ROOT / "configs" / "missions" / "follow_herd.yaml"
+RENDER_HZ = 5.0
+SETTLE_AFTER_RTL_S = 2.0
+LIMITS = {  # summary key -> (test, limit text)
+    "animals_confirmed": (lambda s: s["animals_in_view"] > 0 and s["animals_confirmed"] >= 0.8 * s["animals_in_view"],
+                          ">= 80% of animals_in_view"),
+    "geotag_error_rel_median": (lambda s: s["geotag_error_rel_median"] is not None
+                                and s["geotag_error_rel_median"] <= 0.01, "<= 0.01"),
+    "standoff_violations": (lambda s: s["standoff_violations"] == 0, "= 0"),
+    "setpoint_max_gap_s": (lambda s: s["setpoint_max_gap_s"] is not None and s["setpoint_max_gap_s"] < 0.5, "< 0.5"),
+}
+TABLE_KEYS = ("animals_in_view", "animals_confirmed", "geotag_error_rel_median", "min_animal_distance_m",
+              "min_agl_m", "standoff_violations", "setpoint_max_gap_s", "frames", "frames_dropped", "fps",
+              "governor_interventions", "failsafes", "duration_s")
+
+
+def free_udp_port() -> int:
+    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as probe:
+        probe.bind(("127.0.0.1", 0))
+        return probe.getsockname()[1]
+
+
+class ClosedLoop:
+    """The simulated vehicle, the rendered world and the app, wired together for one run into ``out``.
+
+    ``wrap_detector`` lets a caller put its own detector around the simulated
+    one (fault injection); ``vehicle_params`` are set on the vehicle first.
+    """
+
+    def __init__(
+        self,
+        out: Path,
+        world_path: Path = DEMO_WORLD,
+        profile: MissionProfile | None = None,
+        config: AppConfig | None = None,
+        model: str | None = None,
+        render_hz: float = RENDER_HZ,
+        vehicle_params: dict[str, float] | None = None,
+        wrap_detector: Callable[[Detector], Detector] | None = None,
+    ) -> None:
+        config = config or load_config(DEMO_CONFIG)
+        self.profile = profile or load_profile(DEMO_PROFILE)
+        self.out = out
+        self.world = World.from_scenario(load_scenario(world_path))
+        origin = self.world.frame
+        port = free_udp_port()
+        app_settings = config.app.model_copy(update={"mavlink_url": f"udpin://127.0.0.1:{port}"})
+        self.config = config.model_copy(update={"app": app_settings})
+        self.vehicle = SimVehicle(flavour="px4", target=f"udp://127.0.0.1:{port}",
+                                  home=(origin.lat_deg, origin.lon_deg, origin.ground_alt_amsl_m), gimbal=True,
+                                  camera=self.config.camera)
+        for name, value in (vehicle_params or {}).items():
+            self.vehicle.set_param(name, value)
+        t0 = time.monotonic()
+        self.clock = lambda: time.monotonic() - t0
+        out.mkdir(parents=True, exist_ok=True)
+        self.camera = ClosedLoopCamera(self.world, self.vehicle, self.config.camera, render_hz, out / "world",
+                                       self.clock)
+        self.camera.warm_up()
+        self.model = model
+        if model:
+            from perception.detector import DetectorError, load_detector
+
+            try:
+                detector = load_detector(self.config.detector, model=model)
+            except (DetectorError, OSError) as exc:
+                raise CliError(f"{model}: {exc}") from None
+            select_frame, model_name = None, model
+        else:
+            detector = LiveGtDetector(self.camera)
+            select_frame, model_name = detector.set_frame, detector.model
+        if wrap_detector is not None:
+            detector = wrap_detector(detector)
+        self.recorder = TruthRecorder(self.vehicle, out / "world" / "vehicle.jsonl", rate_hz=20.0, clock=self.clock)
+        self.app = App(self.config, self.profile, self.camera, detector, out, select_frame=select_frame,
+                       clock=self.clock, model=model_name)
+
+    def run(self, time_limit_s: float = 240.0,
+            during: Callable[["ClosedLoop"], Awaitable[None]] | None = None) -> dict:
+        """Fly until the mission returns home (or ``time_limit_s``); score and write summary.json.
+
+        ``during``, when given, runs beside the app once it has started (a test's fault script).
+        """
+        handler = attach_json_log(self.out / "log.jsonl", self.config.outputs)
+        self.vehicle.start()
+        self.recorder.start()
+        try:
+            summary = asyncio.run(self._fly(time_limit_s, during))
+        finally:
+            self.recorder.stop()
+            self.vehicle.stop()
+            logging.getLogger().removeHandler(handler)
+            handler.close()
+        summary.update(score_run(self.out, self.config.standoff))
+        summary["render_s_per_frame"] = round(self.camera.render_s / max(summary["frames"], 1), 4)
+        summary["truth_samples"] = self.recorder.samples
+        summary["sim_gt"] = not self.model
+        atomic_write_json(self.out / "summary.json", summary)
+        return summary
+
+    async def _fly(self, time_limit_s: float, during) -> dict:
+        app = self.app
+        task = asyncio.create_task(app.run())
+        done = asyncio.create_task(app.mission_done.wait())
+        script = None
+        if during is not None:
+            await app.started.wait()
+            script = asyncio.create_task(during(self))
+        finished, _ = await asyncio.wait({task, done}, timeout=time_limit_s, return_when=asyncio.FIRST_COMPLETED)
+        if task not in finished:
+            if done in finished:
+                await asyncio.sleep(SETTLE_AFTER_RTL_S)
+                app.request_stop("mission complete")
+            else:
+                app.request_stop(f"demo time limit {time_limit_s:.0f} s")
+        done.cancel()
+        try:
+            return await task
+        finally:
+            if script is not None:
+                script.cancel()
+                await asyncio.gather(script, return_exceptions=True)
+
+
+def format_table(summary: dict) -> str:
+    lines = [f"{'metric':<26} {'value':>12}  limit"]
+    for key in TABLE_KEYS:
+        value = summary.get(key)
+        limit = ""
+        if key in LIMITS:
+            test, text = LIMITS[key]
+            limit = f"{text}  {'ok' if test(summary) else 'FAIL'}"
+        lines.append(f"{key:<26} {json.dumps(value):>12}  {limit}")
+    return "\n".join(lines)
+
+
+def passes(summary: dict) -> bool:
+    return all(test(summary) for test, _ in LIMITS.values())
 
 
 def register(commands: argparse._SubParsersAction) -> None:
-    parser = commands.add_parser("demo", help="render a short HD synthetic scenario and summarise it")
+    parser = commands.add_parser("demo", help="closed-loop SITL: simulated PX4, live rendered world, the full app",
+                                 description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--out", type=Path, metavar="DIR", help="output folder (default runs/demo-<timestamp>/)")
+    parser.add_argument("--model", help="ONNX detector model (default: the simulated sim-gt detector)")
+    parser.add_argument("--world", type=Path, default=DEMO_WORLD, help="world scenario YAML")
+    parser.add_argument("--profile", type=Path, default=DEMO_PROFILE, help="mission profile YAML")
     parser.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
-    if not _SCENARIO.is_file():
-        raise CliError(f"demo scenario missing: {_SCENARIO}")
     out = args.out or Path("runs") / time.strftime("demo-%Y%m%d-%H%M%S")
-    scenario = resolve_scenario(load_scenario(_SCENARIO), "hd", _DEMO_FRAMES)
-    summary = render_sequence(scenario, out)
-    print(describe(summary, scenario.name))
-    print("  (later issues grow this demo into the closed-loop mission)")
-    return 0
+    try:
+        profile = load_profile(args.profile)
+        load_scenario(args.world)
+    except ConfigError as exc:
+        raise CliError(str(exc)) from None
+    if args.model:
+        print(f"perception: ONNX model {args.model}")
+    else:
+        print("perception: sim-gt (simulated detector answering from the rendered truth; give --model for a real one)")
+    print(f"flying profile {profile.name} in closed loop; outputs in {out}/")
+    summary = ClosedLoop(out, args.world, profile, model=args.model).run()
+    print(format_table(summary))
+    print(f"summary: {out / 'summary.json'}")
+    if summary["stop_reason"].startswith("signal"):
+        print(f"stopped early by {summary['stop_reason']}: outputs are flushed and valid")
+        return 0
+    return 0 if passes(summary) else 1

@@ -9,8 +9,9 @@ Reads only files, so anyone can re-check a demo's summary:
   horizontal error is divided by the true slant range from the vehicle
   (``world/vehicle.jsonl``, interpolated to the geotag time);
 * ``world/vehicle.jsonl`` + ``world/animals.csv``: the horizontal distance to
-  the nearest animal while airborne, and the height above ground between the
-  end of the take-off and the start of the return (from ``events.jsonl``).
+  the nearest animal while airborne, and the height above ground from the
+  moment the take-off first reaches the minimum height to the start of the
+  return (from ``events.jsonl``): take-off and landing at home must pass below it.
 """
 
 from __future__ import annotations
@@ -103,18 +104,19 @@ def _animals(path: Path) -> dict[int, dict[int, tuple[float, float, float, float
     return table
 
 
-def _mission_window(events_path: Path) -> tuple[float, float]:
-    """(end of take-off, start of the return) on the run clock, from the mission's mode changes."""
-    start, end = np.inf, np.inf
+def _mission_window(events_path: Path, vehicle: _Vehicle, min_agl_m: float) -> tuple[float, float]:
+    """From the take-off's first reaching ``min_agl_m`` to the start of the return, on the run clock."""
+    takeoff, end = np.inf, np.inf
     for line in events_path.read_text().splitlines():
         event = json.loads(line)
         if event.get("kind") != "mode_change" or event.get("source") != "mission":
             continue
-        if event.get("mode_from") == "TAKEOFF" and start == np.inf:
-            start = event["time_s"]
+        if event.get("to") == "TAKEOFF" and takeoff == np.inf:
+            takeoff = event["time_s"]
         if event.get("to") == "RTL" and end == np.inf:
             end = event["time_s"]
-    return start, end
+    reached = vehicle.t[(vehicle.t >= takeoff) & (vehicle.agl >= min_agl_m)]
+    return (float(reached[0]) if reached.size else np.inf), end
 
 
 def score_run(run_dir: Path | str, standoff: StandoffConfig) -> dict:
@@ -157,7 +159,7 @@ def score_run(run_dir: Path | str, standoff: StandoffConfig) -> dict:
         min_distance = min(min_distance, nearest)
         distance_violations += int(nearest < standoff.min_distance_m)
 
-    start, end = _mission_window(run_dir / "events.jsonl")
+    start, end = _mission_window(run_dir / "events.jsonl", vehicle, standoff.min_agl_m)
     in_mission = (vehicle.t >= start) & (vehicle.t < end)
     mission_agl = vehicle.agl[in_mission]
     min_agl = float(mission_agl.min()) if mission_agl.size else None

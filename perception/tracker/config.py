@@ -116,6 +116,10 @@ class TrackerConfig(StrictModel):
     point_outside_probes: int = Field(
         2, ge=1, le=100, description="M: a point outside its own mask for this many matches in a row is dropped"
     )
+    max_detection_lag_frames: int = Field(
+        8, ge=0, le=120,
+        description="detections may be applied this many frames after the frame they were computed on (threaded pipeline)",
+    )
     blank_frame_std: float = Field(
         1.0, ge=0.0, le=255.0, description="a frame whose grey-level spread is below this is skipped as blank"
     )

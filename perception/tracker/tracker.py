@@ -29,12 +29,23 @@ track windows going first to tracklets that are unconfirmed or short of
 points. On the synthetic herd_crossing benchmark (4K, 300 frames, sim-gt at
 10% misses, 2% false positives, 3 px jitter) plain LK reached MOTA 0.52 /
 IDF1 0.47 at one window per frame; with these, 0.94 / 0.94.
+
+Late detections. ``update`` is ``advance`` (LK to the new frame) followed by
+``apply_detections`` for that same frame. A threaded pipeline calls them
+apart: it advances every frame and applies a detection when it arrives, up
+to ``max_detection_lag_frames`` later, naming the frame it was computed on.
+The tracker keeps each tracklet's point positions per frame (and the grey
+frames) for that long, so a late detection is matched against where the
+tracks were on its own frame; a reset anchor is carried to now by the motion
+the points made since (the box is anchor box + mean point displacement since
+the anchor frame), new points by the same stored motion, and a new tracklet's
+points by LK over the stored frames.
 """
 
 from __future__ import annotations
 
 from collections.abc import Iterable, Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -64,6 +75,42 @@ class _Tracklet:
     last_trusted: int
     velocity: np.ndarray
     seed: tuple[np.ndarray, tuple[int, int]] | None = None
+    point_ids: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
+    # frame number -> (point ids, positions) of the points alive then, ids ascending.
+    trail: dict[int, tuple[np.ndarray, np.ndarray]] = field(default_factory=dict)
+    next_point_id: int = 0
+
+    def __post_init__(self) -> None:
+        if len(self.point_ids) != len(self.points):
+            self.point_ids = np.arange(len(self.points), dtype=np.int64)
+            self.next_point_id = len(self.points)
+
+    def add_points(self, points: np.ndarray, anchors: np.ndarray) -> np.ndarray:
+        """Append points (positions now, and at the anchor frame); returns their new ids."""
+        ids = np.arange(self.next_point_id, self.next_point_id + len(points), dtype=np.int64)
+        self.next_point_id += len(points)
+        self.points = np.concatenate([self.points, points]).astype(np.float32)
+        self.anchor_points = np.concatenate([self.anchor_points, anchors]).astype(np.float32)
+        self.outside = np.concatenate([self.outside, np.zeros(len(points), dtype=np.int64)])
+        self.point_ids = np.concatenate([self.point_ids, ids])
+        return ids
+
+    def remember(self, frame: int) -> None:
+        self.trail[frame] = (self.point_ids.copy(), self.points.copy())
+
+    def points_at(self, frame: int) -> tuple[np.ndarray, np.ndarray]:
+        """Positions on ``frame`` of the current points that existed then, and which current points those are."""
+        ids, positions = self.trail.get(frame, (np.zeros(0, np.int64), np.zeros((0, 2), np.float32)))
+        present = np.isin(self.point_ids, ids)
+        return positions[np.searchsorted(ids, self.point_ids[present])], present
+
+    def box_at(self, points: np.ndarray, present: np.ndarray) -> tuple[float, float, float, float] | None:
+        """The box on the frame where the ``present`` points stood at ``points``; None without points."""
+        if not present.any():
+            return None
+        shift = (points - self.anchor_points[present]).mean(axis=0)
+        x1, y1, x2, y2 = self.anchor_box
+        return (x1 + shift[0], y1 + shift[1], x2 + shift[0], y2 + shift[1])
 
     @property
     def box(self) -> tuple[float, float, float, float]:
@@ -75,6 +122,17 @@ class _Tracklet:
         self.points = self.points[mask]
         self.anchor_points = self.anchor_points[mask]
         self.outside = self.outside[mask]
+        self.point_ids = self.point_ids[mask]
+
+
+@dataclass
+class _View:
+    """A tracklet as it stood on the frame a detection was computed on."""
+
+    tracklet: _Tracklet
+    box: tuple[float, float, float, float]
+    points: np.ndarray
+    present: np.ndarray
 
 
 class WildLiveTracker:
@@ -90,12 +148,19 @@ class WildLiveTracker:
         self._tracklets: list[_Tracklet] = []
         self._next_id = 1
         self._prev_gray: np.ndarray | None = None
+        self._grays: dict[int, np.ndarray] = {}
         self._frame = 0
         self.blank_frames = 0
+        self.dropped_detections = 0
 
     @property
     def coverage_period(self) -> int:
         return self.scheduler.coverage_period
+
+    @property
+    def frame_number(self) -> int:
+        """Frames consumed so far by update() or advance(); apply_detections() names frames by this number."""
+        return self._frame
 
     def needs_full_scan(self, frame_index: int) -> bool:
         interval = self.config.reinit_interval
@@ -125,26 +190,77 @@ class WildLiveTracker:
 
     def update(self, frame: np.ndarray, detections_by_window: DetectionsByWindow) -> list[Track]:
         """Advance to ``frame`` using the detections found in the planned windows; returns live tracks."""
+        pairs = _pairs(detections_by_window)
+        number = self.advance(frame)
+        if number in self._grays:
+            self._apply(number, pairs)
+        return self.tracks()
+
+    def advance(self, frame: np.ndarray) -> int:
+        """Move the tracks to ``frame`` by LK alone; returns its frame number for apply_detections().
+
+        ``frame`` is BGR or already grey (a decoder's Y plane will do).
+        """
         if frame.shape[0] != self.height or frame.shape[1] != self.width:
             raise ValueError(
                 f"frame is {frame.shape[1]}x{frame.shape[0]}, the tracker was made for {self.width}x{self.height}"
             )
         self._frame += 1
-        pairs = list(detections_by_window.items() if isinstance(detections_by_window, Mapping) else detections_by_window)
         gray = to_gray(frame)
         if float(gray[::8, ::8].std()) < self.config.blank_frame_std:
             # A blank frame carries no motion and no animals: keep the state for the next real frame.
             self.blank_frames += 1
-            return self.tracks()
+            return self._frame
         if self._prev_gray is not None:
             self._propagate(self._prev_gray, gray)
         self._prev_gray = gray
-        detections = [(window, det) for window, dets in pairs for det in dets]
-        matched = self._associate(gray, detections)
-        self._penalise_unfound([w for w, _ in pairs], matched)
-        self._start_tracklets(gray, detections, matched)
-        self._tracklets = [t for t in self._tracklets if t.score >= self.config.end_score and len(t.points)]
+        oldest = self._frame - self.config.max_detection_lag_frames
+        self._grays = {k: g for k, g in self._grays.items() if k >= oldest}
+        self._grays[self._frame] = gray
+        for t in self._tracklets:
+            t.trail = {k: v for k, v in t.trail.items() if k >= oldest}
+            t.remember(self._frame)
+        return self._frame
+
+    def apply_detections(self, frame_number: int, detections_by_window: DetectionsByWindow) -> list[Track]:
+        """Apply detections computed on frame ``frame_number`` (this one or up to ``max_detection_lag_frames`` back).
+
+        Detections for a blank frame, or older than the stored history, are dropped and counted in
+        ``dropped_detections``. Apply them in frame order.
+        """
+        if frame_number < 1 or frame_number > self._frame:
+            raise ValueError(f"frame_number must be in 1..{self._frame} (frames seen), got {frame_number}")
+        pairs = _pairs(detections_by_window)
+        if frame_number not in self._grays:
+            self.dropped_detections += 1
+            return self.tracks()
+        self._apply(frame_number, pairs)
         return self.tracks()
+
+    def _apply(self, frame_number: int, pairs: list[tuple[Window, list[Detection]]]) -> None:
+        gray = self._grays[frame_number]
+        views = self._views(frame_number)
+        detections = [(window, det) for window, dets in pairs for det in dets]
+        matched = self._associate(frame_number, gray, views, detections)
+        self._penalise_unfound(frame_number, views, [w for w, _ in pairs], matched)
+        self._start_tracklets(frame_number, gray, views, detections, matched)
+        self._tracklets = [t for t in self._tracklets if t.score >= self.config.end_score and len(t.points)]
+        if frame_number == self._frame:
+            for t in self._tracklets:
+                t.remember(frame_number)
+
+    def _views(self, frame_number: int) -> list[_View]:
+        if frame_number == self._frame:
+            return [_View(t, t.box, t.points, np.ones(len(t.points), bool)) for t in self._tracklets]
+        views = []
+        for t in self._tracklets:
+            if t.first_frame > frame_number:
+                continue
+            points, present = t.points_at(frame_number)
+            box = t.box_at(points, present)
+            if box is not None:
+                views.append(_View(t, box, points, present))
+        return views
 
     def tracks(self) -> list[Track]:
         out = []
@@ -167,20 +283,22 @@ class WildLiveTracker:
             )
         return out
 
-    def _propagate(self, prev_gray: np.ndarray, gray: np.ndarray) -> None:
+    def _propagate(self, prev_gray: np.ndarray, gray: np.ndarray, tracklets: list[_Tracklet] | None = None) -> None:
+        """LK from ``prev_gray`` to ``gray`` for ``tracklets`` (all by default); drops those that are lost."""
         cfg = self.config
-        for t in self._tracklets:
+        group = self._tracklets if tracklets is None else tracklets
+        for t in group:
             if t.seed is not None:
                 mask, origin = t.seed
                 t.seed = None
                 found = match_motion(prev_gray, gray, mask, origin, cfg.motion_init_search_px)
                 if found is not None:
                     t.velocity = found
-        motions = [t.velocity for t in self._tracklets] if cfg.lk_motion_prior else None
-        levels = [pyramid_levels(t.box, cfg) for t in self._tracklets]
-        moved = track_points(prev_gray, gray, [t.points for t in self._tracklets], cfg, motions, levels)
+        motions = [t.velocity for t in group] if cfg.lk_motion_prior else None
+        levels = [pyramid_levels(t.box, cfg) for t in group]
+        moved = track_points(prev_gray, gray, [t.points for t in group], cfg, motions, levels)
         survivors = []
-        for t, (points, keep) in zip(self._tracklets, moved):
+        for t, (points, keep) in zip(group, moved):
             inside = (points[:, 0] >= 0) & (points[:, 0] < self.width) & (points[:, 1] >= 0) & (points[:, 1] < self.height)
             survived = keep & inside
             if survived.any():
@@ -192,51 +310,77 @@ class WildLiveTracker:
                 continue
             x1, y1, x2, y2 = t.box
             if x2 <= 0 or y2 <= 0 or x1 >= self.width or y1 >= self.height:
+                t.keep(np.zeros(len(t.points), bool))
                 continue
             survivors.append(t)
-        self._tracklets = survivors
+        if tracklets is None:
+            self._tracklets = survivors
 
-    def _associate(self, gray: np.ndarray, detections: list[tuple[Window, Detection]]) -> dict[int, int]:
+    def _associate(
+        self, frame_number: int, gray: np.ndarray, views: list[_View], detections: list[tuple[Window, Detection]]
+    ) -> dict[int, int]:
         cfg = self.config
-        candidates = [Candidate(t.box, t.points) for t in self._tracklets]
+        candidates = [Candidate(v.box, v.points) for v in views]
         pairs = associate(candidates, detections, cfg.min_poa, cfg.iou_weight)
-        matched = {ti: dj for ti, dj in pairs}
-        claimed = {dj: ti for ti, dj in pairs}
-        for ti, dj in pairs:
-            t = self._tracklets[ti]
+        matched = {vi: dj for vi, dj in pairs}
+        claimed = {dj: vi for vi, dj in pairs}
+        for vi, dj in pairs:
+            t = views[vi].tracklet
             window, det = detections[dj]
             t.score = min(t.score + det.score - cfg.min_detection_score, cfg.score_cap)
-            t.last_probed = self._frame
+            t.last_probed = frame_number
             if t.score >= cfg.confirm_score:
                 t.confident = True
-            if not det.at_window_edge:
-                self._refresh(gray, t, det, [detections[j][1] for j, owner in claimed.items() if owner != ti])
+            if not det.at_window_edge and frame_number >= t.last_trusted:
+                others = [detections[j][1] for j, owner in claimed.items() if owner != vi]
+                self._refresh(frame_number, gray, views[vi], det, others)
         return matched
 
-    def _refresh(self, gray: np.ndarray, t: _Tracklet, det: Detection, others: list[Detection]) -> None:
-        """Point upkeep after a trusted match, then reset the anchor to the detection."""
+    def _refresh(self, frame_number: int, gray: np.ndarray, view: _View, det: Detection, others: list[Detection]) -> None:
+        """Point upkeep after a trusted match, then reset the anchor to the detection (on its own frame)."""
         cfg = self.config
+        t, points, present = view.tracklet, view.points, view.present
         # Alpha-beta velocity: the miss between prediction and detection, spread over the frames since the last
         # trusted one, corrects LK's starting guess (repetitive stripes alias LK when it starts from zero motion).
-        elapsed = self._frame - t.last_trusted
+        elapsed = frame_number - t.last_trusted
         if elapsed > 0:
-            miss = _centre(det.box) - _centre(t.box)
+            miss = _centre(det.box) - _centre(view.box)
             t.velocity = t.velocity + miss / (elapsed + cfg.velocity_gain_frames)
-        t.last_trusted = self._frame
-        own = det.contains(t.points)
-        t.outside = np.where(own, 0, t.outside + 1)
+        t.last_trusted = frame_number
+        own = det.contains(points)
+        t.outside[present] = np.where(own, 0, t.outside[present] + 1)
         keep = t.outside < cfg.point_outside_probes
         for other in others:
-            keep &= ~other.contains(t.points)
+            keep[present] &= ~other.contains(points)
+        points = points[keep[present]]
         t.keep(keep)
+        present = present[keep]
+        # Where the points went since the detection's frame; points born since then count as not having moved.
+        motion = (t.points[present] - points).mean(axis=0) if present.any() else np.zeros(2, np.float32)
+        anchors = t.points - motion
+        anchors[present] = points
+        t.anchor_points = anchors.astype(np.float32)
         missing = cfg.points_per_track - len(t.points)
         if missing > 0:
-            extra = select_points(gray, det, missing, cfg, existing=t.points)
-            t.points = np.concatenate([t.points, extra]).astype(np.float32)
-            t.outside = np.concatenate([t.outside, np.zeros(len(extra), dtype=np.int64)])
-        t.anchor_points = t.points.copy()
+            extra = select_points(gray, det, missing, cfg, existing=points)
+            ids = t.add_points(extra + motion, extra)
+            self._carry_by_motion(t, ids, extra, frame_number)
         t.anchor_box = np.asarray(det.box, dtype=np.float64)
         t.class_id, t.class_name = det.class_id, det.class_name
+
+    def _carry_by_motion(self, t: _Tracklet, ids: np.ndarray, points: np.ndarray, frame_number: int) -> None:
+        """Record new points (found on ``frame_number``) in the trail up to now, moved as the other points moved."""
+        reference = t.trail.get(frame_number)
+        for k in range(frame_number + 1, self._frame + 1):
+            if k not in t.trail:
+                continue
+            old_ids, old_points = t.trail[k]
+            motion = np.zeros(2, np.float32)
+            if reference is not None:
+                common, at_ref, at_k = np.intersect1d(reference[0], old_ids, return_indices=True)
+                if len(common):
+                    motion = (old_points[at_k] - reference[1][at_ref]).mean(axis=0)
+            t.trail[k] = (np.concatenate([old_ids, ids]), np.concatenate([old_points, points + motion]).astype(np.float32))
 
     def _seed(self, det: Detection, shape: tuple[int, int]) -> tuple[np.ndarray, tuple[int, int]] | None:
         if self.config.motion_init_search_px == 0 or not self.config.lk_motion_prior:
@@ -244,21 +388,27 @@ class WildLiveTracker:
         mask, x0, y0 = detection_mask(det, shape)
         return (mask, (x0, y0)) if mask.size else None
 
-    def _penalise_unfound(self, windows: list[Window], matched: dict[int, int]) -> None:
+    def _penalise_unfound(self, frame_number: int, views: list[_View], windows: list[Window], matched: dict[int, int]) -> None:
         if not windows:
             return
-        for i, t in enumerate(self._tracklets):
+        for i, view in enumerate(views):
             if i in matched:
                 continue
-            box = t.box
-            if max(coverage(box, w) for w in windows) >= self.config.probe_min_coverage:
-                t.score -= self.config.probe_penalty
-                t.last_probed = self._frame
+            if max(coverage(view.box, w) for w in windows) >= self.config.probe_min_coverage:
+                view.tracklet.score -= self.config.probe_penalty
+                view.tracklet.last_probed = frame_number
 
-    def _start_tracklets(self, gray: np.ndarray, detections: list[tuple[Window, Detection]], matched: dict[int, int]) -> None:
+    def _start_tracklets(
+        self,
+        frame_number: int,
+        gray: np.ndarray,
+        views: list[_View],
+        detections: list[tuple[Window, Detection]],
+        matched: dict[int, int],
+    ) -> None:
         cfg = self.config
         used = set(matched.values())
-        boxes = [t.box for t in self._tracklets]
+        boxes = [v.box for v in views]
         # A detection clipped by a re-detection window has the wrong box for a new tracklet's anchor, and
         # the animal is seen whole in another window soon; a full sliced scan has no other window, so its
         # merged boxes may start tracklets. Strongest first, so the best view of an animal starts it.
@@ -280,26 +430,45 @@ class WildLiveTracker:
             if not len(points):
                 continue
             score = min(det.score - cfg.min_detection_score, cfg.score_cap)
-            self._tracklets.append(
-                _Tracklet(
-                    track_id=self._next_id,
-                    class_id=det.class_id,
-                    class_name=det.class_name,
-                    anchor_box=np.asarray(det.box, dtype=np.float64),
-                    anchor_points=points.copy(),
-                    points=points,
-                    outside=np.zeros(len(points), dtype=np.int64),
-                    score=score,
-                    confident=score >= cfg.confirm_score,
-                    first_frame=self._frame,
-                    last_probed=self._frame,
-                    last_trusted=self._frame,
-                    velocity=np.zeros(2),
-                    seed=self._seed(det, gray.shape[:2]),
-                )
+            tracklet = _Tracklet(
+                track_id=self._next_id,
+                class_id=det.class_id,
+                class_name=det.class_name,
+                anchor_box=np.asarray(det.box, dtype=np.float64),
+                anchor_points=points.copy(),
+                points=points,
+                outside=np.zeros(len(points), dtype=np.int64),
+                score=score,
+                confident=score >= cfg.confirm_score,
+                first_frame=frame_number,
+                last_probed=frame_number,
+                last_trusted=frame_number,
+                velocity=np.zeros(2),
+                seed=self._seed(det, gray.shape[:2]),
             )
             self._next_id += 1
             boxes.append(det.box)
+            if frame_number < self._frame:
+                tracklet.remember(frame_number)
+                self._carry_by_flow(tracklet, frame_number)
+            if len(tracklet.points):
+                self._tracklets.append(tracklet)
+
+    def _carry_by_flow(self, t: _Tracklet, frame_number: int) -> None:
+        """Bring a tracklet born on a past frame up to now by LK over the stored frames, as advance() would have."""
+        prev = self._grays[frame_number]
+        for k in sorted(k for k in self._grays if k > frame_number):
+            gray = self._grays[k]
+            self._propagate(prev, gray, [t])
+            if not len(t.points):
+                return
+            t.remember(k)
+            prev = gray
+
+
+def _pairs(detections_by_window: DetectionsByWindow) -> list[tuple[Window, list[Detection]]]:
+    items = detections_by_window.items() if isinstance(detections_by_window, Mapping) else detections_by_window
+    return [(window, list(dets)) for window, dets in items]
 
 
 def _centre(box) -> np.ndarray:

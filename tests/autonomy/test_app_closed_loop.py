@@ -13,7 +13,7 @@ from pathlib import Path
 
 import pytest
 
-from autonomy.cli.demo_closed_loop import DEMO_CONFIG, DEMO_PROFILE, ClosedLoop
+from autonomy.cli.demo_cmd import DEMO_CONFIG, DEMO_PROFILE, ClosedLoop
 from autonomy.config import AppConfig, load_config
 from autonomy.mission import MissionProfile, load_profile
 

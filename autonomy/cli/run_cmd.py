@@ -1,0 +1,106 @@
+"""``wildlive run``: the onboard service on a companion computer.
+
+Reads the camera (device index, video file, image folder or RTSP URL), runs
+the detector and tracker, talks MAVLink to the autopilot through MAVSDK and
+flies the mission profile through the SafetyGovernor. Every run gets its own
+folder under ``app.run_dir`` with tracks, geotags, events, a JSON-lines log
+and a summary. SIGINT or SIGTERM stops offboard, holds, flushes the outputs
+and exits 0. After the mission returns home the service waits for the
+vehicle to land (disarm) and exits.
+"""
+
+from __future__ import annotations
+
+import argparse
+import asyncio
+import logging
+import time
+from pathlib import Path
+
+from perception.frames import SourceError, open_source
+
+from autonomy.app import App, StampedSource
+from autonomy.cli.errors import CliError
+from autonomy.config import AppConfig, load_config
+from autonomy.mission import load_profile
+from autonomy.outputs.logs import attach_json_log
+from autonomy.vehicle_link import LinkError
+
+log = logging.getLogger(__name__)
+
+_LANDED_POLL_S = 0.5
+
+
+def register(commands: argparse._SubParsersAction) -> None:
+    parser = commands.add_parser("run", help="the onboard service: camera + detector + mission over MAVLink",
+                                 description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--config", required=True, help="configuration YAML, e.g. configs/onboard.yaml")
+    parser.add_argument("--source", help="override app.source (camera index, video, folder, rtsp:// URL)")
+    parser.add_argument("--mavlink", help="override app.mavlink_url (udpin://0.0.0.0:14540, serial:///dev/ttyACM0:57600)")
+    parser.add_argument("--model", help="override detector.model (ONNX file)")
+    parser.add_argument("--profile", help="override app.profile (mission profile YAML)")
+    parser.add_argument("--out", type=Path, help="run folder (default <app.run_dir>/run-<timestamp>)")
+    parser.set_defaults(func=run)
+
+
+def _resolved(args: argparse.Namespace) -> AppConfig:
+    config = load_config(args.config)
+    app = {k: v for k, v in (("source", args.source), ("mavlink_url", args.mavlink), ("profile", args.profile)) if v}
+    detector = {"model": args.model} if args.model else {}
+    return config.model_copy(update={
+        "app": config.app.model_copy(update=app),
+        "detector": config.detector.model_copy(update=detector),
+    })
+
+
+def run(args: argparse.Namespace) -> int:
+    config = _resolved(args)
+    if not config.detector.model:
+        raise CliError("no detector model: set detector.model in the config or pass --model MODEL.onnx")
+    profile = load_profile(config.app.profile)
+    from perception.detector import DetectorError, load_detector
+
+    try:
+        detector = load_detector(config.detector)
+    except (DetectorError, OSError) as exc:
+        raise CliError(f"{config.detector.model}: {exc}") from None
+    t0 = time.monotonic()
+
+    def clock() -> float:
+        return time.monotonic() - t0
+
+    try:
+        source = StampedSource(open_source(config.app.source), clock)
+    except SourceError as exc:
+        raise CliError(str(exc)) from None
+    out = args.out or Path(config.app.run_dir) / time.strftime("run-%Y%m%d-%H%M%S")
+    out.mkdir(parents=True, exist_ok=True)
+    handler = attach_json_log(out / "log.jsonl", config.outputs)
+    app = App(config, profile, source, detector, out, clock=clock, model=config.detector.model)
+    print(f"wildlive run: profile {profile.name}, camera {config.app.source}, vehicle {config.app.mavlink_url}")
+    print(f"outputs in {out}/")
+    try:
+        summary = asyncio.run(_serve(app))
+    except LinkError as exc:
+        raise CliError(str(exc)) from None
+    finally:
+        logging.getLogger().removeHandler(handler)
+        handler.close()
+    print(f"stopped ({summary['stop_reason']}): {summary['frames_processed']} frames, "
+          f"{summary['tracks_geotagged']} tracks geotagged; summary in {out / 'summary.json'}")
+    return 0
+
+
+async def _serve(app: App) -> dict:
+    task = asyncio.create_task(app.run())
+    done = asyncio.create_task(app.mission_done.wait())
+    finished, _ = await asyncio.wait({task, done}, return_when=asyncio.FIRST_COMPLETED)
+    if task not in finished:
+        # Returning home: stay up (logging, perception) until the vehicle has landed.
+        while not task.done():
+            state = app.vehicle_state()
+            if state is not None and not state.armed and not state.stale:
+                app.request_stop("mission complete, vehicle landed")
+                break
+            await asyncio.sleep(_LANDED_POLL_S)
+    return await task

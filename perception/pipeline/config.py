@@ -1,0 +1,24 @@
+"""Pipeline settings: synchronous or threaded detection, and how detections are timed."""
+
+from __future__ import annotations
+
+from pydantic import Field
+
+from perception.configuration import StrictModel
+
+
+class PipelineConfig(StrictModel):
+    threaded: bool = Field(
+        True, description="decode, detection and tracking in their own threads (false: one loop, detection inline)"
+    )
+    deterministic: bool = Field(
+        False,
+        description="threaded: detect on every detect_every_frames-th frame and apply each result exactly "
+        "detection_lag_frames later (reproducible); false: detect whenever the detector is free, apply when ready",
+    )
+    detection_lag_frames: int = Field(
+        1, ge=0, le=120, description="deterministic mode: frames between a detection's frame and the frame it is applied on"
+    )
+    detect_every_frames: int = Field(1, ge=1, le=1000, description="deterministic mode: detect on every n-th frame")
+    prefetch_frames: int = Field(1, ge=1, le=64, description="decoded frames buffered ahead of tracking")
+    decoder_threads: int = Field(0, ge=0, le=16, description="video decoder threads (0 = PyAV's default)")

@@ -1,0 +1,308 @@
+"""Decode -> detect -> track, in one loop or in three threads.
+
+Synchronous (``threaded=False``): each frame is decoded, its planned windows
+detected and the tracker updated, one after the other (the reference).
+
+Threaded: a decode thread fills a short queue of frames; a detection thread
+runs the detector on the windows planned for a frame while the main thread
+moves the tracks on through the following frames by LK
+(``WildLiveTracker.advance``). A result is applied to the frame it was
+computed on (``apply_detections``), and the tracker carries its effect to the
+current frame through the point motion it stored. Two ways to time it:
+
+- ``deterministic``: a detection job on every ``detect_every_frames``-th frame,
+  applied exactly ``detection_lag_frames`` frames later (the main thread waits
+  for it if need be). Results do not depend on machine speed, so its accuracy
+  can be tested against the synchronous pipeline; lag 0 reproduces it.
+- free-running: a new job whenever the detector is idle, applied as soon as it
+  is back, or waited for once it is ``max_detection_lag_frames`` old.
+
+A full-frame sliced scan (frame 1, re-initialisation) is always waited for and
+applied on its own frame: there is nothing to track before it.
+
+Frames reach the tracker as their grey image (the decoder's Y plane for
+yuv420p video); BGR is made only for the windows the detector looks at.
+Frame-to-tracks latency runs from the moment a frame is decoded to the moment
+its tracks are out, queueing included. onnxruntime, OpenCV and PyAV's decoder
+release the GIL, so the three threads share the cores.
+"""
+
+from __future__ import annotations
+
+import queue
+import threading
+import time
+from collections import defaultdict, deque
+from collections.abc import Callable, Iterator
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from perception.frames import FrameSource, PlanarFrame
+from perception.pipeline.canvas import CanvasPool, paint
+from perception.pipeline.config import PipelineConfig
+from perception.tracker import TrackerConfig, WildLiveTracker, run_detector
+from perception.types import Detection, Track, Window, WindowKind
+
+STAGES = ("decode", "convert", "detect", "track", "associate", "wait_frames", "wait_detections")
+
+
+@dataclass(frozen=True)
+class FrameResult:
+    """One frame's output: its source index and time, the frame, the live tracks, the windows detected on it."""
+
+    index: int
+    seconds: float
+    frame: PlanarFrame
+    tracks: list[Track]
+    windows: list[Window]
+    latency_s: float
+
+
+@dataclass
+class PipelineStats:
+    """What a run cost: per-stage seconds (summed over threads), latencies, detection jobs."""
+
+    frames: int = 0
+    wall_s: float = 0.0
+    stage_s: dict[str, float] = field(default_factory=lambda: defaultdict(float))
+    latencies_s: list[float] = field(default_factory=list)
+    detection_jobs: int = 0
+    windows_detected: int = 0
+    applied_lags: list[int] = field(default_factory=list)
+
+    @property
+    def fps(self) -> float:
+        return self.frames / self.wall_s if self.wall_s > 0 else 0.0
+
+    def stage_ms_per_frame(self) -> dict[str, float]:
+        return {stage: 1000.0 * self.stage_s.get(stage, 0.0) / max(self.frames, 1) for stage in STAGES}
+
+    def latency_ms(self, percentile: float) -> float:
+        return float(np.percentile(self.latencies_s, percentile) * 1000.0) if self.latencies_s else 0.0
+
+
+@dataclass
+class _Job:
+    number: int
+    index: int
+    windows: list[Window]
+    canvas: np.ndarray
+    full: bool
+    pairs: list[tuple[Window, list[Detection]]] | None = None
+    error: BaseException | None = None
+
+
+_END = object()
+
+
+class TrackingPipeline:
+    """Runs a WildLiveTracker over a frame source with a detector, as configured.
+
+    ``detector`` has ``detect_windows(frame, windows)`` and ``detect_sliced(frame)``
+    (perception.detector.Detector or a stand-in); ``select_frame(index)``, when
+    given, is called with a frame's source index just before detection on it
+    (a detector answering from ground truth needs to know which frame it sees).
+    """
+
+    def __init__(
+        self,
+        detector,
+        tracker_config: TrackerConfig | None = None,
+        config: PipelineConfig | None = None,
+        select_frame: Callable[[int], None] | None = None,
+    ) -> None:
+        self.detector = detector
+        self.tracker_config = tracker_config or TrackerConfig()
+        self.config = config or PipelineConfig()
+        if self.config.threaded and self.config.deterministic:
+            lag, limit = self.config.detection_lag_frames, self.tracker_config.max_detection_lag_frames
+            if lag > limit:
+                raise ValueError(f"detection_lag_frames ({lag}) exceeds the tracker's max_detection_lag_frames ({limit})")
+        self.select_frame = select_frame
+        self.tracker: WildLiveTracker | None = None
+        self.stats = PipelineStats()
+        self._pool: CanvasPool | None = None
+
+    def run(self, source: FrameSource) -> Iterator[FrameResult]:
+        """Track every frame of ``source``; yields one FrameResult per frame, in order."""
+        self.stats = PipelineStats()
+        started = time.perf_counter()
+        try:
+            if self.config.threaded:
+                yield from self._threaded(source)
+            else:
+                yield from self._sync(source)
+        finally:
+            self.stats.wall_s = time.perf_counter() - started
+
+    def _setup(self, frame: PlanarFrame) -> WildLiveTracker:
+        if self.tracker is None or (self.tracker.width, self.tracker.height) != (frame.width, frame.height):
+            self.tracker = WildLiveTracker((frame.width, frame.height), self.tracker_config)
+            self._pool = CanvasPool(frame.width, frame.height)
+        return self.tracker
+
+    def _detect(self, index: int, canvas: np.ndarray, windows: list[Window]) -> list[tuple[Window, list[Detection]]]:
+        if self.select_frame is not None:
+            self.select_frame(index)
+        return run_detector(self.detector, canvas, windows)
+
+    def _timed(self, stage: str, since: float) -> float:
+        now = time.perf_counter()
+        self.stats.stage_s[stage] += now - since
+        return now
+
+    def _finish(self, index, seconds, frame, windows, ready: float) -> FrameResult:
+        tracks = self.tracker.tracks()
+        self.stats.frames += 1
+        self.stats.latencies_s.append(time.perf_counter() - ready)
+        return FrameResult(index, seconds, frame, tracks, windows, time.perf_counter() - ready)
+
+    def _sync(self, source: FrameSource) -> Iterator[FrameResult]:
+        frames = source.planar()
+        while True:
+            t = time.perf_counter()
+            item = next(frames, None)
+            if item is None:
+                return
+            index, seconds, frame = item
+            ready = t = self._timed("decode", t)
+            tracker = self._setup(frame)
+            windows = tracker.plan_windows(index)
+            canvas = paint(frame, windows, self._pool.take())
+            t = self._timed("convert", t)
+            pairs = self._detect(index, canvas, windows)
+            self._pool.give(canvas)
+            self.stats.detection_jobs += 1
+            self.stats.windows_detected += len(windows)
+            t = self._timed("detect", t)
+            number = tracker.advance(frame.gray)
+            t = self._timed("track", t)
+            tracker.apply_detections(number, pairs)
+            self.stats.applied_lags.append(0)
+            self._timed("associate", t)
+            yield self._finish(index, seconds, frame, windows, ready)
+
+    def _threaded(self, source: FrameSource) -> Iterator[FrameResult]:
+        stop = threading.Event()
+        frames: queue.Queue = queue.Queue(maxsize=self.config.prefetch_frames)
+        jobs: queue.Queue = queue.Queue()
+        done: queue.Queue = queue.Queue()
+        decoder = threading.Thread(target=self._decode_loop, args=(source, frames, stop), name="decode", daemon=True)
+        worker = threading.Thread(target=self._detect_loop, args=(jobs, done), name="detect", daemon=True)
+        decoder.start()
+        worker.start()
+        pending: deque[_Job] = deque()
+        try:
+            while True:
+                t = time.perf_counter()
+                item = frames.get()
+                self._timed("wait_frames", t)
+                if item is _END:
+                    return
+                if isinstance(item, BaseException):
+                    raise item
+                index, seconds, frame, ready = item
+                yield self._threaded_step(index, seconds, frame, ready, pending, jobs, done)
+        finally:
+            stop.set()
+            jobs.put(_END)
+            while decoder.is_alive():
+                try:
+                    frames.get(timeout=0.05)
+                except queue.Empty:
+                    pass
+            worker.join()
+
+    def _threaded_step(self, index, seconds, frame, ready, pending: deque, jobs: queue.Queue, done: queue.Queue):
+        cfg = self.config
+        tracker = self._setup(frame)
+        number = tracker.frame_number + 1
+        if not cfg.deterministic:
+            self._apply_ready(pending, done, number)
+        if cfg.deterministic:
+            submit = (number - 1) % cfg.detect_every_frames == 0
+        else:
+            submit = not pending
+        windows: list[Window] = []
+        if submit:
+            t = time.perf_counter()
+            windows = tracker.plan_windows(index)
+            canvas = paint(frame, windows, self._pool.take())
+            job = _Job(number, index, windows, canvas, any(w.kind is WindowKind.FULL for w in windows))
+            self._timed("convert", t)
+            jobs.put(job)
+            pending.append(job)
+            self.stats.detection_jobs += 1
+            self.stats.windows_detected += len(windows)
+        t = time.perf_counter()
+        tracker.advance(frame.gray)
+        self._timed("track", t)
+        if pending and pending[0].full:
+            self._apply_next(pending, done, number)
+        if cfg.deterministic:
+            while pending and pending[0].number <= number - cfg.detection_lag_frames:
+                self._apply_next(pending, done, number)
+        else:
+            limit = self.tracker_config.max_detection_lag_frames
+            while pending and number - pending[0].number >= limit:
+                self._apply_next(pending, done, number)
+            self._apply_ready(pending, done, number)
+        return self._finish(index, seconds, frame, windows, ready)
+
+    def _apply_ready(self, pending: deque, done: queue.Queue, number: int) -> None:
+        while pending and (pending[0].pairs is not None or pending[0].error is not None):
+            self._apply_next(pending, done, number)
+
+    def _apply_next(self, pending: deque, done: queue.Queue, number: int) -> None:
+        job = pending[0]
+        t = time.perf_counter()
+        while job.pairs is None and job.error is None:
+            done.get()
+        t = self._timed("wait_detections", t)
+        pending.popleft()
+        self._pool.give(job.canvas)
+        if job.error is not None:
+            raise job.error
+        self.tracker.apply_detections(job.number, job.pairs)
+        self.stats.applied_lags.append(number - job.number)
+        self._timed("associate", t)
+
+    def _decode_loop(self, source: FrameSource, frames: queue.Queue, stop: threading.Event) -> None:
+        try:
+            iterator = source.planar()
+            while not stop.is_set():
+                t = time.perf_counter()
+                item = next(iterator, None)
+                ready = self._timed("decode", t)
+                if item is None:
+                    break
+                index, seconds, frame = item
+                _put(frames, (index, seconds, frame, ready), stop)
+        except BaseException as exc:  # handed to the main thread, which raises it
+            _put(frames, exc, stop)
+            return
+        _put(frames, _END, stop)
+
+    def _detect_loop(self, jobs: queue.Queue, done: queue.Queue) -> None:
+        while True:
+            job = jobs.get()
+            if job is _END:
+                return
+            t = time.perf_counter()
+            try:
+                job.pairs = self._detect(job.index, job.canvas, job.windows)
+            except BaseException as exc:  # handed to the main thread, which raises it
+                job.error = exc
+            self._timed("detect", t)
+            done.put(job.number)
+
+
+def _put(frames: queue.Queue, item, stop: threading.Event) -> None:
+    """Queue ``item`` unless the consumer has stopped (then a full queue would block forever)."""
+    while not stop.is_set():
+        try:
+            frames.put(item, timeout=0.05)
+            return
+        except queue.Full:
+            continue

@@ -1,0 +1,375 @@
+"""End-to-end pipeline benchmark: WildLive (decode, detect, LK, associate, output) against decode alone and SAHI+ByteTrack.
+
+One run, one process, every figure side by side (other work on the machine
+slows all of them alike, so read the ratios):
+
+- decode-only fps of the real clip (PyAV to the Y plane, no colour conversion);
+- WildLive end-to-end fps at 4K and HD on the real clip with a real ONNX model,
+  in the threaded free-running pipeline (the product), the threaded
+  deterministic one (lag 1 frame) and the synchronous one; per-stage ms,
+  frame-to-tracks latency p50/p99, the detection cadence reached;
+- the baseline: sliced full-frame detection (SAHI-style 640 px tiles, 20%
+  overlap) every frame + ByteTrack, with the same model;
+- MOTA / IDF1 at IoU 0.5 on the synthetic herd_crossing scene at 4K and HD.
+  COCO models barely see the synthetic sprites, so accuracy uses the sim-gt
+  detector (10% misses, 2% false positives, 3 px jitter): WildLive
+  synchronous, deterministic at lag 1, deterministic at the cadence and lag
+  the real model reached in the free-running run, and the baseline;
+- peak RSS of the whole process.
+
+The real clip is the 21 WildLive 4K frames played back and forth (ping-pong)
+and encoded to H.264 at 50 Mbit/s (HD: scaled, 40 Mbit/s) with PyAV; it and
+the synthetic scenes are made once into --cache.
+
+    .venv/bin/python scripts/bench_pipeline.py --quick --json bench_pipeline.json
+    .venv/bin/python scripts/bench_pipeline.py --frames 300 --json bench_pipeline.json
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import logging
+import platform
+import resource
+import sys
+import time
+from fractions import Fraction
+from pathlib import Path
+
+import av
+import cv2
+import numpy as np
+
+REPO = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(REPO))
+
+from perception.baselines import make_baseline  # noqa: E402
+from perception.detector import load_detector  # noqa: E402
+from perception.evaluation import evaluate_arrays  # noqa: E402
+from perception.frames import VideoFileSource  # noqa: E402
+from perception.motio import read_mot  # noqa: E402
+from perception.pipeline import PipelineConfig, TrackingPipeline  # noqa: E402
+from perception.tracker import TrackerConfig  # noqa: E402
+from sim.benchmark import cached_scene, sim_gt_detector  # noqa: E402
+
+SHARED = REPO.parent / "shared"
+REAL_FRAMES = SHARED / "data" / "wildlive-dji0117" / "frames"
+DEFAULT_MODEL = SHARED / "models" / "yolov8n-seg-320-fp32.onnx"
+SCENARIO = REPO / "configs" / "scenarios" / "herd_crossing.yaml"
+SIZES = {"4k": (3840, 2160), "hd": (1920, 1080)}
+BITRATES = {"4k": 50_000_000, "hd": 40_000_000}
+TARGETS = {"fps_4k": 15.0, "decode_share_4k": 0.6, "fps_hd": 30.0, "speedup_4k": 20.0, "rss_peak_mb": 2048.0,
+           "latency_p99_ms_hd": 100.0}  # fmt: skip
+
+log = logging.getLogger("bench_pipeline")
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = _parse(argv)
+    logging.basicConfig(level=logging.WARNING, format="%(levelname)s %(name)s: %(message)s")
+    frames = args.frames or (150 if args.quick else 300)
+    scene_frames = args.scene_frames or (150 if args.quick else 300)
+    baseline_frames = args.baseline_frames or (6 if args.quick else 20)
+    cache = Path(args.cache)
+    cache.mkdir(parents=True, exist_ok=True)
+    started = time.perf_counter()
+    detector = load_detector(args.model, threads=1)
+    baseline_detector = load_detector(args.model, threads=args.baseline_threads)
+    result: dict = {"model": Path(args.model).name, "frames_real": frames, "frames_synthetic": scene_frames,
+                    "baseline_frames": baseline_frames, "baseline_threads": args.baseline_threads}  # fmt: skip
+    runs: dict = {}
+    for res in ("4k", "hd"):
+        video = _real_clip(cache, res, frames)
+        scene = cached_scene(SCENARIO, res, scene_frames, cache, progress=sys.stderr)
+        _say(f"{res}: decode only")
+        runs[f"decode_{res}"] = _decode_only(video)
+        for mode, cfg in _modes().items():
+            _say(f"{res}: WildLive {mode} on the real clip ({args.model.name})")
+            runs[f"wildlive_{mode}_{res}"] = _wildlive_speed(detector, video, cfg)
+        _say(f"{res}: baseline SAHI+ByteTrack on the real clip, {baseline_frames} frames")
+        runs[f"baseline_{res}"] = _baseline_speed(baseline_detector, video, baseline_frames)
+        free = runs[f"wildlive_free_{res}"]
+        cadence = max(1, round(free["frames_per_detection"]))
+        lag = max(0, min(round(free["mean_lag_frames"]), TrackerConfig().max_detection_lag_frames))
+        accuracy = {
+            "sync": PipelineConfig(threaded=False),
+            "lag1": PipelineConfig(deterministic=True, detection_lag_frames=1),
+            "cadence": PipelineConfig(deterministic=True, detection_lag_frames=lag, detect_every_frames=cadence),
+        }
+        for name, cfg in accuracy.items():
+            _say(f"{res}: accuracy, WildLive {name} on the synthetic scene (sim-gt)")
+            runs[f"accuracy_{name}_{res}"] = {**_wildlive_accuracy(scene, cfg), **cfg.model_dump()}
+        _say(f"{res}: accuracy, baseline on the synthetic scene (sim-gt)")
+        runs[f"accuracy_baseline_{res}"] = _baseline_accuracy(scene)
+        result[f"accuracy_free_mode_{res}"] = "cadence"
+    result.update(_headline(runs))
+    result["rss_peak_mb"] = round(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0, 1)
+    result["targets"] = _targets(result)
+    result["runs"] = runs
+    result["machine"] = {"platform": platform.platform(), "cpus": _cpus(), "python": platform.python_version()}
+    result["seconds"] = round(time.perf_counter() - started, 1)
+    markdown = _markdown(result)
+    print(markdown)
+    if args.json:
+        Path(args.json).write_text(json.dumps(result, indent=2) + "\n")
+    return 0
+
+
+def _modes() -> dict[str, PipelineConfig]:
+    return {
+        "free": PipelineConfig(),
+        "lag1": PipelineConfig(deterministic=True, detection_lag_frames=1),
+        "sync": PipelineConfig(threaded=False),
+    }
+
+
+def _real_clip(cache: Path, res: str, frames: int) -> Path:
+    """The real frames played back and forth to ``frames`` frames, H.264 at BITRATES[res]; made once."""
+    path = cache / f"wildlive-dji0117-pingpong-{res}-{frames}f.mp4"
+    if path.is_file():
+        return path
+    _say(f"encoding the real frames to {path.name}")
+    images = [cv2.imread(str(p)) for p in sorted(REAL_FRAMES.glob("*.jpg"))]
+    if not images or any(i is None for i in images):
+        raise SystemExit(f"{REAL_FRAMES}: the 21 real frames are missing or unreadable")
+    width, height = SIZES[res]
+    if images[0].shape[:2] != (height, width):
+        images = [cv2.resize(i, (width, height), interpolation=cv2.INTER_AREA) for i in images]
+    bounce = list(range(len(images))) + list(range(len(images) - 2, 0, -1))
+    partial = path.with_suffix(".part.mp4")
+    container = av.open(str(partial), mode="w")
+    stream = container.add_stream("libx264", rate=Fraction(30))
+    stream.width, stream.height, stream.pix_fmt = width, height, "yuv420p"
+    rate = BITRATES[res]
+    stream.bit_rate = rate
+    # CABAC and deblocking stay on (unlike ultrafast), so decoding costs what a camera's stream would.
+    stream.options = {"preset": "superfast", "minrate": str(rate), "maxrate": str(rate), "bufsize": str(rate // 2),
+                      "x264-params": "nal-hrd=cbr"}  # fmt: skip
+    for n in range(frames):
+        for packet in stream.encode(av.VideoFrame.from_ndarray(images[bounce[n % len(bounce)]], format="bgr24")):
+            container.mux(packet)
+    for packet in stream.encode():
+        container.mux(packet)
+    container.close()
+    partial.rename(path)
+    return path
+
+
+def _decode_only(video: Path) -> dict:
+    """Decode to the Y plane (what the pipeline's tracker reads), and to BGR for comparison."""
+    out = {}
+    for name in ("gray", "bgr"):
+        with VideoFileSource(video) as source:
+            started = time.perf_counter()
+            count = 0
+            for _ in source.planar() if name == "gray" else source:
+                count += 1
+            out[f"fps_{name}"] = round(count / (time.perf_counter() - started), 2)
+    out["bitrate_mbps"] = round(video.stat().st_size * 8 / (count / 30.0) / 1e6, 1)
+    return out
+
+
+def _wildlive_speed(detector, video: Path, config: PipelineConfig) -> dict:
+    pipeline = TrackingPipeline(detector, TrackerConfig(), config)
+    with VideoFileSource(video, config.decoder_threads or None) as source:
+        confirmed = set()
+        for result in pipeline.run(source):
+            confirmed.update(t.track_id for t in result.tracks if t.confident)
+    stats = pipeline.stats
+    lags = stats.applied_lags[1:] or [0]
+    return {
+        "fps": round(stats.fps, 2),
+        "frames": stats.frames,
+        "stage_ms": {k: round(v, 2) for k, v in stats.stage_ms_per_frame().items()},
+        "latency_p50_ms": round(stats.latency_ms(50), 1),
+        "latency_p99_ms": round(stats.latency_ms(99), 1),
+        "detection_jobs": stats.detection_jobs,
+        "frames_per_detection": round(stats.frames / max(stats.detection_jobs, 1), 2),
+        "mean_lag_frames": round(float(np.mean(lags)), 2),
+        "tracks_confirmed": len(confirmed),
+    }
+
+
+def _baseline_speed(detector, video: Path, frames: int) -> dict:
+    """Decode to BGR, sliced detection on the full frame, ByteTrack; timed per stage."""
+    tracker = make_baseline("bytetrack")
+    times = {"decode": 0.0, "detect": 0.0, "track": 0.0}
+    count = 0
+    with VideoFileSource(video) as source:
+        iterator = iter(source)
+        started = t = time.perf_counter()
+        for _, _, frame in iterator:
+            times["decode"] += time.perf_counter() - t
+            t = time.perf_counter()
+            detections = detector.detect_sliced(frame)
+            times["detect"] += time.perf_counter() - t
+            t = time.perf_counter()
+            tracker.update_scored(_boxes(detections))
+            count += 1
+            times["track"] += time.perf_counter() - t
+            if count >= frames:
+                break
+            t = time.perf_counter()
+        wall = time.perf_counter() - started
+    return {"fps": round(count / wall, 3), "frames": count,
+            "stage_ms": {k: round(1000 * v / count, 1) for k, v in times.items()}}  # fmt: skip
+
+
+def _boxes(detections) -> np.ndarray:
+    return np.array([[*d.box, d.score] for d in detections], dtype=np.float64).reshape(-1, 5)
+
+
+def _wildlive_accuracy(scene: Path, config: PipelineConfig) -> dict:
+    detector = sim_gt_detector(scene)
+    pipeline = TrackingPipeline(detector, TrackerConfig(), config, select_frame=detector.set_frame)
+    rows = []
+    with VideoFileSource(scene / "video.mp4") as source:
+        for result in pipeline.run(source):
+            rows.extend(_mot(result.index, t.track_id, t.box, t.score) for t in result.tracks if t.confident)
+    return _scores(scene, rows)
+
+
+def _baseline_accuracy(scene: Path) -> dict:
+    detector = sim_gt_detector(scene)
+    tracker = make_baseline("bytetrack")
+    rows = []
+    with VideoFileSource(scene / "video.mp4") as source:
+        for index, _, frame in source:
+            detector.set_frame(index)
+            for x1, y1, x2, y2, track_id, score in tracker.update_scored(_boxes(detector.detect_sliced(frame))):
+                rows.append(_mot(index, int(track_id), (x1, y1, x2, y2), score))
+    return _scores(scene, rows)
+
+
+def _mot(frame: int, track_id: int, box, score: float) -> list[float]:
+    x1, y1, x2, y2 = box
+    return [frame, track_id, x1, y1, x2 - x1, y2 - y1, score, -1, -1, -1]
+
+
+def _scores(scene: Path, rows: list) -> dict:
+    metrics = evaluate_arrays(read_mot(scene / "gt" / "gt.txt"), np.array(rows, dtype=np.float64).reshape(-1, 10))
+    return {"mota": round(float(metrics.mota), 4), "idf1": round(float(metrics.idf1), 4)}
+
+
+def _headline(runs: dict) -> dict:
+    out = {}
+    for res in ("4k", "hd"):
+        out[f"fps_{res}"] = runs[f"wildlive_free_{res}"]["fps"]
+        out[f"decode_fps_{res}"] = runs[f"decode_{res}"]["fps_gray"]
+        out[f"baseline_fps_{res}"] = runs[f"baseline_{res}"]["fps"]
+        out[f"speedup_{res}"] = round(out[f"fps_{res}"] / max(out[f"baseline_fps_{res}"], 1e-9), 1)
+        out[f"decode_share_{res}"] = round(out[f"fps_{res}"] / max(out[f"decode_fps_{res}"], 1e-9), 3)
+        out[f"mota_{res}"] = runs[f"accuracy_cadence_{res}"]["mota"]
+        out[f"idf1_{res}"] = runs[f"accuracy_cadence_{res}"]["idf1"]
+        out[f"sync_mota_{res}"] = runs[f"accuracy_sync_{res}"]["mota"]
+        out[f"sync_idf1_{res}"] = runs[f"accuracy_sync_{res}"]["idf1"]
+        out[f"baseline_mota_{res}"] = runs[f"accuracy_baseline_{res}"]["mota"]
+        out[f"baseline_idf1_{res}"] = runs[f"accuracy_baseline_{res}"]["idf1"]
+        out[f"latency_p50_ms_{res}"] = runs[f"wildlive_free_{res}"]["latency_p50_ms"]
+        out[f"latency_p99_ms_{res}"] = runs[f"wildlive_free_{res}"]["latency_p99_ms"]
+    return out
+
+
+def _targets(r: dict) -> dict:
+    met = {
+        "fps_4k": r["fps_4k"] >= TARGETS["fps_4k"],
+        "decode_share_4k": r["decode_share_4k"] >= TARGETS["decode_share_4k"],
+        "fps_hd": r["fps_hd"] >= TARGETS["fps_hd"],
+        "speedup_4k": r["speedup_4k"] >= TARGETS["speedup_4k"],
+        "accuracy_vs_baseline_4k": r["mota_4k"] >= r["baseline_mota_4k"] and r["idf1_4k"] >= r["baseline_idf1_4k"],
+        "accuracy_vs_sync_4k": abs(r["mota_4k"] - r["sync_mota_4k"]) <= 0.01 and abs(r["idf1_4k"] - r["sync_idf1_4k"]) <= 0.01,
+        "rss_peak_mb": r["rss_peak_mb"] < TARGETS["rss_peak_mb"],
+        "latency_p99_ms_hd": r["latency_p99_ms_hd"] < TARGETS["latency_p99_ms_hd"],
+    }
+    return {k: bool(v) for k, v in met.items()}
+
+
+def _markdown(r: dict) -> str:
+    runs = r["runs"]
+    lines = [
+        f"## Pipeline benchmark ({r['model']}, real clip {r['frames_real']} frames; accuracy: sim-gt on synthetic "
+        f"herd_crossing, {r['frames_synthetic']} frames)",
+        "",
+        "All figures from one process, side by side; other load on the machine slows them alike.",
+        "",
+        "| figure | 4K | HD | target | met |",
+        "|---|---|---|---|---|",
+    ]
+    t = r["targets"]
+
+    def row(name, key, target="", met=""):
+        lines.append(f"| {name} | {r.get(key + '_4k', '')} | {r.get(key + '_hd', '')} | {target} | {met} |")
+
+    row("decode-only fps (Y plane)", "decode_fps")
+    row("WildLive end-to-end fps (real model, threaded)", "fps", "4K >= 15, HD >= 30",
+        f"4K {_yes(t['fps_4k'])}, HD {_yes(t['fps_hd'])}")  # fmt: skip
+    row("WildLive / decode-only", "decode_share", "4K >= 0.6", _yes(t["decode_share_4k"]))
+    row("baseline fps (SAHI sliced + ByteTrack, real model)", "baseline_fps")
+    row("speedup WildLive / baseline", "speedup", "4K >= 20", _yes(t["speedup_4k"]))
+    row("MOTA WildLive threaded (sim-gt, cadence of the real run)", "mota", ">= baseline, sync +- 0.01",
+        f"{_yes(t['accuracy_vs_baseline_4k'])} / {_yes(t['accuracy_vs_sync_4k'])}")  # fmt: skip
+    row("IDF1 WildLive threaded (sim-gt)", "idf1")
+    row("MOTA WildLive synchronous (sim-gt)", "sync_mota")
+    row("IDF1 WildLive synchronous (sim-gt)", "sync_idf1")
+    row("MOTA baseline (sim-gt)", "baseline_mota")
+    row("IDF1 baseline (sim-gt)", "baseline_idf1")
+    row("latency p50 ms (decoded -> tracks)", "latency_p50_ms")
+    row("latency p99 ms", "latency_p99_ms", "HD < 100", _yes(t["latency_p99_ms_hd"]))
+    lines.append(f"| peak RSS MB (whole process) | {r['rss_peak_mb']} | | < 2048 | {_yes(t['rss_peak_mb'])} |")
+    lines += ["", "### WildLive modes on the real clip (real model)", "",
+              "| run | fps | frames/detection | mean lag | latency p50/p99 ms | " + " | ".join(
+                  f"{s} ms" for s in runs["wildlive_free_4k"]["stage_ms"]) + " |",
+              "|---" * (5 + len(runs["wildlive_free_4k"]["stage_ms"])) + "|"]  # fmt: skip
+    for res in ("4k", "hd"):
+        for mode in _modes():
+            run = runs[f"wildlive_{mode}_{res}"]
+            stages = " | ".join(f"{v}" for v in run["stage_ms"].values())
+            lines.append(f"| {mode} {res} | {run['fps']} | {run['frames_per_detection']} | {run['mean_lag_frames']} | "
+                         f"{run['latency_p50_ms']}/{run['latency_p99_ms']} | {stages} |")  # fmt: skip
+    lines += ["", "Stage ms are per frame, summed per thread (decode and detect run beside tracking when threaded).",
+              "", "### Accuracy on the synthetic scene (sim-gt detector, IoU 0.5)", "",
+              "| run | 4K MOTA | 4K IDF1 | HD MOTA | HD IDF1 |", "|---|---|---|---|---|"]  # fmt: skip
+    for name in ("sync", "lag1", "cadence", "baseline"):
+        a4, ah = runs[f"accuracy_{name}_4k"], runs[f"accuracy_{name}_hd"]
+        lines.append(f"| {name} | {a4['mota']} | {a4['idf1']} | {ah['mota']} | {ah['idf1']} |")
+    for res in ("4k", "hd"):
+        b = runs[f"baseline_{res}"]
+        lines.append(f"\nBaseline {res}: {b['frames']} frames, stage ms {b['stage_ms']}, "
+                     f"{r['baseline_threads']} onnxruntime thread(s).")  # fmt: skip
+    return "\n".join(lines)
+
+
+def _yes(flag: bool) -> str:
+    return "yes" if flag else "no"
+
+
+def _cpus() -> int:
+    import os
+
+    return len(os.sched_getaffinity(0))
+
+
+def _say(message: str) -> None:
+    sys.stderr.write(f"[bench_pipeline] {message}\n")
+    sys.stderr.flush()
+
+
+def _parse(argv: list[str] | None) -> argparse.Namespace:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--quick", action="store_true", help="fewer frames (150 real, 150 synthetic, 6 baseline)")
+    parser.add_argument("--frames", type=int, help="frames of the real ping-pong clip (default 300)")
+    parser.add_argument("--scene-frames", type=int, help="frames of the synthetic scene (default 300)")
+    parser.add_argument("--baseline-frames", type=int, help="frames the baseline is timed on (default 20)")
+    parser.add_argument("--baseline-threads", type=int, default=2, help="onnxruntime threads for the baseline (default 2)")
+    parser.add_argument("--model", type=Path, default=DEFAULT_MODEL, help="ONNX model (default yolov8n-seg-320-fp32)")
+    parser.add_argument("--cache", default=str(REPO / "runs" / "bench_pipeline"), help="where inputs are made once")
+    parser.add_argument("--json", help="write the results here as JSON")
+    args = parser.parse_args(argv)
+    if not args.model.is_file():
+        parser.error(f"--model {args.model}: no such file")
+    return args
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

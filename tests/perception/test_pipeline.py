@@ -1,0 +1,121 @@
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from perception.evaluation import evaluate_arrays
+from perception.frames import VideoFileSource, open_source
+from perception.motio import read_mot
+from perception.pipeline import PipelineConfig, TrackingPipeline
+from perception.tracker import TrackerConfig
+from sim.gt_detector import SimGtConfig, SimGtDetector
+from tests.perception.tracker_scenes import Scene, write_scene
+
+ANIMALS = [
+    (120, 100, 30, 14, 3, 1), (400, 300, 26, 16, -2, 1), (300, 180, 34, 15, 2, -1),
+    (520, 90, 28, 14, -3, 2), (200, 380, 30, 18, 4, -1), (560, 400, 24, 14, -4, -2),
+]  # fmt: skip
+FRAMES = 60
+NOISE = SimGtConfig(miss_rate=0.1, false_positive_rate=0.02, box_jitter_px=3.0)
+
+
+@pytest.fixture(scope="module")
+def scene_dir(tmp_path_factory) -> Path:
+    root = tmp_path_factory.mktemp("pipeline_scene")
+    write_scene(Scene(640, 480, ANIMALS, seed=5), root, FRAMES, video=True)
+    return root
+
+
+def track(scene_dir: Path, config: PipelineConfig, tracker: TrackerConfig | None = None):
+    detector = SimGtDetector(scene_dir, NOISE)
+    pipeline = TrackingPipeline(detector, tracker, config, select_frame=detector.set_frame)
+    rows, indices = [], []
+    with open_source(scene_dir / "video.mp4") as source:
+        for result in pipeline.run(source):
+            indices.append(result.index)
+            for t in result.tracks:
+                if t.confident:
+                    x1, y1, x2, y2 = t.box
+                    rows.append([result.index, t.track_id, x1, y1, x2 - x1, y2 - y1, t.score, -1, -1, -1])
+    return np.array(rows, dtype=np.float64).reshape(-1, 10), indices, pipeline
+
+
+def scores(scene_dir: Path, rows: np.ndarray) -> tuple[float, float]:
+    metrics = evaluate_arrays(read_mot(scene_dir / "gt" / "gt.txt"), rows)
+    return metrics.mota, metrics.idf1
+
+
+def test_synchronous_pipeline_tracks_the_scene(scene_dir):
+    rows, indices, pipeline = track(scene_dir, PipelineConfig(threaded=False))
+    assert indices == list(range(1, FRAMES + 1))
+    mota, idf1 = scores(scene_dir, rows)
+    assert mota >= 0.8 and idf1 >= 0.8
+    assert pipeline.stats.frames == FRAMES and pipeline.stats.detection_jobs == FRAMES
+    assert len(pipeline.stats.latencies_s) == FRAMES
+
+
+def test_threaded_at_lag_zero_reproduces_the_synchronous_pipeline_exactly(scene_dir):
+    sync, _, _ = track(scene_dir, PipelineConfig(threaded=False))
+    threaded, _, pipeline = track(scene_dir, PipelineConfig(deterministic=True, detection_lag_frames=0))
+    assert pipeline.stats.applied_lags == [0] * FRAMES
+    np.testing.assert_array_equal(sync, threaded)
+
+
+@pytest.mark.parametrize("lag", [1, 2])
+def test_late_detections_keep_accuracy_within_a_hundredth_of_synchronous(scene_dir, lag):
+    sync = scores(scene_dir, track(scene_dir, PipelineConfig(threaded=False))[0])
+    rows, _, pipeline = track(scene_dir, PipelineConfig(deterministic=True, detection_lag_frames=lag))
+    late = scores(scene_dir, rows)
+    # Frame 1's full scan is waited for; every later detection is applied exactly `lag` frames after its frame.
+    assert pipeline.stats.applied_lags == [0] + [lag] * (FRAMES - 1 - lag)
+    assert late[0] >= sync[0] - 0.01 and late[1] >= sync[1] - 0.01, (sync, late)
+
+
+def test_deterministic_runs_repeat_exactly(scene_dir):
+    config = PipelineConfig(deterministic=True, detection_lag_frames=2, detect_every_frames=2)
+    first, _, pipeline = track(scene_dir, config)
+    second, _, _ = track(scene_dir, config)
+    np.testing.assert_array_equal(first, second)
+    assert pipeline.stats.detection_jobs == FRAMES // 2
+
+
+def test_free_running_pipeline_yields_every_frame_and_never_drops_a_detection(scene_dir):
+    rows, indices, pipeline = track(scene_dir, PipelineConfig())
+    assert indices == list(range(1, FRAMES + 1))
+    assert pipeline.tracker.dropped_detections == 0
+    limit = TrackerConfig().max_detection_lag_frames
+    assert pipeline.stats.applied_lags and max(pipeline.stats.applied_lags) <= limit
+    mota, idf1 = scores(scene_dir, rows)
+    assert mota >= 0.7 and idf1 >= 0.7
+
+
+class FailingDetector:
+    def detect_windows(self, frame, windows):
+        raise RuntimeError("detector exploded")
+
+    def detect_sliced(self, frame):
+        raise RuntimeError("detector exploded")
+
+
+@pytest.mark.parametrize("config", [PipelineConfig(threaded=False), PipelineConfig()], ids=["sync", "threaded"])
+def test_a_detector_error_reaches_the_caller(scene_dir, config):
+    pipeline = TrackingPipeline(FailingDetector(), None, config)
+    with VideoFileSource(scene_dir / "video.mp4") as source, pytest.raises(RuntimeError, match="exploded"):
+        list(pipeline.run(source))
+
+
+def test_stopping_early_ends_the_threads(scene_dir):
+    detector = SimGtDetector(scene_dir, NOISE)
+    pipeline = TrackingPipeline(detector, None, PipelineConfig(), select_frame=detector.set_frame)
+    with VideoFileSource(scene_dir / "video.mp4") as source:
+        results = pipeline.run(source)
+        for result in results:
+            if result.index == 5:
+                break
+        results.close()
+    assert pipeline.stats.frames == 5
+
+
+def test_a_lag_beyond_the_trackers_history_is_refused():
+    with pytest.raises(ValueError, match="max_detection_lag_frames"):
+        TrackingPipeline(None, TrackerConfig(max_detection_lag_frames=2), PipelineConfig(deterministic=True, detection_lag_frames=3))
