@@ -241,7 +241,7 @@ class App:
         while True:
             frame = await loop.run_in_executor(executor, self.source.read)
             if frame is None:
-                self._event(EventKind.PERCEPTION_ERROR, error="frame source ended")
+                self._event("camera_ended", detail="the frame source has no more frames")
                 return
             index, capture_time_s, image = frame
             self.slot.put(CapturedFrame(index, capture_time_s, image))
@@ -412,7 +412,6 @@ class App:
     async def _point_gimbal(self, state: VehicleState, herd: list[GeoTrack]) -> None:
         command = self.gimbal.command(state, herd)
         if command is not None:
-            self.stats.gimbal_commands += 1
             await self.link.point_gimbal(command)
         elif state.attitude_valid:
             await self.link.point_gimbal_at(self.config.app.search_gimbal_pitch_deg, state.yaw_deg)
@@ -459,7 +458,6 @@ class App:
             await self._status_text(event.statustext)
 
     def _log_verdict(self, verdict: GovernorVerdict, now: float) -> None:
-        self.stats.setpoints += 1
         key = (verdict.action, tuple(_MEASUREMENTS.sub("", reason) for reason in verdict.reasons))
         if verdict.action != "pass":
             self.stats.interventions += 1
@@ -509,8 +507,6 @@ class _Stats:
     perception_restarts: int = 0
     failsafes: int = 0
     interventions: int = 0
-    setpoints: int = 0
-    gimbal_commands: int = 0
     latency_s: list[float] = dataclasses.field(default_factory=list)
 
 

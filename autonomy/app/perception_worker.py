@@ -60,14 +60,12 @@ class LatestFrame:
         self._cond = threading.Condition()
         self._closed = False
         self.dropped = 0
-        self.put_count = 0
 
     def put(self, frame: CapturedFrame) -> None:
         with self._cond:
             if self._frame is not None:
                 self.dropped += 1
             self._frame = frame
-            self.put_count += 1
             self._cond.notify()
 
     def take(self, timeout_s: float) -> CapturedFrame | None:

@@ -42,7 +42,7 @@ from perception.frames import FrameSource, PlanarFrame
 from perception.pipeline.canvas import CanvasPool, paint
 from perception.pipeline.config import PipelineConfig
 from perception.tracker import TrackerConfig, WildLiveTracker, run_detector
-from perception.types import Detection, Track, Window, WindowKind
+from perception.types import Detection, Track, Window
 
 STAGES = ("decode", "convert", "detect", "track", "associate", "wait_frames", "wait_detections")
 
@@ -227,9 +227,10 @@ class TrackingPipeline:
         windows: list[Window] = []
         if submit:
             t = time.perf_counter()
+            full = tracker.needs_full_scan(index)
             windows = tracker.plan_windows(index)
             canvas = paint(frame, windows, self._pool.take())
-            job = _Job(number, index, windows, canvas, any(w.kind is WindowKind.FULL for w in windows))
+            job = _Job(number, index, windows, canvas, full)
             self._timed("convert", t)
             jobs.put(job)
             pending.append(job)

@@ -170,3 +170,26 @@ def test_sigterm_mid_mission_flushes_valid_outputs_and_stops_offboard(tmp_path):
     for path in (out / "tracks_geo.csv", out / "frames.csv"):
         lines = path.read_text().splitlines()
         assert lines and all(line.count(",") == lines[0].count(",") for line in lines)
+
+
+def test_link_loss_is_left_to_the_autopilot_and_offboard_resumes_when_it_returns(tmp_path):
+    loop = ClosedLoop(tmp_path, config=fast_config(), profile=fast_profile(), vehicle_params=FAST_CLIMB)
+
+    async def cut_uplink(loop: ClosedLoop) -> None:
+        await until(lambda: airborne_in_offboard(loop), timeout_s=30.0)
+        loop.vehicle.set_uplink_lost(True)
+        await until(lambda: loop.vehicle.truth().mode == "HOLD", timeout_s=3.0)  # the autopilot's failsafe
+        await until(lambda: any(e["kind"] == "link_lost" for e in events(tmp_path)), timeout_s=5.0)
+        await asyncio.sleep(1.0)
+        loop.vehicle.set_uplink_lost(False)
+        await until(lambda: any(e["kind"] == "link_restored" for e in events(tmp_path)), timeout_s=10.0)
+        await until(lambda: loop.vehicle.truth().mode == "OFFBOARD", timeout_s=3.0)
+        loop.app.request_stop("test complete")
+
+    summary = loop.run(time_limit_s=60.0, during=cut_uplink)
+    kinds = [e["kind"] for e in events(tmp_path)]
+    assert kinds.index("link_lost") < kinds.index("link_restored")
+    lost = next(e for e in events(tmp_path) if e["kind"] == "link_lost")
+    assert lost["mode"] == "HOLD"
+    assert "forced" not in kinds, "a link-loss hold is not a pilot takeover"
+    assert summary["stop_reason"] == "test complete"

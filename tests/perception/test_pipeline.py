@@ -12,8 +12,8 @@ from sim.gt_detector import SimGtConfig, SimGtDetector
 from tests.perception.tracker_scenes import Scene, write_scene
 
 ANIMALS = [
-    (120, 100, 30, 14, 3, 1), (400, 300, 26, 16, -2, 1), (300, 180, 34, 15, 2, -1),
-    (520, 90, 28, 14, -3, 2), (200, 380, 30, 18, 4, -1), (560, 400, 24, 14, -4, -2),
+    (120, 100, 30, 14, 3, 1), (400, 300, 26, 16, -2, 1), (700, 180, 34, 15, 2, -1), (1100, 90, 28, 14, -3, 2),
+    (200, 600, 30, 18, 4, -1), (900, 500, 24, 14, -4, -2), (1150, 650, 30, 16, -3, -1), (640, 420, 28, 15, 1, 3),
 ]  # fmt: skip
 FRAMES = 60
 NOISE = SimGtConfig(miss_rate=0.1, false_positive_rate=0.02, box_jitter_px=3.0)
@@ -22,7 +22,7 @@ NOISE = SimGtConfig(miss_rate=0.1, false_positive_rate=0.02, box_jitter_px=3.0)
 @pytest.fixture(scope="module")
 def scene_dir(tmp_path_factory) -> Path:
     root = tmp_path_factory.mktemp("pipeline_scene")
-    write_scene(Scene(640, 480, ANIMALS, seed=5), root, FRAMES, video=True)
+    write_scene(Scene(1280, 720, ANIMALS, seed=5), root, FRAMES, video=True)
     return root
 
 
