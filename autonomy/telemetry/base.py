@@ -123,3 +123,22 @@ class StateHistory:
     def _require_states(self) -> None:
         if not self._states:
             raise LookupError("no telemetry states yet")
+
+
+class RecordedTelemetry:
+    """A telemetry source read whole from a recording into ``self.history``."""
+
+    history: StateHistory
+
+    @property
+    def states(self) -> Sequence[VehicleState]:
+        return self.history.states
+
+    def __len__(self) -> int:
+        return len(self.history)
+
+    def __iter__(self) -> Iterator[VehicleState]:
+        return iter(self.history)
+
+    def state_at(self, time_s: float) -> VehicleState:
+        return self.history.state_at(time_s)

@@ -14,7 +14,7 @@ from pathlib import Path
 
 import pymap3d
 
-from autonomy.telemetry.base import StateHistory
+from autonomy.telemetry.base import RecordedTelemetry, StateHistory
 from autonomy.telemetry.validation import RawFields, build_state
 from autonomy.types import GimbalFrame, VehicleState
 
@@ -29,7 +29,7 @@ def _number(record: dict, key: str) -> float:
     return float(value) if isinstance(value, (int, float)) and not isinstance(value, bool) else math.nan
 
 
-class SyntheticTelemetry:
+class SyntheticTelemetry(RecordedTelemetry):
     """VehicleStates of a rendered scene; time is the scene's time_s."""
 
     def __init__(self, path: str | Path, max_gap_s: float = 1.0) -> None:
@@ -41,19 +41,6 @@ class SyntheticTelemetry:
         if not records:
             raise ValueError(f"{self.path}: no telemetry records")
         self.history = StateHistory(self._states(records), max_gap_s=max_gap_s)
-
-    @property
-    def states(self):
-        return self.history.states
-
-    def __len__(self) -> int:
-        return len(self.history)
-
-    def __iter__(self):
-        return iter(self.history)
-
-    def state_at(self, time_s: float) -> VehicleState:
-        return self.history.state_at(time_s)
 
     def _read(self) -> list[dict]:
         records = []

@@ -16,7 +16,7 @@ from pathlib import Path
 
 from pymavlink.dialects.v20 import ardupilotmega as mavlink
 
-from autonomy.telemetry.base import StateHistory
+from autonomy.telemetry.base import RecordedTelemetry, StateHistory
 from autonomy.telemetry.modes import is_armed, is_autopilot_heartbeat, mode_name
 from autonomy.telemetry.validation import RawFields, build_state
 from autonomy.types import GimbalFrame, VehicleState
@@ -102,7 +102,7 @@ def _read_record(parser, data: bytes, offset: int, last_us: int):
     return None, size, TlogRecord(offset, time_us, message)
 
 
-class TlogReplay:
+class TlogReplay(RecordedTelemetry):
     """VehicleStates from a tlog: one per GLOBAL_POSITION_INT of the autopilot.
 
     Time is seconds since the log's first record (``start_unix_s`` holds that
@@ -124,19 +124,6 @@ class TlogReplay:
             log.warning("%s", problem)
         self.start_unix_s = records[0].time_us / 1e6
         self.history = StateHistory(self._states(records, camera), max_gap_s=max_gap_s)
-
-    @property
-    def states(self):
-        return self.history.states
-
-    def __len__(self) -> int:
-        return len(self.history)
-
-    def __iter__(self):
-        return iter(self.history)
-
-    def state_at(self, time_s: float) -> VehicleState:
-        return self.history.state_at(time_s)
 
     def _states(self, records: list[TlogRecord], camera: NadirCamera) -> list[VehicleState]:
         states: list[VehicleState] = []

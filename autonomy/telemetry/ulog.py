@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 from pyulog import ULog
 
-from autonomy.telemetry.base import StateHistory
+from autonomy.telemetry.base import RecordedTelemetry, StateHistory
 from autonomy.telemetry.tlog import NadirCamera
 from autonomy.telemetry.validation import RawFields, build_state
 from autonomy.types import GimbalFrame, VehicleState
@@ -42,7 +42,7 @@ _ARMING_STATE_ARMED = 2
 _GPS_FIX_3D = 3
 
 
-class UlogReplay:
+class UlogReplay(RecordedTelemetry):
     """VehicleStates from a ULog; time is seconds since the log started."""
 
     def __init__(self, path: str | Path, camera: NadirCamera = NadirCamera(), max_gap_s: float = 1.0) -> None:
@@ -58,19 +58,6 @@ class UlogReplay:
         self.history = StateHistory(self._states(camera), max_gap_s=max_gap_s)
         if not len(self.history):
             raise ValueError(f"{self.path}: the log has neither a global position estimate nor a 3D GPS fix")
-
-    @property
-    def states(self):
-        return self.history.states
-
-    def __len__(self) -> int:
-        return len(self.history)
-
-    def __iter__(self):
-        return iter(self.history)
-
-    def state_at(self, time_s: float) -> VehicleState:
-        return self.history.state_at(time_s)
 
     def _seconds(self, data: dict[str, np.ndarray]) -> np.ndarray:
         return (data["timestamp"].astype(np.int64) - self._start_us) / 1e6
