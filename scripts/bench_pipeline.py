@@ -5,11 +5,16 @@ slows all of them alike, so read the ratios):
 
 - decode-only fps of the real clip (PyAV to the Y plane, no colour conversion);
 - WildLive end-to-end fps at 4K and HD on the real clip with a real ONNX model,
-  in the threaded free-running pipeline (the product), the threaded
-  deterministic one (lag 1 frame) and the synchronous one; per-stage ms,
-  frame-to-tracks latency p50/p99, the detection cadence reached;
-- the baseline: sliced full-frame detection (SAHI-style 640 px tiles, 20%
-  overlap) every frame + ByteTrack, with the same model;
+  in the threaded free-running pipeline (the product: decoding to the Y plane
+  in the tracking thread with two decoder frame threads, detection in its own
+  thread with one onnxruntime thread, BGR only for the detection windows),
+  the threaded deterministic one (every frame, applied 1 frame late) and the
+  synchronous one; per-stage ms, steady-state frame-to-tracks latency
+  p50/p99 (the frame-1 full scan is reported apart as start-up), the
+  detection cadence reached;
+- the baseline: PyAV decode to BGR, sliced full-frame detection (SAHI-style
+  640 px tiles, 20% overlap) every frame + ByteTrack, with the same model and
+  two onnxruntime threads (it has nothing to run beside);
 - MOTA / IDF1 at IoU 0.5 on the synthetic herd_crossing scene at 4K and HD.
   COCO models barely see the synthetic sprites, so accuracy uses the sim-gt
   detector (10% misses, 2% false positives, 3 px jitter): WildLive
@@ -172,7 +177,7 @@ def _decode_only(video: Path) -> dict:
 
 def _wildlive_speed(detector, video: Path, config: PipelineConfig) -> dict:
     pipeline = TrackingPipeline(detector, TrackerConfig(), config)
-    with VideoFileSource(video, config.decoder_threads or None) as source:
+    with pipeline.open(video) as source:
         confirmed = set()
         for result in pipeline.run(source):
             confirmed.update(t.track_id for t in result.tracks if t.confident)
@@ -184,6 +189,8 @@ def _wildlive_speed(detector, video: Path, config: PipelineConfig) -> dict:
         "stage_ms": {k: round(v, 2) for k, v in stats.stage_ms_per_frame().items()},
         "latency_p50_ms": round(stats.latency_ms(50), 1),
         "latency_p99_ms": round(stats.latency_ms(99), 1),
+        "startup_ms": round(stats.startup_ms, 1),
+        "startup_frames": len(stats.startup_latencies_s),
         "detection_jobs": stats.detection_jobs,
         "frames_per_detection": round(stats.frames / max(stats.detection_jobs, 1), 2),
         "mean_lag_frames": round(float(np.mean(lags)), 2),
@@ -314,8 +321,10 @@ def _markdown(r: dict) -> str:
     row("IDF1 WildLive synchronous (sim-gt)", "sync_idf1")
     row("MOTA baseline (sim-gt)", "baseline_mota")
     row("IDF1 baseline (sim-gt)", "baseline_idf1")
-    row("latency p50 ms (decoded -> tracks)", "latency_p50_ms")
+    row("latency p50 ms (decoded -> tracks, steady state)", "latency_p50_ms")
     row("latency p99 ms", "latency_p99_ms", "HD < 100", _yes(t["latency_p99_ms_hd"]))
+    lines.append(f"| start-up ms (frames waiting for the frame-1 full scan) | {runs['wildlive_free_4k']['startup_ms']} | "
+                 f"{runs['wildlive_free_hd']['startup_ms']} | | |")
     lines.append(f"| peak RSS MB (whole process) | {r['rss_peak_mb']} | | < 2048 | {_yes(t['rss_peak_mb'])} |")
     lines += ["", "### WildLive modes on the real clip (real model)", "",
               "| run | fps | frames/detection | mean lag | latency p50/p99 ms | " + " | ".join(

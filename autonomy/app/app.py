@@ -36,6 +36,7 @@ from autonomy.app.perception_worker import (
     PerceptionFailure,
     PerceptionResult,
     PerceptionWorker,
+    lower_thread_priority,
 )
 from autonomy.app.sources import AppFrameSource
 from autonomy.failsafe import FailsafeChange, FailsafeMonitor
@@ -171,7 +172,9 @@ class App:
         return self.summary()
 
     async def _run_tasks(self) -> None:
-        frames_executor = ThreadPoolExecutor(max_workers=1, thread_name_prefix="frames")
+        frames_executor = ThreadPoolExecutor(max_workers=1, thread_name_prefix="frames",
+                                             initializer=lower_thread_priority,
+                                             initargs=(self.config.app.worker_nice,))
         try:
             async with asyncio.TaskGroup() as group:
                 group.create_task(self._frames_task(frames_executor), name="frames")
@@ -252,7 +255,8 @@ class App:
             self._loop.call_soon_threadsafe(self._accept_result, item)
 
         self._worker = PerceptionWorker(
-            self.slot, self.detector, self.config.tracker, deliver, self.select_frame, self.clock
+            self.slot, self.detector, self.config.tracker, deliver, self.select_frame, self.clock,
+            nice=self.config.app.worker_nice,
         ).start()
 
     def _accept_result(self, item: PerceptionResult | PerceptionFailure) -> None:
@@ -410,15 +414,19 @@ class App:
         self.mission_done.set()
 
     async def _point_gimbal(self, state: VehicleState, herd: list[GeoTrack]) -> None:
-        command = self.gimbal.command(state, herd)
+        # A herd just lost from view is most likely where it was last seen: keep looking there.
+        target = herd or [t for t in self.geotracks.values() if t.track_id in self._confirmed_ids]
+        command = self.gimbal.command(state, target)
         if command is not None:
             await self.link.point_gimbal(command)
         elif state.attitude_valid:
             await self.link.point_gimbal_at(self.config.app.search_gimbal_pitch_deg, state.yaw_deg)
 
     def _herd_tracks(self, now: float) -> list[GeoTrack]:
-        fresh = self.config.app.herd_fresh_s
-        return [t for t in self.geotracks.values() if now - t.last_seen_s <= fresh]
+        """Tracks the mission and gimbal aim at: seen just now, and tracked long enough to be animals."""
+        cfg = self.config.app
+        return [t for t in self.geotracks.values()
+                if now - t.last_seen_s <= cfg.herd_fresh_s and t.last_seen_s - t.first_seen_s >= cfg.herd_min_age_s]
 
     def _remembered_tracks(self, now: float) -> list[GeoTrack]:
         """Every track the governor must avoid: confirmed ones for track_memory_s, others while fresh."""

@@ -28,18 +28,26 @@ class AppSettings(StrictModel):
         description="height above ground of the point geotagged (a box centre lies about mid-body)",
     )
     track_memory_s: float = Field(
-        30.0, gt=0.0, le=600.0,
+        5.0, gt=0.0, le=600.0,
         description="the governor keeps avoiding a confirmed track this long after it was last seen",
     )
     max_animal_speed_mps: float = Field(
-        15.0, gt=0.0, le=40.0,
+        8.0, gt=0.0, le=40.0,
         description="ground speeds above this are geotag noise: clamped before the governor extrapolates a track",
     )
     herd_fresh_s: float = Field(
         2.0, gt=0.0, le=60.0, description="tracks seen this recently count as the herd; unconfirmed tracks are forgotten after this"
     )
+    herd_min_age_s: float = Field(
+        1.0, ge=0.0, le=60.0,
+        description="a track counts towards the herd once tracked this long (a brief false positive never does)",
+    )
     search_gimbal_pitch_deg: float = Field(
         -25.0, ge=-90.0, le=0.0, description="gimbal pitch while no herd is in view (yaw follows the vehicle)"
+    )
+    worker_nice: int = Field(
+        5, ge=0, le=19,
+        description="niceness added to the camera and perception threads, so the control loop runs first",
     )
     perception_restart_s: float = Field(
         0.5, ge=0.0, le=60.0, description="pause before a failed perception worker is restarted"

@@ -10,6 +10,7 @@ loop through a callback the app provides (``loop.call_soon_threadsafe``).
 from __future__ import annotations
 
 import logging
+import os
 import threading
 import time
 from collections.abc import Callable
@@ -50,6 +51,17 @@ class Detector(Protocol):
     def detect_windows(self, frame: np.ndarray, windows: list[Window]) -> list[list[Detection]]: ...
 
     def detect_sliced(self, frame: np.ndarray) -> list[Detection]: ...
+
+
+def lower_thread_priority(nice: int) -> None:
+    """Make the calling thread ``nice`` steps nicer (Linux: per thread), so time-critical threads win the CPU."""
+    if nice <= 0:
+        return
+    try:
+        tid = threading.get_native_id()
+        os.setpriority(os.PRIO_PROCESS, tid, min(19, os.getpriority(os.PRIO_PROCESS, tid) + nice))
+    except (AttributeError, OSError) as exc:
+        log.debug("cannot lower thread priority: %s", exc)
 
 
 class LatestFrame:
@@ -103,6 +115,7 @@ class PerceptionWorker:
         deliver: Callable[[PerceptionResult | PerceptionFailure], None],
         select_frame: Callable[[int], None] | None = None,
         clock: Callable[[], float] = time.monotonic,
+        nice: int = 0,
     ) -> None:
         self.slot = slot
         self.detector = detector
@@ -110,6 +123,7 @@ class PerceptionWorker:
         self.deliver = deliver
         self.select_frame = select_frame
         self.clock = clock
+        self.nice = nice
         self.processed = 0
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
@@ -129,6 +143,7 @@ class PerceptionWorker:
         return self._thread is not None and self._thread.is_alive()
 
     def _run(self) -> None:
+        lower_thread_priority(self.nice)
         tracker: WildLiveTracker | None = None
         frame_number = 0
         while not self._stop.is_set():

@@ -18,6 +18,6 @@ app:
   control_rate_hz: 10.0
   # Simulated animals are flat silhouettes at their back height (zebra 1.3 m).
   geotag_height_m: 1.3
-  track_memory_s: 10.0
+  max_animal_speed_mps: 6.0
   search_gimbal_pitch_deg: -25.0
   connect_timeout_s: 10.0

@@ -1,6 +1,6 @@
 name: follow_herd_world
 description: >
-  The world of `wildlive demo`: fourteen zebras 230 m north of the take-off
+  The world of `wildlive demo`: fourteen zebras 200 m north of the take-off
   point walk slowly east. The drone takes off, finds them with the camera
   looking north and follows them at the profile's standoff. The trajectory is
   unused in closed loop: the simulated vehicle flies the camera.
@@ -18,7 +18,7 @@ herds:
   - species: zebra
     count: 14
     center_east_m: 0.0
-    center_north_m: 230.0
+    center_north_m: 200.0
     spread_m: 10.0
     heading_deg: 90.0
     behaviour: walk

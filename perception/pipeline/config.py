@@ -20,5 +20,11 @@ class PipelineConfig(StrictModel):
         1, ge=0, le=120, description="deterministic mode: frames between a detection's frame and the frame it is applied on"
     )
     detect_every_frames: int = Field(1, ge=1, le=1000, description="deterministic mode: detect on every n-th frame")
+    decode_thread: bool = Field(
+        False, description="threaded: decode in a thread of its own (false: in the tracking thread, beside the decoder's own threads)"
+    )
     prefetch_frames: int = Field(1, ge=1, le=64, description="decoded frames buffered ahead of tracking")
-    decoder_threads: int = Field(0, ge=0, le=16, description="video decoder threads (0 = PyAV's default)")
+    decoder_threads: int = Field(
+        2, ge=0, le=16,
+        description="video decoder frame threads (0 = PyAV's default); 2 lets decoding use what detection leaves idle",
+    )

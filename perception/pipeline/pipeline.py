@@ -3,10 +3,12 @@
 Synchronous (``threaded=False``): each frame is decoded, its planned windows
 detected and the tracker updated, one after the other (the reference).
 
-Threaded: a decode thread fills a short queue of frames; a detection thread
-runs the detector on the windows planned for a frame while the main thread
-moves the tracks on through the following frames by LK
-(``WildLiveTracker.advance``). A result is applied to the frame it was
+Threaded: a detection thread runs the detector on the windows planned for a
+frame while the main thread decodes the following frames and moves the
+tracks on through them by LK (``WildLiveTracker.advance``). The decoder's own
+frame threads (``decoder_threads``) work beside both; ``decode_thread`` moves
+decoding into a Python thread of its own instead, feeding a short queue
+(measured no faster here, and it adds latency). A result is applied to the frame it was
 computed on (``apply_detections``), and the tracker carries its effect to the
 current frame through the point motion it stored. Two ways to time it:
 
@@ -23,7 +25,9 @@ applied on its own frame: there is nothing to track before it.
 Frames reach the tracker as their grey image (the decoder's Y plane for
 yuv420p video); BGR is made only for the windows the detector looks at.
 Frame-to-tracks latency runs from the moment a frame is decoded to the moment
-its tracks are out, queueing included. onnxruntime, OpenCV and PyAV's decoder
+its tracks are out, queueing included. Frames decoded before the first full
+scan was applied count as start-up (``startup_latencies_s``), the rest as
+steady state (``latencies_s``): a 4K sliced scan takes seconds, once. onnxruntime, OpenCV and PyAV's decoder
 release the GIL, so the three threads share the cores.
 """
 
@@ -38,7 +42,9 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from perception.frames import FrameSource, PlanarFrame
+from pathlib import Path
+
+from perception.frames import FrameSource, PlanarFrame, open_source
 from perception.pipeline.canvas import CanvasPool, paint
 from perception.pipeline.config import PipelineConfig
 from perception.tracker import TrackerConfig, WildLiveTracker, run_detector
@@ -67,6 +73,7 @@ class PipelineStats:
     wall_s: float = 0.0
     stage_s: dict[str, float] = field(default_factory=lambda: defaultdict(float))
     latencies_s: list[float] = field(default_factory=list)
+    startup_latencies_s: list[float] = field(default_factory=list)
     detection_jobs: int = 0
     windows_detected: int = 0
     applied_lags: list[int] = field(default_factory=list)
@@ -79,7 +86,13 @@ class PipelineStats:
         return {stage: 1000.0 * self.stage_s.get(stage, 0.0) / max(self.frames, 1) for stage in STAGES}
 
     def latency_ms(self, percentile: float) -> float:
+        """Steady-state frame-to-tracks latency at ``percentile`` (0-100)."""
         return float(np.percentile(self.latencies_s, percentile) * 1000.0) if self.latencies_s else 0.0
+
+    @property
+    def startup_ms(self) -> float:
+        """The longest frame-to-tracks latency of the frames that waited for the first full scan."""
+        return 1000.0 * max(self.startup_latencies_s, default=0.0)
 
 
 @dataclass
@@ -123,10 +136,16 @@ class TrackingPipeline:
         self.tracker: WildLiveTracker | None = None
         self.stats = PipelineStats()
         self._pool: CanvasPool | None = None
+        self._started_at: float | None = None
+
+    def open(self, source: str | Path) -> FrameSource:
+        """``source`` opened as perception.frames.open_source does, with the configured decoder threads."""
+        return open_source(source, self.config.decoder_threads or None)
 
     def run(self, source: FrameSource) -> Iterator[FrameResult]:
         """Track every frame of ``source``; yields one FrameResult per frame, in order."""
         self.stats = PipelineStats()
+        self._started_at = None
         started = time.perf_counter()
         try:
             if self.config.threaded:
@@ -155,8 +174,14 @@ class TrackingPipeline:
     def _finish(self, index, seconds, frame, windows, ready: float) -> FrameResult:
         tracks = self.tracker.tracks()
         self.stats.frames += 1
-        self.stats.latencies_s.append(time.perf_counter() - ready)
-        return FrameResult(index, seconds, frame, tracks, windows, time.perf_counter() - ready)
+        latency = time.perf_counter() - ready
+        steady = self._started_at is not None and ready >= self._started_at
+        (self.stats.latencies_s if steady else self.stats.startup_latencies_s).append(latency)
+        return FrameResult(index, seconds, frame, tracks, windows, latency)
+
+    def _applied(self, full: bool) -> None:
+        if full and self._started_at is None:
+            self._started_at = time.perf_counter()
 
     def _sync(self, source: FrameSource) -> Iterator[FrameResult]:
         frames = source.planar()
@@ -168,6 +193,7 @@ class TrackingPipeline:
             index, seconds, frame = item
             ready = t = self._timed("decode", t)
             tracker = self._setup(frame)
+            full = tracker.needs_full_scan(index)
             windows = tracker.plan_windows(index)
             canvas = paint(frame, windows, self._pool.take())
             t = self._timed("convert", t)
@@ -179,11 +205,15 @@ class TrackingPipeline:
             number = tracker.advance(frame.gray)
             t = self._timed("track", t)
             tracker.apply_detections(number, pairs)
+            self._applied(full)
             self.stats.applied_lags.append(0)
             self._timed("associate", t)
             yield self._finish(index, seconds, frame, windows, ready)
 
     def _threaded(self, source: FrameSource) -> Iterator[FrameResult]:
+        if not self.config.decode_thread:
+            yield from self._detection_threaded(source)
+            return
         stop = threading.Event()
         frames: queue.Queue = queue.Queue(maxsize=self.config.prefetch_frames)
         jobs: queue.Queue = queue.Queue()
@@ -212,6 +242,27 @@ class TrackingPipeline:
                     frames.get(timeout=0.05)
                 except queue.Empty:
                     pass
+            worker.join()
+
+    def _detection_threaded(self, source: FrameSource) -> Iterator[FrameResult]:
+        """Decoding in this thread (the decoder's own frame threads run beside it), detection in a worker."""
+        jobs: queue.Queue = queue.Queue()
+        done: queue.Queue = queue.Queue()
+        worker = threading.Thread(target=self._detect_loop, args=(jobs, done), name="detect", daemon=True)
+        worker.start()
+        pending: deque[_Job] = deque()
+        frames = source.planar()
+        try:
+            while True:
+                t = time.perf_counter()
+                item = next(frames, None)
+                ready = self._timed("decode", t)
+                if item is None:
+                    return
+                index, seconds, frame = item
+                yield self._threaded_step(index, seconds, frame, ready, pending, jobs, done)
+        finally:
+            jobs.put(_END)
             worker.join()
 
     def _threaded_step(self, index, seconds, frame, ready, pending: deque, jobs: queue.Queue, done: queue.Queue):
@@ -252,6 +303,7 @@ class TrackingPipeline:
         return self._finish(index, seconds, frame, windows, ready)
 
     def _apply_ready(self, pending: deque, done: queue.Queue, number: int) -> None:
+        """Apply, in order, the jobs at the head of ``pending`` whose detections are back."""
         while pending and (pending[0].pairs is not None or pending[0].error is not None):
             self._apply_next(pending, done, number)
 
@@ -266,6 +318,7 @@ class TrackingPipeline:
         if job.error is not None:
             raise job.error
         self.tracker.apply_detections(job.number, job.pairs)
+        self._applied(job.full)
         self.stats.applied_lags.append(number - job.number)
         self._timed("associate", t)
 

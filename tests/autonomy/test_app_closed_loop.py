@@ -17,15 +17,15 @@ from autonomy.cli.demo_cmd import DEMO_CONFIG, DEMO_PROFILE, ClosedLoop
 from autonomy.config import AppConfig, load_config
 from autonomy.mission import MissionProfile, load_profile
 
-# The vehicle climbs at 8 m/s and the governor allows it, so a 60 m take-off takes about 10 s.
-FAST_CLIMB = {"MPC_Z_VEL_MAX_UP": 8.0}
+# The vehicle climbs at 5 m/s and the governor allows it, so a 60 m take-off takes about 13 s.
+FAST_CLIMB = {"MPC_Z_VEL_MAX_UP": 5.0}
 
 
 def fast_config(width: int = 640, height: int = 360) -> AppConfig:
     config = load_config(DEMO_CONFIG)
     return config.model_copy(update={
         "camera": config.camera.model_copy(update={"width": width, "height": height}),
-        "standoff": config.standoff.model_copy(update={"max_climb_mps": 8.0}),
+        "standoff": config.standoff.model_copy(update={"max_climb_mps": 5.0}),
         "app": config.app.model_copy(update={"command_timeout_s": 1.0}),
     })
 

@@ -4,16 +4,18 @@ import numpy as np
 import pytest
 
 from perception.evaluation import evaluate_arrays
-from perception.frames import VideoFileSource, open_source
+from perception.frames import VideoFileSource
 from perception.motio import read_mot
 from perception.pipeline import PipelineConfig, TrackingPipeline
 from perception.tracker import TrackerConfig
 from sim.gt_detector import SimGtConfig, SimGtDetector
 from tests.perception.tracker_scenes import Scene, write_scene
 
+# Fast animals (up to 10 px a frame), so that a detection applied where the tracks are now instead of on its
+# own frame misses them: at lag 2 that drops MOTA below 0 on this scene.
 ANIMALS = [
-    (120, 100, 30, 14, 3, 1), (400, 300, 26, 16, -2, 1), (700, 180, 34, 15, 2, -1), (1100, 90, 28, 14, -3, 2),
-    (200, 600, 30, 18, 4, -1), (900, 500, 24, 14, -4, -2), (1150, 650, 30, 16, -3, -1), (640, 420, 28, 15, 1, 3),
+    (120, 100, 30, 14, 7.5, 2.5), (400, 300, 26, 16, -5, 2.5), (700, 180, 34, 15, 5, -2.5), (1100, 90, 28, 14, -7.5, 5),
+    (200, 600, 30, 18, 10, -2.5), (900, 500, 24, 14, -10, -5), (1150, 650, 30, 16, -7.5, -2.5), (640, 420, 28, 15, 2.5, 7.5),
 ]  # fmt: skip
 FRAMES = 60
 NOISE = SimGtConfig(miss_rate=0.1, false_positive_rate=0.02, box_jitter_px=3.0)
@@ -30,7 +32,7 @@ def track(scene_dir: Path, config: PipelineConfig, tracker: TrackerConfig | None
     detector = SimGtDetector(scene_dir, NOISE)
     pipeline = TrackingPipeline(detector, tracker, config, select_frame=detector.set_frame)
     rows, indices = [], []
-    with open_source(scene_dir / "video.mp4") as source:
+    with pipeline.open(scene_dir / "video.mp4") as source:
         for result in pipeline.run(source):
             indices.append(result.index)
             for t in result.tracks:
@@ -51,7 +53,8 @@ def test_synchronous_pipeline_tracks_the_scene(scene_dir):
     mota, idf1 = scores(scene_dir, rows)
     assert mota >= 0.8 and idf1 >= 0.8
     assert pipeline.stats.frames == FRAMES and pipeline.stats.detection_jobs == FRAMES
-    assert len(pipeline.stats.latencies_s) == FRAMES
+    # Frame 1 waits for its full scan (start-up); every later frame is steady state.
+    assert len(pipeline.stats.startup_latencies_s) == 1 and len(pipeline.stats.latencies_s) == FRAMES - 1
 
 
 def test_threaded_at_lag_zero_reproduces_the_synchronous_pipeline_exactly(scene_dir):
@@ -61,7 +64,7 @@ def test_threaded_at_lag_zero_reproduces_the_synchronous_pipeline_exactly(scene_
     np.testing.assert_array_equal(sync, threaded)
 
 
-@pytest.mark.parametrize("lag", [1, 2])
+@pytest.mark.parametrize("lag", [1, 2, 4])
 def test_late_detections_keep_accuracy_within_a_hundredth_of_synchronous(scene_dir, lag):
     sync = scores(scene_dir, track(scene_dir, PipelineConfig(threaded=False))[0])
     rows, _, pipeline = track(scene_dir, PipelineConfig(deterministic=True, detection_lag_frames=lag))
