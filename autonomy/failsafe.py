@@ -39,7 +39,7 @@ class FailsafeConfig(StrictModel):
         True, description="re-enter offboard once the link returns after an autopilot link-loss failsafe"
     )
     resume_retry_s: float = Field(
-        2.0, gt=0.0, le=60.0, description="seconds between attempts to re-enter offboard after a link loss"
+        2.0, gt=0.0, le=60.0, description="seconds between attempts to enter offboard (after a refusal or a link loss)"
     )
 
 

@@ -141,7 +141,7 @@ failsafe:  # companion-computer failsafes
   perception_stall_s: 1.0  # hold when no perception result arrived for this long
   telemetry_stale_s: 1.0  # hold when the vehicle state has been stale or invalid for this long
   resume_after_link_loss: true  # re-enter offboard once the link returns after an autopilot link-loss failsafe
-  resume_retry_s: 2.0  # seconds between attempts to re-enter offboard after a link loss
+  resume_retry_s: 2.0  # seconds between attempts to enter offboard (after a refusal or a link loss)
 preflight:  # wildlive preflight thresholds
   connect_timeout_s: 10.0  # FAIL when no autopilot heartbeat within this
   telemetry_timeout_s: 5.0  # wait this long for GPS fix, home, battery, gimbal and GPS time

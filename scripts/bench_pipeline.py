@@ -7,7 +7,8 @@ slows all of them alike, so read the ratios):
 - WildLive end-to-end fps at 4K and HD on the real clip with a real ONNX model,
   in the threaded free-running pipeline (the product: decoding to the Y plane
   in the tracking thread with two decoder frame threads, detection in its own
-  thread with one onnxruntime thread, BGR only for the detection windows),
+  thread with one onnxruntime thread, waited for once 2 frames old, BGR only
+  for the detection windows),
   the threaded deterministic one (every frame, applied 1 frame late) and the
   synchronous one; per-stage ms, steady-state frame-to-tracks latency
   p50/p99 (the frame-1 full scan is reported apart as start-up), the

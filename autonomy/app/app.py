@@ -371,7 +371,7 @@ class App:
             proposal = step.setpoint
         if proposal is not None:
             verdict = self.governor.filter(proposal, state, self._remembered_tracks(now))
-            self._log_verdict(verdict, now)
+            self._log_verdict(verdict)
             await self._command(verdict.setpoint, now)
         await self._point_gimbal(state, herd)
 
@@ -380,8 +380,8 @@ class App:
         if link.offboard_active:
             await link.send_setpoint(setpoint)
             return
-        if self._resume_wanted and now - self._offboard_since_s < self.config.failsafe.resume_retry_s:
-            return
+        if now - self._offboard_since_s < self.config.failsafe.resume_retry_s:
+            return  # the last attempt failed (or the link just dropped): do not flood the autopilot
         self._offboard_since_s = now
         if await link.start_offboard(setpoint):
             self._event(EventKind.LINK_RESTORED if self._resume_wanted else EventKind.MODE_CHANGE,
@@ -465,7 +465,7 @@ class App:
                         to=event.to_phase.value, reason=event.reason)
             await self._status_text(event.statustext)
 
-    def _log_verdict(self, verdict: GovernorVerdict, now: float) -> None:
+    def _log_verdict(self, verdict: GovernorVerdict) -> None:
         key = (verdict.action, tuple(_MEASUREMENTS.sub("", reason) for reason in verdict.reasons))
         if verdict.action != "pass":
             self.stats.interventions += 1

@@ -20,6 +20,11 @@ class PipelineConfig(StrictModel):
         1, ge=0, le=120, description="deterministic mode: frames between a detection's frame and the frame it is applied on"
     )
     detect_every_frames: int = Field(1, ge=1, le=1000, description="deterministic mode: detect on every n-th frame")
+    max_frames_per_detection: int = Field(
+        2, ge=1, le=120,
+        description="free-running: wait for the detector once its job is this many frames old (accuracy falls as "
+        "detections thin out: on the synthetic HD scene MOTA 0.82 at every frame, 0.79 at every 2nd, 0.67 at every 3rd)",
+    )
     decode_thread: bool = Field(
         False, description="threaded: decode in a thread of its own (false: in the tracking thread, beside the decoder's own threads)"
     )

@@ -17,7 +17,9 @@ current frame through the point motion it stored. Two ways to time it:
   for it if need be). Results do not depend on machine speed, so its accuracy
   can be tested against the synchronous pipeline; lag 0 reproduces it.
 - free-running: a new job whenever the detector is idle, applied as soon as it
-  is back, or waited for once it is ``max_detection_lag_frames`` old.
+  is back, or waited for once it is ``max_frames_per_detection`` frames old
+  (capped by the tracker's ``max_detection_lag_frames``), so detections never
+  thin out below that rate when the machine is busy.
 
 A full-frame sliced scan (frame 1, re-initialisation) is always waited for and
 applied on its own frame: there is nothing to track before it.
@@ -270,7 +272,10 @@ class TrackingPipeline:
         tracker = self._setup(frame)
         number = tracker.frame_number + 1
         if not cfg.deterministic:
-            self._apply_ready(pending, done, number)
+            self._apply_ready(pending, done)
+            limit = min(cfg.max_frames_per_detection, self.tracker_config.max_detection_lag_frames)
+            while pending and number - pending[0].number >= limit:
+                self._apply_next(pending, done)
         if cfg.deterministic:
             submit = (number - 1) % cfg.detect_every_frames == 0
         else:
@@ -291,23 +296,20 @@ class TrackingPipeline:
         tracker.advance(frame.gray)
         self._timed("track", t)
         if pending and pending[0].full:
-            self._apply_next(pending, done, number)
+            self._apply_next(pending, done)
         if cfg.deterministic:
             while pending and pending[0].number <= number - cfg.detection_lag_frames:
-                self._apply_next(pending, done, number)
+                self._apply_next(pending, done)
         else:
-            limit = self.tracker_config.max_detection_lag_frames
-            while pending and number - pending[0].number >= limit:
-                self._apply_next(pending, done, number)
-            self._apply_ready(pending, done, number)
+            self._apply_ready(pending, done)
         return self._finish(index, seconds, frame, windows, ready)
 
-    def _apply_ready(self, pending: deque, done: queue.Queue, number: int) -> None:
+    def _apply_ready(self, pending: deque, done: queue.Queue) -> None:
         """Apply, in order, the jobs at the head of ``pending`` whose detections are back."""
         while pending and (pending[0].pairs is not None or pending[0].error is not None):
-            self._apply_next(pending, done, number)
+            self._apply_next(pending, done)
 
-    def _apply_next(self, pending: deque, done: queue.Queue, number: int) -> None:
+    def _apply_next(self, pending: deque, done: queue.Queue) -> None:
         job = pending[0]
         t = time.perf_counter()
         while job.pairs is None and job.error is None:
@@ -319,7 +321,7 @@ class TrackingPipeline:
             raise job.error
         self.tracker.apply_detections(job.number, job.pairs)
         self._applied(job.full)
-        self.stats.applied_lags.append(number - job.number)
+        self.stats.applied_lags.append(self.tracker.frame_number - job.number)
         self._timed("associate", t)
 
     def _decode_loop(self, source: FrameSource, frames: queue.Queue, stop: threading.Event) -> None:

@@ -355,7 +355,7 @@ class WildLiveTracker:
         points = points[keep[present]]
         t.keep(keep)
         present = present[keep]
-        # Where the points went since the detection's frame; points born since then count as not having moved.
+        # How far the points moved since the detection's frame; points born since then are taken to have moved alike.
         motion = (t.points[present] - points).mean(axis=0) if present.any() else np.zeros(2, np.float32)
         anchors = t.points - motion
         anchors[present] = points

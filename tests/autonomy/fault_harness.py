@@ -139,6 +139,12 @@ def validate_outputs(out: Path) -> list[str]:
         if any(b < a for a, b in zip(times, times[1:])):
             problems.append(f"{name}: time_s goes backwards")
     try:
+        mot = (out / "tracks.txt").read_text().splitlines()
+        if any(len(line.split(",")) != 10 for line in mot):
+            problems.append("tracks.txt: rows without the 10 MOT columns")
+    except OSError as exc:
+        problems.append(f"tracks.txt: {exc}")
+    try:
         lines = (out / "events.jsonl").read_text().splitlines()
         records = [json.loads(line) for line in lines]
         if any(b["time_s"] < a["time_s"] for a, b in zip(records, records[1:])):

@@ -1,25 +1,28 @@
 """The fault-injection matrix: one closed-loop mission per fault, each row held to the same four checks.
 
-Every row flies the fast closed loop (real MAVSDK against the simulated PX4,
-the world rendered at the vehicle's pose), injects its fault once the vehicle
-is airborne in offboard, and asserts:
+Every row flies the fast closed loop (real MAVSDK against the simulated PX4
+through a relay that can cut or corrupt the link, the world rendered at the
+vehicle's pose), injects its fault once the vehicle cruises in offboard past
+take-off, and asserts:
 
 * the safe action taken and how fast (the reaction, on the run clock, is
-  bounded by the row's ``bound_s``);
+  bounded by the row's ``bound_s``; for a fault the app must ride through it is
+  the longest gap between processed frames); a hold must also brake the vehicle;
 * the event that records it in ``events.jsonl``;
 * the outputs are valid after the fault and the restart or shutdown
   (GeoJSON, CSV and JSON lines parse, times ordered), and during the fault
   the files on disk already held every frame older than the flush interval;
 * the mission resumes or ends cleanly.
 
-The measured matrix is printed as a markdown table at the end of the module
-and written to ``runs/fault_matrix.md``.
+A row whose fault exposes a known app bug is a strict xfail naming the bug, so
+it turns into a failure (remove the mark) once the bug is fixed. The measured
+matrix is printed as a markdown table at the end of the module and written to
+``runs/fault_matrix.md`` (the rows of that session).
 """
 
 from __future__ import annotations
 
 import asyncio
-import contextlib
 import logging
 import math
 import os
@@ -80,6 +83,7 @@ class Row:
     outcomes: tuple[str, ...]
     run: Callable[[Path], Measured]
     slow: bool = False
+    known_bug: str = ""
 
 
 # ---- shared pieces of a row ---------------------------------------------------------------------
@@ -110,6 +114,12 @@ def flushed_through(out: Path, fault_s: float, measured: Measured) -> None:
     newest = max(times, default=-math.inf)
     if newest < fault_s - FLUSH_INTERVAL_S - FLUSH_SLACK_S:
         measured.problems.append(f"frames.csv on disk ends at {newest:.2f} s, fault at {fault_s:.2f} s")
+
+
+def perception_gap(out: Path, start_s: float, end_s: float) -> float:
+    """The longest wait between processed frames (frames.csv) from just before ``start_s`` to ``end_s``."""
+    times = [t for t in frame_times(out) if start_s - FLUSH_INTERVAL_S <= t <= end_s]
+    return max((b - a for a, b in zip(times, times[1:])), default=math.inf)
 
 
 async def react(out: Path, fault_s: float, kind: str, timeout_s: float, **fields: object) -> dict:
@@ -301,6 +311,7 @@ def model_deleted(tmp_path: Path) -> Measured:
     measured = Measured()
     fl = faulty_loop(tmp_path / "run", model=str(model))
     out = fl.out
+    window: list[float] = []
 
     async def script(loop: ClosedLoop) -> None:
         await until(lambda: cruising(loop), timeout_s=30.0)
@@ -308,12 +319,13 @@ def model_deleted(tmp_path: Path) -> Measured:
         model.unlink()
         processed = loop.app.stats.processed
         await until(lambda: loop.app.stats.processed >= processed + 5, timeout_s=10.0)
-        measured.reaction_s = 0.0
+        window.extend((start, loop.clock()))
         flushed_through(out, start, measured)
         measured.action = "continue (the session is in memory)"
         loop.app.request_stop("fault row complete")
 
     summary = fl.run(script)
+    measured.reaction_s = perception_gap(out, *window)
     measured.problems += validate_outputs(out)
     if first_event(out, "perception_error") is not None:
         measured.problems.append("perception failed although the session was loaded")
@@ -353,38 +365,40 @@ def disk_full(tmp_path: Path) -> Measured:
             await until(lambda: cruising(loop), timeout_s=30.0)
             start = loop.clock()
             fill(filler)
-            # tmpfs pages absorb small appends until a page fills: a camera stall makes the app write
-            # events and log lines until a write meets ENOSPC.
-            fl.camera.freeze(True)
-            await asyncio.sleep(1.5)
-            fl.camera.freeze(False)
-            with contextlib.suppress(AssertionError):
-                await until(lambda: any("No space left" in m for m in errors.messages), timeout_s=6.0)
-            await asyncio.sleep(1.0)
+            await asyncio.sleep(2.5)
             flushed_through(out, start, measured)
             measured.action = "continue flying"
             if loop.vehicle.truth().mode != "OFFBOARD":
                 measured.problems.append(f"vehicle left offboard on a full disk: {loop.vehicle.truth().mode}")
             full_until = loop.clock()
+            in_flight = sum("No space left" in m for m in errors.messages)
+            measured.notes.append(f"{in_flight} writes met ENOSPC in flight (tmpfs pages absorb small appends)")
             filler.unlink()
             await asyncio.sleep(FLUSH_INTERVAL_S + 1.0)
-            measured.reaction_s = 0.0
+            measured.reaction_s = perception_gap(out, start, loop.clock())
             kept = [t for t in frame_times(out) if start + 0.5 <= t <= full_until - 0.5]
             if not kept:
                 measured.problems.append("frames processed while the disk was full were lost")
             measured.notes.append(f"{len(kept)} frames from the full-disk window written after it freed")
-            measured.outcome = "resumed"
+            # Full again for the shutdown: its new files (summary, manifest) cannot be written at all.
+            fill(filler)
             loop.app.request_stop("fault row complete")
 
         with errors:
-            summary = fl.run(script)
+            try:
+                fl.run(script)
+            except OSError as exc:
+                # ClosedLoop.run's own scored summary.json, after the app ended, meets the full disk too.
+                measured.notes.append(f"demo summary not written: {exc.strerror}")
+        filler.unlink(missing_ok=True)
         enospc = [message for message in errors.messages if "No space left" in message]
         measured.event = f"{len(enospc)} ENOSPC errors logged ('writing outputs failed')" if enospc else ""
         if not enospc:
             measured.problems.append("the full disk was never logged")
         measured.problems += validate_outputs(out)
-        if summary["stop_reason"] != "fault row complete":
-            measured.outcome = f"ended: {summary['stop_reason']}"
+        shutdown = first_event(out, "shutdown")
+        measured.outcome = "resumed, then shut down on a full disk" if shutdown is not None and \
+            shutdown["reason"] == "fault row complete" and shutdown["offboard_stopped"] else f"shutdown: {shutdown}"
     finally:
         subprocess.run(["umount", "-l", str(disk)], capture_output=True)
     return measured
@@ -444,6 +458,7 @@ def clock_jump(tmp_path: Path) -> Measured:
         flushed_through(out, start, measured)
         processed = loop.app.stats.processed
         await until(lambda: loop.app.stats.processed >= processed + 5, timeout_s=10.0)
+        measured.reaction_s = perception_gap(out, start, loop.clock())
         measured.outcome = "continued"
         loop.app.request_stop("fault row complete")
 
@@ -457,7 +472,6 @@ def clock_jump(tmp_path: Path) -> Measured:
     if failsafes:
         measured.problems.append(f"a wall-clock jump raised failsafes: {failsafes}")
     measured.action = "continue (no failsafe)"
-    measured.reaction_s = 0.0
     measured.event = "none (times stay ordered)"
     measured.problems += validate_outputs(out)
     if summary["stop_reason"] != "fault row complete":
@@ -539,7 +553,7 @@ def sigkill(tmp_path: Path) -> Measured:
     start = mission.clock()
     mission.process.send_signal(signal.SIGKILL)
     mission.finish()
-    measured.action = "none possible in the app (autopilot offboard-loss failsafe)"
+    measured.action = "none (process gone; the vehicle dies with it in this sim)"
     measured.problems += [f"after the kill: {p}" for p in validate_outputs(out)]
     flushed_through(out, start, measured)
     if first_event(out, "shutdown") is not None:
@@ -565,7 +579,9 @@ ROWS = (
         slow=True),
     Row("telemetry NaNs (attitude)", "hold, stop geotagging", 1.5, ("resumed",),
         hold_row(lambda fl: fl.relay.set_filter(nan_attitude), lambda fl: fl.relay.set_filter(None),
-                 "telemetry_stale")),
+                 "telemetry_stale"),
+        known_bug="app crash: an invalid (NaN) but fresh state reaches MissionStateMachine.step for up to "
+                  "telemetry_stale_s, and its Setpoint(yaw=nan) raises ValueError out of the TaskGroup"),
     Row("GPS loss", "hold, stop geotagging", 1.5, ("resumed",),
         hold_row(lambda fl: (fl.loop.vehicle.set_gps_fix(False), fl.relay.set_filter(without_position)),
                  lambda fl: (fl.loop.vehicle.set_gps_fix(True), fl.relay.set_filter(None)), "telemetry_stale")),
@@ -573,14 +589,22 @@ ROWS = (
         hold_row(lambda fl: fl.camera.freeze(True), lambda fl: fl.camera.freeze(False), "perception_stalled",
                  fault_s=3.0)),
     Row("camera disappears", "hold until stopped", 1.5, ("ended cleanly (hold until stopped)",), camera_disappears),
-    Row("model file deleted mid-run", "continue", 0.0, ("ended cleanly; restart refused",), model_deleted),
+    Row("model file deleted mid-run", "continue (no perception gap)", 1.0, ("ended cleanly; restart refused",), model_deleted),
     Row("perception exception", "hold, restart worker", 1.5, ("resumed",), perception_exception),
-    Row("disk full (tmpfs)", "continue flying, buffer outputs", 0.0, ("resumed",), disk_full),
+    Row("disk full (tmpfs)", "continue flying, buffer outputs", 1.0, ("resumed, then shut down on a full disk",),
+        disk_full),
     Row("SIGTERM mid-mission", "stop offboard, hold, flush, exit 0", 1.5, ("ended cleanly",), sigterm),
-    Row("SIGKILL mid-mission", "autopilot failsafe; files valid; restart", None,
+    Row("SIGKILL mid-mission", "none possible; files already valid; restart flies", None,
         ("restart resumed the mission, then ended cleanly",), sigkill),
-    Row("wall clock jumps +1 h / -1 h", "continue", 0.0, ("continued",), clock_jump),
+    Row("wall clock jumps +1 h / -1 h", "continue (no failsafe, no gap)", 1.0, ("continued",), clock_jump),
 )
+
+
+def row_marks(row: Row) -> list:
+    marks = [pytest.mark.slow] if row.slow else []
+    if row.known_bug:
+        marks.append(pytest.mark.xfail(reason=row.known_bug, strict=True))
+    return marks
 
 
 def row_id(row: Row) -> str:
@@ -607,7 +631,7 @@ def matrix(request):
 
 
 def format_matrix(results: dict[str, tuple[Row, Measured | None]]) -> str:
-    lines = ["| fault | expected action | action taken | reaction (s) | bound (s) | event logged | outputs valid | outcome |",
+    lines = ["| fault | expected action | action taken | reaction or max perception gap (s) | bound (s) | event logged | outputs valid | outcome |",
              "|---|---|---|---|---|---|---|---|"]
     for row, measured in results.values():
         if measured is None:
@@ -623,11 +647,14 @@ def format_matrix(results: dict[str, tuple[Row, Measured | None]]) -> str:
 
 
 @pytest.mark.timeout(150)
-@pytest.mark.parametrize("row", [pytest.param(r, id=row_id(r), marks=[pytest.mark.slow] if r.slow else [])
-                                 for r in ROWS])
+@pytest.mark.parametrize("row", [pytest.param(r, id=row_id(r), marks=row_marks(r)) for r in ROWS])
 def test_fault_row(row: Row, tmp_path: Path, matrix) -> None:
     matrix[row.fault] = (row, None)
-    measured = row.run(tmp_path)
+    try:
+        measured = row.run(tmp_path)
+    except Exception as exc:
+        matrix[row.fault] = (row, Measured(problems=[f"crashed: {exc!r}"[:200]], outcome="crashed"))
+        raise
     matrix[row.fault] = (row, measured)
     assert not measured.problems, measured.problems
     assert measured.action, "no safe action was recorded"

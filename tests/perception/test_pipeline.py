@@ -1,3 +1,4 @@
+import time
 from pathlib import Path
 
 import numpy as np
@@ -86,7 +87,7 @@ def test_free_running_pipeline_yields_every_frame_and_never_drops_a_detection(sc
     rows, indices, pipeline = track(scene_dir, PipelineConfig())
     assert indices == list(range(1, FRAMES + 1))
     assert pipeline.tracker.dropped_detections == 0
-    limit = TrackerConfig().max_detection_lag_frames
+    limit = PipelineConfig().max_frames_per_detection
     assert pipeline.stats.applied_lags and max(pipeline.stats.applied_lags) <= limit
     mota, idf1 = scores(scene_dir, rows)
     assert mota >= 0.7 and idf1 >= 0.7
@@ -98,6 +99,23 @@ class FailingDetector:
 
     def detect_sliced(self, frame):
         raise RuntimeError("detector exploded")
+
+
+class SlowDetector(SimGtDetector):
+    def detect_windows(self, frame, windows):
+        time.sleep(0.05)
+        return super().detect_windows(frame, windows)
+
+
+def test_a_slow_detector_is_waited_for_so_detections_do_not_thin_out(scene_dir):
+    detector = SlowDetector(scene_dir, NOISE)
+    config = PipelineConfig(max_frames_per_detection=3)
+    pipeline = TrackingPipeline(detector, None, config, select_frame=detector.set_frame)
+    with pipeline.open(scene_dir / "video.mp4") as source:
+        assert len(list(pipeline.run(source))) == FRAMES
+    # The job of frame n is waited for at frame n + 3, before that frame is tracked: 2 tracked frames late.
+    assert max(pipeline.stats.applied_lags) <= 2
+    assert pipeline.stats.detection_jobs >= FRAMES // 3
 
 
 @pytest.mark.parametrize("config", [PipelineConfig(threaded=False), PipelineConfig()], ids=["sync", "threaded"])
