@@ -77,24 +77,29 @@ def main(argv: list[str] | None = None) -> int:
     frames = args.frames or (150 if args.quick else 300)
     scene_frames = args.scene_frames or (150 if args.quick else 300)
     baseline_frames = args.baseline_frames or (6 if args.quick else 20)
+    rounds = args.rounds or (2 if args.quick else 3)
     cache = Path(args.cache)
     cache.mkdir(parents=True, exist_ok=True)
     started = time.perf_counter()
     detector = load_detector(args.model, threads=1)
     baseline_detector = load_detector(args.model, threads=args.baseline_threads)
     result: dict = {"model": Path(args.model).name, "frames_real": frames, "frames_synthetic": scene_frames,
-                    "baseline_frames": baseline_frames, "baseline_threads": args.baseline_threads}  # fmt: skip
+                    "baseline_frames": baseline_frames, "baseline_threads": args.baseline_threads,
+                    "rounds": rounds}  # fmt: skip
     runs: dict = {}
     for res in ("4k", "hd"):
         video = _real_clip(cache, res, frames)
         scene = cached_scene(SCENARIO, res, scene_frames, cache, progress=sys.stderr)
-        _say(f"{res}: decode only")
-        runs[f"decode_{res}"] = _decode_only(video)
-        for mode, cfg in _modes().items():
-            _say(f"{res}: WildLive {mode} on the real clip ({args.model.name})")
-            runs[f"wildlive_{mode}_{res}"] = _wildlive_speed(detector, video, cfg)
-        _say(f"{res}: baseline SAHI+ByteTrack on the real clip, {baseline_frames} frames")
-        runs[f"baseline_{res}"] = _baseline_speed(baseline_detector, video, baseline_frames)
+        # Rounds interleave every speed run, and each keeps its fastest round: load from other work on the
+        # machine comes and goes within minutes, and would otherwise favour whichever ran in a quiet spell.
+        for round_number in range(1, rounds + 1):
+            _say(f"{res}: round {round_number}/{rounds}: decode only")
+            _keep_fastest(runs, f"decode_{res}", _decode_only(video), "fps_gray")
+            for mode, cfg in _modes().items():
+                _say(f"{res}: round {round_number}/{rounds}: WildLive {mode} on the real clip ({args.model.name})")
+                _keep_fastest(runs, f"wildlive_{mode}_{res}", _wildlive_speed(detector, video, cfg), "fps")
+            _say(f"{res}: round {round_number}/{rounds}: baseline SAHI+ByteTrack on the real clip, {baseline_frames} frames")
+            _keep_fastest(runs, f"baseline_{res}", _baseline_speed(baseline_detector, video, baseline_frames), "fps")
         free = runs[f"wildlive_free_{res}"]
         cadence = max(1, round(free["frames_per_detection"]))
         lag = max(0, min(round(free["mean_lag_frames"]), TrackerConfig().max_detection_lag_frames))
@@ -120,6 +125,13 @@ def main(argv: list[str] | None = None) -> int:
     if args.json:
         Path(args.json).write_text(json.dumps(result, indent=2) + "\n")
     return 0
+
+
+def _keep_fastest(runs: dict, key: str, run: dict, figure: str) -> None:
+    fps = [*runs.get(key, {}).get("round_fps", []), run[figure]]
+    if key not in runs or run[figure] > runs[key][figure]:
+        runs[key] = run
+    runs[key]["round_fps"] = fps
 
 
 def _modes() -> dict[str, PipelineConfig]:
@@ -299,7 +311,8 @@ def _markdown(r: dict) -> str:
         f"## Pipeline benchmark ({r['model']}, real clip {r['frames_real']} frames; accuracy: sim-gt on synthetic "
         f"herd_crossing, {r['frames_synthetic']} frames)",
         "",
-        "All figures from one process, side by side; other load on the machine slows them alike.",
+        f"All figures from one process; speed runs interleaved over {r['rounds']} rounds, each keeping its fastest "
+        "(per-round fps in the JSON), because other work on the machine comes and goes.",
         "",
         "| figure | 4K | HD | target | met |",
         "|---|---|---|---|---|",
@@ -367,10 +380,13 @@ def _say(message: str) -> None:
 
 def _parse(argv: list[str] | None) -> argparse.Namespace:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    parser.add_argument("--quick", action="store_true", help="fewer frames (150 real, 150 synthetic, 6 baseline)")
+    parser.add_argument(
+        "--quick", action="store_true", help="fewer frames (150 real, 150 synthetic, 6 baseline) and 2 rounds"
+    )
     parser.add_argument("--frames", type=int, help="frames of the real ping-pong clip (default 300)")
     parser.add_argument("--scene-frames", type=int, help="frames of the synthetic scene (default 300)")
     parser.add_argument("--baseline-frames", type=int, help="frames the baseline is timed on (default 20)")
+    parser.add_argument("--rounds", type=int, help="interleaved rounds of the speed runs, fastest kept (default 3)")
     parser.add_argument("--baseline-threads", type=int, default=2, help="onnxruntime threads for the baseline (default 2)")
     parser.add_argument("--model", type=Path, default=DEFAULT_MODEL, help="ONNX model (default yolov8n-seg-320-fp32)")
     parser.add_argument("--cache", default=str(REPO / "runs" / "bench_pipeline"), help="where inputs are made once")
