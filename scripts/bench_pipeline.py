@@ -74,8 +74,8 @@ log = logging.getLogger("bench_pipeline")
 def main(argv: list[str] | None = None) -> int:
     args = _parse(argv)
     logging.basicConfig(level=logging.WARNING, format="%(levelname)s %(name)s: %(message)s")
-    frames = args.frames or (150 if args.quick else 300)
-    scene_frames = args.scene_frames or (150 if args.quick else 300)
+    frames = args.frames or (100 if args.quick else 300)
+    scene_frames = args.scene_frames or (100 if args.quick else 300)
     baseline_frames = args.baseline_frames or (6 if args.quick else 20)
     rounds = args.rounds or (2 if args.quick else 3)
     cache = Path(args.cache)
@@ -100,20 +100,20 @@ def main(argv: list[str] | None = None) -> int:
                 _keep_fastest(runs, f"wildlive_{mode}_{res}", _wildlive_speed(detector, video, cfg), "fps")
             _say(f"{res}: round {round_number}/{rounds}: baseline SAHI+ByteTrack on the real clip, {baseline_frames} frames")
             _keep_fastest(runs, f"baseline_{res}", _baseline_speed(baseline_detector, video, baseline_frames), "fps")
-        free = runs[f"wildlive_free_{res}"]
+        free = runs[f"wildlive_free2_{res}"]
         cadence = max(1, round(free["frames_per_detection"]))
         lag = max(0, min(round(free["mean_lag_frames"]), TrackerConfig().max_detection_lag_frames))
         accuracy = {
             "sync": PipelineConfig(threaded=False),
+            "free": PipelineConfig(),
             "lag1": PipelineConfig(deterministic=True, detection_lag_frames=1),
-            "cadence": PipelineConfig(deterministic=True, detection_lag_frames=lag, detect_every_frames=cadence),
+            "free2_cadence": PipelineConfig(deterministic=True, detection_lag_frames=lag, detect_every_frames=cadence),
         }
         for name, cfg in accuracy.items():
             _say(f"{res}: accuracy, WildLive {name} on the synthetic scene (sim-gt)")
             runs[f"accuracy_{name}_{res}"] = {**_wildlive_accuracy(scene, cfg), **cfg.model_dump()}
         _say(f"{res}: accuracy, baseline on the synthetic scene (sim-gt)")
         runs[f"accuracy_baseline_{res}"] = _baseline_accuracy(scene)
-        result[f"accuracy_free_mode_{res}"] = "cadence"
     result.update(_headline(runs))
     result["rss_peak_mb"] = round(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0, 1)
     result["targets"] = _targets(result)
@@ -137,6 +137,7 @@ def _keep_fastest(runs: dict, key: str, run: dict, figure: str) -> None:
 def _modes() -> dict[str, PipelineConfig]:
     return {
         "free": PipelineConfig(),
+        "free2": PipelineConfig(max_frames_per_detection=2),
         "lag1": PipelineConfig(deterministic=True, detection_lag_frames=1),
         "sync": PipelineConfig(threaded=False),
     }
@@ -280,8 +281,8 @@ def _headline(runs: dict) -> dict:
         out[f"baseline_fps_{res}"] = runs[f"baseline_{res}"]["fps"]
         out[f"speedup_{res}"] = round(out[f"fps_{res}"] / max(out[f"baseline_fps_{res}"], 1e-9), 1)
         out[f"decode_share_{res}"] = round(out[f"fps_{res}"] / max(out[f"decode_fps_{res}"], 1e-9), 3)
-        out[f"mota_{res}"] = runs[f"accuracy_cadence_{res}"]["mota"]
-        out[f"idf1_{res}"] = runs[f"accuracy_cadence_{res}"]["idf1"]
+        out[f"mota_{res}"] = runs[f"accuracy_free_{res}"]["mota"]
+        out[f"idf1_{res}"] = runs[f"accuracy_free_{res}"]["idf1"]
         out[f"sync_mota_{res}"] = runs[f"accuracy_sync_{res}"]["mota"]
         out[f"sync_idf1_{res}"] = runs[f"accuracy_sync_{res}"]["idf1"]
         out[f"baseline_mota_{res}"] = runs[f"accuracy_baseline_{res}"]["mota"]
@@ -328,7 +329,7 @@ def _markdown(r: dict) -> str:
     row("WildLive / decode-only", "decode_share", "4K >= 0.6", _yes(t["decode_share_4k"]))
     row("baseline fps (SAHI sliced + ByteTrack, real model)", "baseline_fps")
     row("speedup WildLive / baseline", "speedup", "4K >= 20", _yes(t["speedup_4k"]))
-    row("MOTA WildLive threaded (sim-gt, cadence of the real run)", "mota", ">= baseline, sync +- 0.01",
+    row("MOTA WildLive threaded, same config (sim-gt)", "mota", ">= baseline, sync +- 0.01",
         f"{_yes(t['accuracy_vs_baseline_4k'])} / {_yes(t['accuracy_vs_sync_4k'])}")  # fmt: skip
     row("IDF1 WildLive threaded (sim-gt)", "idf1")
     row("MOTA WildLive synchronous (sim-gt)", "sync_mota")
@@ -353,7 +354,7 @@ def _markdown(r: dict) -> str:
     lines += ["", "Stage ms are per frame, summed per thread (decode and detect run beside tracking when threaded).",
               "", "### Accuracy on the synthetic scene (sim-gt detector, IoU 0.5)", "",
               "| run | 4K MOTA | 4K IDF1 | HD MOTA | HD IDF1 |", "|---|---|---|---|---|"]  # fmt: skip
-    for name in ("sync", "lag1", "cadence", "baseline"):
+    for name in ("sync", "free", "lag1", "free2_cadence", "baseline"):
         a4, ah = runs[f"accuracy_{name}_4k"], runs[f"accuracy_{name}_hd"]
         lines.append(f"| {name} | {a4['mota']} | {a4['idf1']} | {ah['mota']} | {ah['idf1']} |")
     for res in ("4k", "hd"):
@@ -381,7 +382,7 @@ def _say(message: str) -> None:
 def _parse(argv: list[str] | None) -> argparse.Namespace:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument(
-        "--quick", action="store_true", help="fewer frames (150 real, 150 synthetic, 6 baseline) and 2 rounds"
+        "--quick", action="store_true", help="fewer frames (100 real, 100 synthetic, 6 baseline) and 2 rounds; inputs made once in --cache"
     )
     parser.add_argument("--frames", type=int, help="frames of the real ping-pong clip (default 300)")
     parser.add_argument("--scene-frames", type=int, help="frames of the synthetic scene (default 300)")

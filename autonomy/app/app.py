@@ -5,7 +5,8 @@ Data flow::
     camera --read()--> [frames task] --LatestFrame (1 slot, drops stale)--> [perception thread]
         --result--> [perception task: telemetry.state_at(capture time) -> geotag] --> [writer task]
     [telemetry task: MAVSDK streams, autopilot mode changes]
-    [mission task, control_rate_hz: failsafes -> mission step -> SafetyGovernor -> offboard; gimbal]
+    [mission task, control_rate_hz: failsafes -> mission step -> SafetyGovernor -> offboard; gimbal;
+     GCS tracking status and counts]
 
 Every frame carries its capture time on the app clock, and the vehicle state
 is interpolated to that instant before geotagging. The only path to an
@@ -24,7 +25,7 @@ import math
 import re
 import signal
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -40,16 +41,18 @@ from autonomy.app.perception_worker import (
 )
 from autonomy.app.sources import AppFrameSource
 from autonomy.failsafe import FailsafeChange, FailsafeMonitor
+from autonomy.gcs import GcsPublisher, MavsdkDirectSender, ProxySender, confirmed_counts
 from autonomy.geo import LocalFrame
 from autonomy.geotag import Geotagger
 from autonomy.gimbal import GimbalController
 from autonomy.mission import MissionEvent, MissionPhase, MissionProfile, MissionStateMachine
 from autonomy.outputs.events import EventKind
 from autonomy.outputs.writer import RunWriter
+from autonomy.security import SigningProxy, mavlink_endpoint
 from autonomy.standoff import GovernorVerdict, SafetyGovernor
 from autonomy.telemetry import MavsdkTelemetry
 from autonomy.types import GeoTrack, Setpoint, SetpointKind, VehicleState
-from autonomy.vehicle_link import VehicleLink
+from autonomy.vehicle_link import LinkError, VehicleLink
 
 if TYPE_CHECKING:
     from autonomy.config import AppConfig
@@ -60,6 +63,7 @@ _HOLD_MODES = frozenset({"HOLD", "LOITER", "POSHOLD", "BRAKE"})
 _OFFBOARD_SETTLE_S = 2.0  # the autopilot's mode report may trail an accepted offboard start
 _WATCH_PERIOD_S = 0.2
 _FLUSH_POLL_S = 0.25
+PREFLIGHT_FORCED = "preflight_forced"  # events.jsonl kind: armed although preflight failed
 _MEASUREMENTS = re.compile(r"\s*\([^)]*\)")  # "(45.3 m AGL)": changes every tick, not a new verdict
 
 
@@ -79,6 +83,12 @@ class App:
         select_frame: told each frame index before detection (simulated detectors).
         clock: the app clock; frames, telemetry and outputs share it. Its zero is the run's time zero.
         model: what the detector is, for the summary and manifest.
+        preflight_forced: failed preflight checks (name -> reason) the operator overrode with ``--force``;
+            logged as a ``preflight_forced`` event before arming.
+
+    With ``config.security.signing`` the vehicle link runs through a signing relay
+    (``autonomy.security``); tracking status and counts go to the GCS signed through it,
+    else through MAVSDK (``autonomy.gcs``).
     """
 
     def __init__(
@@ -91,6 +101,7 @@ class App:
         select_frame: Callable[[int], None] | None = None,
         clock: Callable[[], float] = time.monotonic,
         model: str = "",
+        preflight_forced: Mapping[str, str] | None = None,
     ) -> None:
         self.config = config
         self.profile = profile
@@ -100,6 +111,7 @@ class App:
         self.select_frame = select_frame
         self.clock = clock
         self.model = model
+        self.preflight_forced = dict(preflight_forced or {})
         self.slot = LatestFrame()
         self.failsafe = FailsafeMonitor(config.failsafe, profile.battery_reserve_pct)
         self.geotagger = Geotagger(config.camera, config.geotag)
@@ -107,6 +119,8 @@ class App:
         self.started = asyncio.Event()
         self.mission_done = asyncio.Event()
         self.link: VehicleLink | None = None
+        self.gcs: GcsPublisher | None = None
+        self._gcs_sender: ProxySender | MavsdkDirectSender | None = None
         self.mission: MissionStateMachine | None = None
         self.writer: RunWriter | None = None
         self.geotracks: dict[int, GeoTrack] = {}
@@ -126,6 +140,7 @@ class App:
         self._resume_wanted = False
         self._pilot_override = False
         self._rtl_sent = False
+        self._hold_yaw_deg = 0.0  # the last finite heading, kept by holds while the attitude is invalid
         self._telemetry: MavsdkTelemetry | None = None
         self._loop: asyncio.AbstractEventLoop | None = None
 
@@ -140,15 +155,38 @@ class App:
         self._stop.set()
 
     async def run(self) -> dict:
-        """Fly the mission until it ends in RTL, a stop is requested or a signal arrives; returns the summary."""
+        """Fly the mission until it ends in RTL, a stop is requested or a signal arrives; returns the summary.
+
+        Raises LinkError when the vehicle cannot be reached, or the signed endpoint cannot be opened
+        (a bad key file, a URL the signing relay cannot serve, the port taken).
+        """
         self._loop = asyncio.get_running_loop()
         self._install_signal_handlers()
+        url = self.config.app.mavlink_url
+        with contextlib.ExitStack() as stack:
+            try:
+                mavsdk_url, proxy = stack.enter_context(mavlink_endpoint(url, self.config.security))
+            except (ValueError, OSError) as exc:  # SigningKeyError is a ValueError naming the key file
+                raise LinkError(f"{url}: cannot open the signed MAVLink endpoint ({exc})") from exc
+            await self._fly(mavsdk_url, proxy)
+        return self.summary()
+
+    async def _fly(self, mavsdk_url: str, proxy: SigningProxy | None) -> None:
         cfg = self.config.app
-        link, mavsdk = await VehicleLink.connect(
-            cfg.mavlink_url, cfg.connect_timeout_s, command_timeout_s=cfg.command_timeout_s, clock=self.clock
-        )
+        try:
+            link, mavsdk = await VehicleLink.connect(
+                mavsdk_url, cfg.connect_timeout_s, command_timeout_s=cfg.command_timeout_s, clock=self.clock
+            )
+        except LinkError as exc:
+            if proxy is None:
+                raise
+            raise LinkError(f"{cfg.mavlink_url} (signed, relayed to MAVSDK on {mavsdk_url}): {exc}; "
+                            f"{proxy.rejected} packets dropped for a missing or wrong signature") from exc
         self.link = link
         try:
+            self._gcs_sender = ProxySender(proxy, await link.system.get_system_id(), self.config.gcs.component_id) \
+                if proxy is not None else MavsdkDirectSender(link.system)
+            self.gcs = GcsPublisher(self._gcs_sender, self.config.gcs, clock=self.clock)
             self._telemetry = MavsdkTelemetry(link.system, stale_after_s=self.config.failsafe.telemetry_stale_s,
                                               clock=self.clock)
             await self._telemetry.start()
@@ -159,7 +197,11 @@ class App:
             self.writer = RunWriter(self.run_dir, self.config, model_path=self._model_path())
             self._started_s = self.clock()
             self._event(EventKind.MODE_CHANGE, source="app", to="started", profile=self.profile.name,
-                        model=self.model, home=[home.lat_deg, home.lon_deg, home.alt_amsl_m])
+                        model=self.model, home=[home.lat_deg, home.lon_deg, home.alt_amsl_m],
+                        signed=proxy is not None)
+            if self.preflight_forced:
+                self._event(PREFLIGHT_FORCED, checks=sorted(self.preflight_forced), reasons=dict(self.preflight_forced),
+                            action="flying despite failed preflight checks (--force)")
             await link.take_gimbal()
             if cfg.auto_arm:
                 await link.arm()
@@ -167,9 +209,11 @@ class App:
             await self._run_tasks()
         finally:
             await self._shutdown()
+            if isinstance(self._gcs_sender, MavsdkDirectSender):
+                with contextlib.suppress(asyncio.TimeoutError):
+                    await asyncio.wait_for(self._gcs_sender.drain(), cfg.command_timeout_s)
             await link.close()
             mavsdk.destroy()
-        return self.summary()
 
     async def _run_tasks(self) -> None:
         frames_executor = ThreadPoolExecutor(max_workers=1, thread_name_prefix="frames",
@@ -221,7 +265,7 @@ class App:
         offboard_stopped, held = not was_offboard, False
         if was_offboard:
             state = self._telemetry.latest() if self._telemetry else None
-            yaw = state.yaw_deg if state is not None and math.isfinite(state.yaw_deg) else 0.0
+            yaw = state.yaw_deg if state is not None and state.attitude_valid else self._hold_yaw_deg
             await link.send_setpoint(Setpoint(self.clock(), SetpointKind.VELOCITY_NED, 0.0, 0.0, 0.0, yaw))
             offboard_stopped = await link.stop_offboard()
             held = await link.hold()
@@ -342,6 +386,8 @@ class App:
     async def _control_step(self) -> None:
         now = self.clock()
         state = self._telemetry.latest()
+        if state.attitude_valid:
+            self._hold_yaw_deg = state.yaw_deg
         status, changes = self.failsafe.update(now, state, self._last_result_s, self._started_s)
         self._report_failsafe(changes)
         for change in changes:
@@ -358,8 +404,10 @@ class App:
         if self._pilot_override:
             return
         herd = self._herd_tracks(now)
-        if status.hold:
-            proposal = Setpoint(now, SetpointKind.VELOCITY_NED, 0.0, 0.0, 0.0, _finite(state.yaw_deg))
+        # A fresh but invalid state (NaN attitude, lost position) is held on at once, before the
+        # failsafe's telemetry_stale_s timer fires: the mission and gimbal only ever see valid states.
+        if status.hold or not state.valid:
+            proposal = Setpoint(now, SetpointKind.VELOCITY_NED, 0.0, 0.0, 0.0, self._hold_yaw_deg)
             if mission.phase is MissionPhase.PREFLIGHT:
                 proposal = None
         else:
@@ -373,7 +421,10 @@ class App:
             verdict = self.governor.filter(proposal, state, self._remembered_tracks(now))
             self._log_verdict(verdict)
             await self._command(verdict.setpoint, now)
-        await self._point_gimbal(state, herd)
+        if state.valid:
+            await self._point_gimbal(state, herd)
+        self.gcs.update([t for t in herd if t.confident] if state.valid else [],
+                        confirmed_counts(self.geotracks.values()), state)
 
     async def _command(self, setpoint: Setpoint, now: float) -> None:
         link = self.link
@@ -517,6 +568,3 @@ class _Stats:
     interventions: int = 0
     latency_s: list[float] = dataclasses.field(default_factory=list)
 
-
-def _finite(value: float, default: float = 0.0) -> float:
-    return value if math.isfinite(value) else default

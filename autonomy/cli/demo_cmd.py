@@ -6,7 +6,9 @@ connected to the vehicle through real MAVSDK over UDP on localhost. The
 ``follow_herd`` profile takes off, finds the herd and follows it for about a
 minute, then returns. Perception is the ``sim-gt`` detector on the live truth
 unless ``--model`` names an ONNX model. The run folder keeps the simulator's
-truth in ``world/`` and the summary scores the run against it.
+truth in ``world/`` and the summary scores the run against it. With
+``security.signing`` in the configuration the simulated autopilot signs with
+the same key and the app flies it through its signing relay.
 """
 
 from __future__ import annotations
@@ -34,6 +36,7 @@ from autonomy.config import AppConfig, load_config
 from autonomy.mission import MissionProfile, load_profile
 from autonomy.outputs.atomic import atomic_write_json
 from autonomy.outputs.logs import attach_json_log
+from autonomy.security import SigningKeyError, load_signing_key
 
 log = logging.getLogger(__name__)
 
@@ -90,7 +93,7 @@ class ClosedLoop:
         self.config = config.model_copy(update={"app": app_settings})
         self.vehicle = SimVehicle(flavour="px4", target=f"udp://127.0.0.1:{port}",
                                   home=(origin.lat_deg, origin.lon_deg, origin.ground_alt_amsl_m), gimbal=True,
-                                  camera=self.config.camera)
+                                  camera=self.config.camera, signing_key=self._signing_key())
         for name, value in (vehicle_params or {}).items():
             self.vehicle.set_param(name, value)
         t0 = time.monotonic()
@@ -116,6 +119,16 @@ class ClosedLoop:
         self.recorder = TruthRecorder(self.vehicle, out / "world" / "vehicle.jsonl", rate_hz=20.0, clock=self.clock)
         self.app = App(self.config, self.profile, self.camera, detector, out, select_frame=select_frame,
                        clock=self.clock, model=model_name)
+
+    def _signing_key(self) -> bytes | None:
+        """With ``security.signing`` the simulated autopilot signs with the app's key, as a configured one would."""
+        security = self.config.security
+        if not security.signing:
+            return None
+        try:
+            return load_signing_key(security.key_file)
+        except SigningKeyError as exc:
+            raise CliError(str(exc)) from None
 
     def run(self, time_limit_s: float = 240.0,
             during: Callable[["ClosedLoop"], Awaitable[None]] | None = None) -> dict:

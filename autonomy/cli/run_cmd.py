@@ -2,7 +2,11 @@
 
 Reads the camera (device index, video file, image folder or RTSP URL), runs
 the detector and tracker, talks MAVLink to the autopilot through MAVSDK and
-flies the mission profile through the SafetyGovernor. Every run gets its own
+flies the mission profile through the SafetyGovernor. Before anything arms,
+the preflight checks run (the table goes to stderr): any FAIL refuses the
+run unless ``--force`` is given, which is logged and recorded as a
+``preflight_forced`` event naming the failed checks. With
+``security.signing`` the link to the autopilot is MAVLink 2 signed. Every run gets its own
 folder under ``app.run_dir`` with tracks, geotags, events, a JSON-lines log
 and a summary. SIGINT or SIGTERM stops offboard, holds, flushes the outputs
 and exits 0. After the mission returns home the service waits for the
@@ -14,6 +18,7 @@ from __future__ import annotations
 import argparse
 import asyncio
 import logging
+import sys
 import time
 from pathlib import Path
 
@@ -24,6 +29,8 @@ from autonomy.cli.errors import CliError
 from autonomy.config import AppConfig, load_config
 from autonomy.mission import load_profile
 from autonomy.outputs.logs import attach_json_log
+from autonomy.preflight import arming_allowed
+from autonomy.preflight.runner import run_preflight
 from autonomy.vehicle_link import LinkError
 
 log = logging.getLogger(__name__)
@@ -40,6 +47,8 @@ def register(commands: argparse._SubParsersAction) -> None:
     parser.add_argument("--model", help="override detector.model (ONNX file)")
     parser.add_argument("--profile", help="override app.profile (mission profile YAML)")
     parser.add_argument("--out", type=Path, help="run folder (default <app.run_dir>/run-<timestamp>)")
+    parser.add_argument("--force", action="store_true",
+                        help="arm even when a preflight check FAILs (logged, and recorded in events.jsonl)")
     parser.set_defaults(func=run)
 
 
@@ -57,6 +66,31 @@ def run(args: argparse.Namespace) -> int:
     config = _resolved(args)
     if not config.detector.model:
         raise CliError("no detector model: set detector.model in the config or pass --model MODEL.onnx")
+    out = args.out or Path(config.app.run_dir) / time.strftime("run-%Y%m%d-%H%M%S")
+    out.mkdir(parents=True, exist_ok=True)
+    handler = attach_json_log(out / "log.jsonl", config.outputs)
+    try:
+        return _fly(args, config, out)
+    finally:
+        logging.getLogger().removeHandler(handler)
+        handler.close()
+
+
+def preflight_gate(args: argparse.Namespace, config: AppConfig) -> dict[str, str]:
+    """Run preflight; refuse (CliError) on a FAIL unless ``--force``; the failed checks overridden (name -> reason).
+
+    It runs before the app's event loop: the vehicle checks bind the MAVLink endpoint while they run.
+    """
+    report = run_preflight(args.config, config)
+    print(report.table(), file=sys.stderr, flush=True)
+    if not arming_allowed(report, force=args.force):
+        names = ", ".join(r.name for r in report.failures)
+        raise CliError(f"preflight failed: {names}; fix it or pass --force")
+    return {r.name: r.reason for r in report.failures}
+
+
+def _fly(args: argparse.Namespace, config: AppConfig, out: Path) -> int:
+    forced = preflight_gate(args, config)
     profile = load_profile(config.app.profile)
     from perception.detector import DetectorError, load_detector
 
@@ -73,19 +107,16 @@ def run(args: argparse.Namespace) -> int:
         source = StampedSource(open_source(config.app.source), clock)
     except SourceError as exc:
         raise CliError(str(exc)) from None
-    out = args.out or Path(config.app.run_dir) / time.strftime("run-%Y%m%d-%H%M%S")
-    out.mkdir(parents=True, exist_ok=True)
-    handler = attach_json_log(out / "log.jsonl", config.outputs)
-    app = App(config, profile, source, detector, out, clock=clock, model=config.detector.model)
-    print(f"wildlive run: profile {profile.name}, camera {config.app.source}, vehicle {config.app.mavlink_url}")
+    app = App(config, profile, source, detector, out, clock=clock, model=config.detector.model,
+              preflight_forced=forced)
+    signed = "signed" if config.security.signing else "unsigned"
+    print(f"wildlive run: profile {profile.name}, camera {config.app.source}, "
+          f"vehicle {config.app.mavlink_url} ({signed})")
     print(f"outputs in {out}/")
     try:
         summary = asyncio.run(_serve(app))
     except LinkError as exc:
         raise CliError(str(exc)) from None
-    finally:
-        logging.getLogger().removeHandler(handler)
-        handler.close()
     print(f"stopped ({summary['stop_reason']}): {summary['frames_processed']} frames, "
           f"{summary['tracks_geotagged']} tracks geotagged; summary in {out / 'summary.json'}")
     return 0

@@ -26,10 +26,15 @@ _PACKAGE_ROOT = Path(__file__).resolve().parents[1]
 _MAX_STEP_MISMATCH_S = 0.5
 
 
-def check_config(path: Path | str) -> tuple[CheckResult, AppConfig | None, MissionProfile | None]:
-    """Load the configuration and its mission profile; FAIL names the file and key at fault."""
+def check_config(
+    path: Path | str, config: AppConfig | None = None
+) -> tuple[CheckResult, AppConfig | None, MissionProfile | None]:
+    """Load the configuration (or take ``config``, ``path`` loaded with overrides) and its mission profile.
+
+    FAIL names the file and key at fault.
+    """
     try:
-        config = load_config(path)
+        config = config or load_config(path)
         profile = load_profile(config.app.profile)
     except (ConfigError, OSError) as exc:
         return CheckResult.failed("config", str(exc)), None, None

@@ -5,14 +5,18 @@ from __future__ import annotations
 import asyncio
 from pathlib import Path
 
+from autonomy.config import AppConfig
 from autonomy.preflight.local import check_camera, check_clock, check_config, check_disk, check_model, check_signing
 from autonomy.preflight.result import PreflightReport
 from autonomy.preflight.vehicle import check_vehicle
 
 
-async def run_preflight_async(config_path: Path | str) -> PreflightReport:
-    """All checks for the configuration in ``config_path``; an invalid configuration stops at the first row."""
-    config_result, config, profile = check_config(config_path)
+async def run_preflight_async(config_path: Path | str, config: AppConfig | None = None) -> PreflightReport:
+    """All checks for the configuration in ``config_path``; an invalid configuration stops at the first row.
+
+    ``config``, when given, is that file already loaded with command-line overrides (``wildlive run``).
+    """
+    config_result, config, profile = check_config(config_path, config)
     if config is None:
         return PreflightReport((config_result,))
     local = [config_result, check_signing(config), check_model(config), check_camera(config), check_disk(config, profile)]
@@ -21,6 +25,6 @@ async def run_preflight_async(config_path: Path | str) -> PreflightReport:
     return PreflightReport((*local, *vehicle.results, clock))
 
 
-def run_preflight(config_path: Path | str) -> PreflightReport:
+def run_preflight(config_path: Path | str, config: AppConfig | None = None) -> PreflightReport:
     """:func:`run_preflight_async` from synchronous code (no event loop running)."""
-    return asyncio.run(run_preflight_async(config_path))
+    return asyncio.run(run_preflight_async(config_path, config))

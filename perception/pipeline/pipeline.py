@@ -19,7 +19,11 @@ current frame through the point motion it stored. Two ways to time it:
 - free-running: a new job whenever the detector is idle, applied as soon as it
   is back, or waited for once it is ``max_frames_per_detection`` frames old
   (capped by the tracker's ``max_detection_lag_frames``), so detections never
-  thin out below that rate when the machine is busy.
+  thin out below that rate when the machine is busy. At 1 (the default) every
+  frame's detection is applied on that frame before the next is planned, as
+  in the synchronous pipeline, while the next frame is decoded and LK runs
+  beside the detector; a frame's tracks are yielded before its own detection
+  is back, so they reflect the detections up to the frame before.
 
 A full-frame sliced scan (frame 1, re-initialisation) is always waited for and
 applied on its own frame: there is nothing to track before it.

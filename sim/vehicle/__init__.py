@@ -28,7 +28,8 @@ and fence params); ``vehicle.params.names()`` lists them.
 key: everything sent is signed and anything received unsigned or badly signed
 is dropped (``vehicle.rejected_unsigned`` counts them). ``gps_fix=False`` or
 ``set_gps_fix(False)`` makes GPS_RAW_INT report no fix and SYSTEM_TIME no UTC.
-``vehicle.controller.announcements`` holds every STATUSTEXT said so far.
+``vehicle.controller.announcements`` holds every STATUSTEXT said so far;
+``vehicle.heard("STATUSTEXT")`` the newest ones received (any message type).
 ``vehicle.camera`` is the perception.camera.CameraConfig that
 CAMERA_INFORMATION describes (None without a gimbal); ``vehicle.local_port`` is
 the UDP port it sends from.

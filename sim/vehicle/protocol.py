@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import logging
 import math
+from collections import defaultdict, deque
 from collections.abc import Callable
 
 import pymap3d
@@ -22,6 +23,7 @@ log = logging.getLogger(__name__)
 SYSTEM_ID = 1
 AUTOPILOT_COMPONENT_ID = 1
 _FORCE_MAGIC = 21196.0
+_HEARD_PER_TYPE = 50
 
 # default stream rates (Hz of simulated time); SET_MESSAGE_INTERVAL changes them
 _DEFAULT_RATES_HZ = {
@@ -64,6 +66,9 @@ class VehicleEndpoint:
         self._home = home
         self._camera = camera
         self.factory = MessageFactory(controller, home)
+        # the newest messages of each type from the ground, for inspection (what a GCS would have seen pass)
+        self.heard: defaultdict[str, deque[mavlink.MAVLink_message]] = defaultdict(
+            lambda: deque(maxlen=_HEARD_PER_TYPE))
         rates = dict(_DEFAULT_RATES_HZ)
         if controller.gimbal is not None:
             rates.update(_GIMBAL_RATES_HZ)
@@ -136,6 +141,7 @@ class VehicleEndpoint:
 
     def handle(self, message: mavlink.MAVLink_message) -> None:
         kind = message.get_type()
+        self.heard[kind].append(message)
         if getattr(message, "target_system", 0) not in (0, SYSTEM_ID):
             return
         if kind in ("COMMAND_LONG", "COMMAND_INT"):

@@ -7,6 +7,8 @@ import threading
 import time
 from dataclasses import asdict, dataclass
 
+from pymavlink.dialects.v20 import common as mavlink
+
 from perception.camera import CameraConfig
 from sim.vehicle.autopilot import FlightController
 from sim.vehicle.flavours import VehicleFlavour, flavour_spec
@@ -140,6 +142,11 @@ class SimVehicle:
     def set_gps_fix(self, fixed: bool) -> None:
         """Fault injection: without a fix GPS_RAW_INT reports NO_FIX with no satellites, and SYSTEM_TIME no UTC."""
         self._endpoint.factory.gps_fix = fixed
+
+    def heard(self, kind: str) -> list[mavlink.MAVLink_message]:
+        """The newest messages of type ``kind`` (e.g. "STATUSTEXT") received and accepted, oldest first."""
+        with self._lock:
+            return list(self._endpoint.heard.get(kind, ()))
 
     @property
     def rejected_unsigned(self) -> int:

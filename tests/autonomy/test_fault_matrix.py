@@ -579,9 +579,7 @@ ROWS = (
         slow=True),
     Row("telemetry NaNs (attitude)", "hold, stop geotagging", 1.5, ("resumed",),
         hold_row(lambda fl: fl.relay.set_filter(nan_attitude), lambda fl: fl.relay.set_filter(None),
-                 "telemetry_stale"),
-        known_bug="app crash: an invalid (NaN) but fresh state reaches MissionStateMachine.step for up to "
-                  "telemetry_stale_s, and its Setpoint(yaw=nan) raises ValueError out of the TaskGroup"),
+                 "telemetry_stale")),
     Row("GPS loss", "hold, stop geotagging", 1.5, ("resumed",),
         hold_row(lambda fl: (fl.loop.vehicle.set_gps_fix(False), fl.relay.set_filter(without_position)),
                  lambda fl: (fl.loop.vehicle.set_gps_fix(True), fl.relay.set_filter(None)), "telemetry_stale")),
