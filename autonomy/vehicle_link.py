@@ -100,14 +100,18 @@ class VehicleLink:
         task = asyncio.ensure_future(coroutine)
         self._pending.add(task)
         task.add_done_callback(self._settled)
-        try:
-            await asyncio.wait_for(asyncio.shield(task), self.command_timeout_s)
-            return True
-        except asyncio.CancelledError:
-            raise
-        except Exception as exc:  # MAVSDK raises one error class per plugin; any failure is reported alike
+        # asyncio.wait, not wait_for: Python 3.11's wait_for drops a cancellation that arrives as the
+        # call completes, and a control task that swallowed its cancellation would keep a stopping
+        # app's TaskGroup (and SIGTERM) waiting for ever.
+        done, _ = await asyncio.wait({task}, timeout=self.command_timeout_s)
+        if not done:
+            log.warning("%s failed: no answer within %.1f s", what, self.command_timeout_s)
+            return False
+        if task.exception() is not None:  # MAVSDK raises one error class per plugin; any failure is reported alike
+            exc = task.exception()
             log.warning("%s failed: %s", what, exc or type(exc).__name__)
             return False
+        return True
 
     def _settled(self, task: asyncio.Future) -> None:
         self._pending.discard(task)

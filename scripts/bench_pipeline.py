@@ -8,8 +8,8 @@ slows all of them alike, so read the ratios):
   in the threaded free-running pipeline (the product: decoding to the Y plane
   in the tracking thread with two decoder frame threads, detection in its own
   thread with one onnxruntime thread, waited for once 2 frames old, BGR only
-  for the detection windows),
-  the threaded deterministic one (every frame, applied 1 frame late) and the
+  for the detection windows), the same waiting once 1 frame old ("free1":
+  every frame detected), the threaded deterministic one (every frame, applied 1 frame late) and the
   synchronous one; per-stage ms, steady-state frame-to-tracks latency
   p50/p99 (the frame-1 full scan is reported apart as start-up), the
   detection cadence reached;
@@ -19,8 +19,9 @@ slows all of them alike, so read the ratios):
 - MOTA / IDF1 at IoU 0.5 on the synthetic herd_crossing scene at 4K and HD.
   COCO models barely see the synthetic sprites, so accuracy uses the sim-gt
   detector (10% misses, 2% false positives, 3 px jitter): WildLive
-  synchronous, deterministic at lag 1, deterministic at the cadence and lag
-  the real model reached in the free-running run, and the baseline;
+  synchronous, free1 (timing-independent), deterministic at lag 1,
+  deterministic at the cadence and lag the real model reached in the
+  free-running run (its stand-in, as sim-gt costs nothing), and the baseline;
 - peak RSS of the whole process.
 
 The real clip is the 21 WildLive 4K frames played back and forth (ping-pong)
@@ -100,14 +101,14 @@ def main(argv: list[str] | None = None) -> int:
                 _keep_fastest(runs, f"wildlive_{mode}_{res}", _wildlive_speed(detector, video, cfg), "fps")
             _say(f"{res}: round {round_number}/{rounds}: baseline SAHI+ByteTrack on the real clip, {baseline_frames} frames")
             _keep_fastest(runs, f"baseline_{res}", _baseline_speed(baseline_detector, video, baseline_frames), "fps")
-        free = runs[f"wildlive_free2_{res}"]
+        free = runs[f"wildlive_free_{res}"]
         cadence = max(1, round(free["frames_per_detection"]))
         lag = max(0, min(round(free["mean_lag_frames"]), TrackerConfig().max_detection_lag_frames))
         accuracy = {
             "sync": PipelineConfig(threaded=False),
-            "free": PipelineConfig(),
+            "free_cadence": PipelineConfig(deterministic=True, detection_lag_frames=lag, detect_every_frames=cadence),
+            "free1": PipelineConfig(max_frames_per_detection=1),
             "lag1": PipelineConfig(deterministic=True, detection_lag_frames=1),
-            "free2_cadence": PipelineConfig(deterministic=True, detection_lag_frames=lag, detect_every_frames=cadence),
         }
         for name, cfg in accuracy.items():
             _say(f"{res}: accuracy, WildLive {name} on the synthetic scene (sim-gt)")
@@ -137,7 +138,7 @@ def _keep_fastest(runs: dict, key: str, run: dict, figure: str) -> None:
 def _modes() -> dict[str, PipelineConfig]:
     return {
         "free": PipelineConfig(),
-        "free2": PipelineConfig(max_frames_per_detection=2),
+        "free1": PipelineConfig(max_frames_per_detection=1),
         "lag1": PipelineConfig(deterministic=True, detection_lag_frames=1),
         "sync": PipelineConfig(threaded=False),
     }
@@ -281,8 +282,8 @@ def _headline(runs: dict) -> dict:
         out[f"baseline_fps_{res}"] = runs[f"baseline_{res}"]["fps"]
         out[f"speedup_{res}"] = round(out[f"fps_{res}"] / max(out[f"baseline_fps_{res}"], 1e-9), 1)
         out[f"decode_share_{res}"] = round(out[f"fps_{res}"] / max(out[f"decode_fps_{res}"], 1e-9), 3)
-        out[f"mota_{res}"] = runs[f"accuracy_free_{res}"]["mota"]
-        out[f"idf1_{res}"] = runs[f"accuracy_free_{res}"]["idf1"]
+        out[f"mota_{res}"] = runs[f"accuracy_free_cadence_{res}"]["mota"]
+        out[f"idf1_{res}"] = runs[f"accuracy_free_cadence_{res}"]["idf1"]
         out[f"sync_mota_{res}"] = runs[f"accuracy_sync_{res}"]["mota"]
         out[f"sync_idf1_{res}"] = runs[f"accuracy_sync_{res}"]["idf1"]
         out[f"baseline_mota_{res}"] = runs[f"accuracy_baseline_{res}"]["mota"]
@@ -329,7 +330,7 @@ def _markdown(r: dict) -> str:
     row("WildLive / decode-only", "decode_share", "4K >= 0.6", _yes(t["decode_share_4k"]))
     row("baseline fps (SAHI sliced + ByteTrack, real model)", "baseline_fps")
     row("speedup WildLive / baseline", "speedup", "4K >= 20", _yes(t["speedup_4k"]))
-    row("MOTA WildLive threaded, same config (sim-gt)", "mota", ">= baseline, sync +- 0.01",
+    row("MOTA WildLive threaded (sim-gt, deterministic at the real run's cadence and lag)", "mota", ">= baseline, sync +- 0.01",
         f"{_yes(t['accuracy_vs_baseline_4k'])} / {_yes(t['accuracy_vs_sync_4k'])}")  # fmt: skip
     row("IDF1 WildLive threaded (sim-gt)", "idf1")
     row("MOTA WildLive synchronous (sim-gt)", "sync_mota")
@@ -354,7 +355,7 @@ def _markdown(r: dict) -> str:
     lines += ["", "Stage ms are per frame, summed per thread (decode and detect run beside tracking when threaded).",
               "", "### Accuracy on the synthetic scene (sim-gt detector, IoU 0.5)", "",
               "| run | 4K MOTA | 4K IDF1 | HD MOTA | HD IDF1 |", "|---|---|---|---|---|"]  # fmt: skip
-    for name in ("sync", "free", "lag1", "free2_cadence", "baseline"):
+    for name in ("sync", "free_cadence", "free1", "lag1", "baseline"):
         a4, ah = runs[f"accuracy_{name}_4k"], runs[f"accuracy_{name}_hd"]
         lines.append(f"| {name} | {a4['mota']} | {a4['idf1']} | {ah['mota']} | {ah['idf1']} |")
     for res in ("4k", "hd"):

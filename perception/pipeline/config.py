@@ -21,10 +21,10 @@ class PipelineConfig(StrictModel):
     )
     detect_every_frames: int = Field(1, ge=1, le=1000, description="deterministic mode: detect on every n-th frame")
     max_frames_per_detection: int = Field(
-        1, ge=1, le=120,
+        2, ge=1, le=120,
         description="free-running: wait for the detector once its job is this many frames old; 1 detects every frame "
         "and applies it on its own frame before the next is planned, with decoding and LK beside detection; "
-        "more is faster but thins detections out (synthetic HD scene: MOTA 0.82 every frame, 0.79 every 2nd)",
+        "2 (default) reaches HD 30 fps here but thins detections out (synthetic HD scene: MOTA 0.82 synchronous, 0.79)",
     )
     decode_thread: bool = Field(
         False, description="threaded: decode in a thread of its own (false: in the tracking thread, beside the decoder's own threads)"

@@ -19,7 +19,7 @@ current frame through the point motion it stored. Two ways to time it:
 - free-running: a new job whenever the detector is idle, applied as soon as it
   is back, or waited for once it is ``max_frames_per_detection`` frames old
   (capped by the tracker's ``max_detection_lag_frames``), so detections never
-  thin out below that rate when the machine is busy. At 1 (the default) every
+  thin out below that rate when the machine is busy (default 2). At 1 every
   frame's detection is applied on that frame before the next is planned, as
   in the synchronous pipeline, while the next frame is decoded and LK runs
   beside the detector; a frame's tracks are yielded before its own detection

@@ -83,16 +83,16 @@ def test_deterministic_runs_repeat_exactly(scene_dir):
     assert pipeline.stats.detection_jobs == FRAMES // 2
 
 
-def test_free_running_by_default_detects_every_frame_and_applies_it_on_its_own_frame(scene_dir):
+def test_free_running_at_one_frame_per_detection_applies_every_frame_on_its_own_frame(scene_dir):
     sync = scores(scene_dir, track(scene_dir, PipelineConfig(threaded=False))[0])
-    rows, _, pipeline = track(scene_dir, PipelineConfig())
+    rows, _, pipeline = track(scene_dir, PipelineConfig(max_frames_per_detection=1))
     assert pipeline.stats.detection_jobs == FRAMES and set(pipeline.stats.applied_lags) == {0}
     free = scores(scene_dir, rows)
     assert free[0] >= sync[0] - 0.01 and free[1] >= sync[1] - 0.01, (sync, free)
 
 
 def test_free_running_pipeline_yields_every_frame_and_never_drops_a_detection(scene_dir):
-    rows, indices, pipeline = track(scene_dir, PipelineConfig(max_frames_per_detection=2))
+    rows, indices, pipeline = track(scene_dir, PipelineConfig())
     assert indices == list(range(1, FRAMES + 1))
     assert pipeline.tracker.dropped_detections == 0
     assert pipeline.stats.applied_lags and max(pipeline.stats.applied_lags) <= 1
