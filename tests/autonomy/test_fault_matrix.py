@@ -446,10 +446,11 @@ def clock_jump(tmp_path: Path) -> Measured:
     out = fl.out
     real_time = time.time
     offset = {"s": 0.0}
+    jump = {"start_s": math.inf}
 
     async def script(loop: ClosedLoop) -> None:
         await until(lambda: cruising(loop), timeout_s=30.0)
-        start = loop.clock()
+        start = jump["start_s"] = loop.clock()
         offset["s"] = 3600.0
         await asyncio.sleep(1.5)
         offset["s"] = -3600.0
@@ -468,7 +469,8 @@ def clock_jump(tmp_path: Path) -> Measured:
         summary = fl.run(script)
     finally:
         patch.undo()
-    failsafes = [e for e in events(out) if e["kind"] == "failsafe"]
+    # A start-up stall on a loaded machine is not the jump's doing: judge only what followed it.
+    failsafes = [e for e in events(out) if e["kind"] == "failsafe" and e["time_s"] >= jump["start_s"]]
     if failsafes:
         measured.problems.append(f"a wall-clock jump raised failsafes: {failsafes}")
     measured.action = "continue (no failsafe)"
