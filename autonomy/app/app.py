@@ -423,8 +423,8 @@ class App:
             await self._command(verdict.setpoint, now)
         if state.valid:
             await self._point_gimbal(state, herd)
-        self.gcs.update([t for t in herd if t.confident] if state.valid else [],
-                        confirmed_counts(self.geotracks.values()), state)
+        # Counts are of animals in view now: remembered tracks include ids a fragmented track left behind.
+        self.gcs.update([t for t in herd if t.confident] if state.valid else [], confirmed_counts(herd), state)
 
     async def _command(self, setpoint: Setpoint, now: float) -> None:
         link = self.link
@@ -501,7 +501,10 @@ class App:
     def _event(self, kind: EventKind | str, **fields: object) -> None:
         if self.writer is not None:
             self._submit(self.writer.log_event, self.clock(), kind, **fields)
-        log.info("event %s", kind.value if isinstance(kind, EventKind) else kind, extra={"event": fields})
+        name = kind.value if isinstance(kind, EventKind) else kind
+        # Governor interventions come at the control rate; events.jsonl keeps each, the console does not.
+        level = logging.DEBUG if kind == EventKind.GOVERNOR_INTERVENTION else logging.INFO
+        log.log(level, "event %s", name, extra={"event": fields})
 
     def _report_failsafe(self, changes: list[FailsafeChange]) -> None:
         for change in changes:
