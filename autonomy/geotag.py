@@ -8,9 +8,11 @@ VEHICLE frame only its yaw is relative to the vehicle heading. An unstabilised
 mount instead composes its angles with the full vehicle attitude.
 
 The ground is the plane at the home ground altitude (``alt_amsl - alt_rel``)
-unless a ``Terrain`` is given. No GeoTIFF reader is available without GDAL
-here, so DEM support is the ``Terrain`` interface: any object answering
-``ground_amsl_m(lat, lon)`` (for example a DEM grid loaded elsewhere).
+unless terrain is used: either ``GeotagConfig.dem_path`` names a geographic
+WGS84 DEM GeoTIFF (read by ``autonomy.terrain.DemTerrain``), or a ``Terrain``
+is passed explicitly (any object answering ``ground_amsl_m(lat, lon)``; it takes
+precedence over ``dem_path``). A ray whose ground point falls outside the DEM
+or on nodata is rejected, not placed on the flat-ground fallback.
 """
 
 from __future__ import annotations
@@ -25,6 +27,7 @@ import pymap3d
 from pydantic import Field
 
 from autonomy.geo import bearing_deg, rotation_ned_from_body
+from autonomy.terrain import DemTerrain
 from autonomy.types import GeoTrack, GimbalFrame, VehicleState
 from perception.camera import CameraConfig
 from perception.configuration import StrictModel
@@ -64,6 +67,10 @@ class GeotagConfig(StrictModel):
     )
     forget_after_s: float = Field(
         30.0, gt=0.0, le=3600.0, description="drop a track's smoothing state after this long unseen"
+    )
+    dem_path: str = Field(
+        "", max_length=4096,
+        description="DEM GeoTIFF (geographic WGS84, metres AMSL) for the ground; empty: flat ground at home",
     )
 
 
@@ -145,6 +152,8 @@ class Geotagger:
     ) -> None:
         self.camera = camera
         self.config = config or GeotagConfig()
+        if terrain is None and self.config.dem_path:
+            terrain = DemTerrain.from_geotiff(self.config.dem_path)
         self.terrain = terrain
         self._memory: dict[int, _TrackMemory] = {}
 
@@ -181,6 +190,8 @@ class Geotagger:
             n, e, d = slant * ray
             lat, lon, _ = pymap3d.ned2geodetic(n, e, d, state.lat_deg, state.lon_deg, state.alt_amsl_m)
             ground = float(self.terrain.ground_amsl_m(float(lat), float(lon)))
+            if not math.isfinite(ground):
+                return math.inf, ground
             new_slant = (state.alt_amsl_m - ground) / ray[2]
             if abs(new_slant - slant) * ray[2] < self._TERRAIN_TOLERANCE_M:
                 return new_slant, ground

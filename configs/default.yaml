@@ -96,6 +96,7 @@ geotag:  # pixel to ground geotagging
   position_sigma_m: 0.5  # 1-sigma horizontal GNSS position uncertainty in metres
   velocity_time_constant_s: 2.0  # smoothing time constant of ground speed and course
   forget_after_s: 30.0  # drop a track's smoothing state after this long unseen
+  dem_path: ''  # DEM GeoTIFF (geographic WGS84, metres AMSL) for the ground; empty: flat ground at home
 standoff:  # SafetyGovernor standoff limits
   min_distance_m: 100.0  # minimum horizontal distance to any animal (Bennitt et al. 2019)
   min_agl_m: 60.0  # minimum height above ground (Bennitt et al. 2019)
