@@ -17,6 +17,7 @@ detector:  # object detector
   edge_margin: 2.0  # pixels from an inner window side within which a box is at_window_edge
   max_batch: 8  # most windows per inference call on dynamic-batch models
   threads: 1  # onnxruntime intra-op threads
+  concurrent_runs: 1  # inference calls run at once when one request has several (a sliced scan); each uses `threads` threads, so 2 x 1 thread puts a 4K scan on two cores without slowing single windows
   providers: [TensorrtExecutionProvider, CUDAExecutionProvider, CPUExecutionProvider]  # onnxruntime execution providers tried in order
 tracker:  # WildLive tracker
   points_per_track: 5  # Harris corners per animal (N)
@@ -44,6 +45,7 @@ tracker:  # WildLive tracker
   track_slots: 2  # track-centred windows in each round-robin cycle of the scheduler
   interior_slots: 1  # interior windows in each round-robin cycle of the scheduler
   unconfirmed_probe_boost: 4.0  # unconfirmed tracklets wait this many times less for a track window
+  single_sighting_probe_boost: 2.0  # confident tracklets seen only once (a strong false positive confirms itself) wait this many times less for a track window
   probe_min_coverage: 0.5  # a track counts as probed when this fraction of its box lies in a window
   reinit_interval: 0  # re-run the full-frame sliced scan every this many frames (0 = only frame 1)
   min_poa: 0.5  # minimum point-over-area for a track-detection match

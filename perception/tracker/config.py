@@ -79,7 +79,13 @@ class TrackerConfig(StrictModel):
         1, ge=0, le=32, description="interior windows in each round-robin cycle of the scheduler"
     )
     unconfirmed_probe_boost: float = Field(
-        4.0, ge=1.0, le=100.0, description="unconfirmed tracklets wait this many times less for a track window"
+        4.0, ge=1.0, le=100.0,
+        description="unconfirmed tracklets wait this many times less for a track window",
+    )
+    single_sighting_probe_boost: float = Field(
+        2.0, ge=1.0, le=100.0,
+        description="confident tracklets seen only once (a strong false positive confirms itself) wait this many "
+        "times less for a track window",
     )
     probe_min_coverage: float = Field(
         0.5, gt=0.0, le=1.0, description="a track counts as probed when this fraction of its box lies in a window"

@@ -74,6 +74,7 @@ class _Tracklet:
     last_probed: int
     last_trusted: int
     velocity: np.ndarray
+    sightings: int = 1
     seed: tuple[np.ndarray, tuple[int, int]] | None = None
     point_ids: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
     # frame number -> (point ids, positions) of the points alive then, ids ascending.
@@ -173,15 +174,16 @@ class WildLiveTracker:
         """
         if self.needs_full_scan(frame_index):
             return [full_window(self.width, self.height)]
-        # Unconfirmed tracklets and those whose points are running out wait less for a track window:
-        # the first need evidence, the second a re-detection to top their points up before they end.
+        # Tracklets unconfirmed or seen only once, and those whose points are running out, wait less for a
+        # track window: the first need evidence (one strong false positive confirms itself on sight), the
+        # second a re-detection to top their points up before they end.
         cfg = self.config
         priorities = [
             (
                 t.track_id,
                 t.box,
                 (frame_index - t.last_probed)
-                * (1.0 if t.confident else cfg.unconfirmed_probe_boost)
+                * _probe_boost(t, cfg)
                 * (cfg.points_per_track / max(len(t.points), 1)),
             )
             for t in self._tracklets
@@ -329,6 +331,7 @@ class WildLiveTracker:
             window, det = detections[dj]
             t.score = min(t.score + det.score - cfg.min_detection_score, cfg.score_cap)
             t.last_probed = frame_number
+            t.sightings += 1
             if t.score >= cfg.confirm_score:
                 t.confident = True
             if not det.at_window_edge and frame_number >= t.last_trusted:
@@ -469,6 +472,12 @@ class WildLiveTracker:
 def _pairs(detections_by_window: DetectionsByWindow) -> list[tuple[Window, list[Detection]]]:
     items = detections_by_window.items() if isinstance(detections_by_window, Mapping) else detections_by_window
     return [(window, list(dets)) for window, dets in items]
+
+
+def _probe_boost(t: _Tracklet, cfg: TrackerConfig) -> float:
+    if not t.confident:
+        return cfg.unconfirmed_probe_boost
+    return cfg.single_sighting_probe_boost if t.sightings < 2 else 1.0
 
 
 def _centre(box) -> np.ndarray:
