@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import logging
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -135,12 +136,17 @@ class Detector:
     def _infer(self, tensors: list[np.ndarray]) -> list[list[np.ndarray]]:
         """Per-window outputs (batch axis removed), batching where the model allows."""
         chunk = self.config.max_batch if self.dynamic_batch else 1
-        results: list[list[np.ndarray]] = []
-        for start in range(0, len(tensors), chunk):
-            batch = np.stack(tensors[start : start + chunk])
-            outputs = self._session.run(None, {self._info.input_name: batch})
-            results.extend([out[i] for out in outputs] for i in range(len(batch)))
-        return results
+        batches = [np.stack(tensors[start : start + chunk]) for start in range(0, len(tensors), chunk)]
+        if self.config.concurrent_runs > 1 and len(batches) > 1:
+            # onnxruntime sessions may be run from several threads at once, and release the GIL while they run.
+            with ThreadPoolExecutor(min(self.config.concurrent_runs, len(batches)), "detect") as pool:
+                outputs = list(pool.map(self._run, batches))
+        else:
+            outputs = [self._run(batch) for batch in batches]
+        return [[out[i] for out in batch_outputs] for batch_outputs, batch in zip(outputs, batches) for i in range(len(batch))]
+
+    def _run(self, batch: np.ndarray) -> list[np.ndarray]:
+        return self._session.run(None, {self._info.input_name: batch})
 
     def _detections(self, outputs: list[np.ndarray], placement: Letterbox, region: _Region) -> list[Detection]:
         candidates = self._adapter.decode(outputs)

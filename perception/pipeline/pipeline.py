@@ -16,14 +16,17 @@ current frame through the point motion it stored. Two ways to time it:
   applied exactly ``detection_lag_frames`` frames later (the main thread waits
   for it if need be). Results do not depend on machine speed, so its accuracy
   can be tested against the synchronous pipeline; lag 0 reproduces it.
-- free-running: a new job whenever the detector is idle, applied as soon as it
-  is back, or waited for once it is ``max_frames_per_detection`` frames old
-  (capped by the tracker's ``max_detection_lag_frames``), so detections never
-  thin out below that rate when the machine is busy (default 2). At 1 every
-  frame's detection is applied on that frame before the next is planned, as
-  in the synchronous pipeline, while the next frame is decoded and LK runs
-  beside the detector; a frame's tracks are yielded before its own detection
-  is back, so they reflect the detections up to the frame before.
+- free-running: a new job whenever the detector is idle and at least
+  ``min_frames_per_detection`` frames after the last (default 2: detecting
+  on every frame would keep a core on the detector that decoding and LK
+  need), applied as soon as it is back, or waited for once it is
+  ``max_frames_per_detection`` frames old (capped by the tracker's
+  ``max_detection_lag_frames``), so detections never thin out below that
+  rate when the machine is busy. At 1 and 1 every frame's detection is
+  applied on that frame before the next is planned, as in the synchronous
+  pipeline, while the next frame is decoded and LK runs beside the
+  detector; a frame's tracks are yielded before its own detection is back,
+  so they reflect the detections up to the frame before.
 
 A full-frame sliced scan (frame 1, re-initialisation) is always waited for and
 applied on its own frame: there is nothing to track before it.
@@ -33,7 +36,9 @@ yuv420p video); BGR is made only for the windows the detector looks at.
 Frame-to-tracks latency runs from the moment a frame is decoded to the moment
 its tracks are out, queueing included. Frames decoded before the first full
 scan was applied count as start-up (``startup_latencies_s``), the rest as
-steady state (``latencies_s``): a 4K sliced scan takes seconds, once. onnxruntime, OpenCV and PyAV's decoder
+steady state (``latencies_s``, ``steady_fps``): a 4K sliced scan takes about
+half a second, once (a detector with ``concurrent_runs`` 2 spreads it over
+both cores). onnxruntime, OpenCV and PyAV's decoder
 release the GIL, so the three threads share the cores.
 """
 
@@ -83,10 +88,18 @@ class PipelineStats:
     detection_jobs: int = 0
     windows_detected: int = 0
     applied_lags: list[int] = field(default_factory=list)
+    steady_frames: int = 0
+    steady_s: float = 0.0
 
     @property
     def fps(self) -> float:
+        """Frames per second over the whole run, the first full scan included."""
         return self.frames / self.wall_s if self.wall_s > 0 else 0.0
+
+    @property
+    def steady_fps(self) -> float:
+        """Frames per second once the first full scan is applied (what a long flight sees)."""
+        return self.steady_frames / self.steady_s if self.steady_s > 0 else 0.0
 
     def stage_ms_per_frame(self) -> dict[str, float]:
         return {stage: 1000.0 * self.stage_s.get(stage, 0.0) / max(self.frames, 1) for stage in STAGES}
@@ -143,6 +156,7 @@ class TrackingPipeline:
         self.stats = PipelineStats()
         self._pool: CanvasPool | None = None
         self._started_at: float | None = None
+        self._last_submitted = -(10**9)
 
     def open(self, source: str | Path) -> FrameSource:
         """``source`` opened as perception.frames.open_source does, with the configured decoder threads."""
@@ -152,6 +166,7 @@ class TrackingPipeline:
         """Track every frame of ``source``; yields one FrameResult per frame, in order."""
         self.stats = PipelineStats()
         self._started_at = None
+        self._last_submitted = -(10**9)
         started = time.perf_counter()
         try:
             if self.config.threaded:
@@ -159,7 +174,10 @@ class TrackingPipeline:
             else:
                 yield from self._sync(source)
         finally:
-            self.stats.wall_s = time.perf_counter() - started
+            ended = time.perf_counter()
+            self.stats.wall_s = ended - started
+            if self._started_at is not None:
+                self.stats.steady_s = ended - self._started_at
 
     def _setup(self, frame: PlanarFrame) -> WildLiveTracker:
         if self.tracker is None or (self.tracker.width, self.tracker.height) != (frame.width, frame.height):
@@ -183,6 +201,7 @@ class TrackingPipeline:
         latency = time.perf_counter() - ready
         steady = self._started_at is not None and ready >= self._started_at
         (self.stats.latencies_s if steady else self.stats.startup_latencies_s).append(latency)
+        self.stats.steady_frames += steady
         return FrameResult(index, seconds, frame, tracks, windows, latency)
 
     def _applied(self, full: bool) -> None:
@@ -283,7 +302,7 @@ class TrackingPipeline:
         if cfg.deterministic:
             submit = (number - 1) % cfg.detect_every_frames == 0
         else:
-            submit = not pending
+            submit = not pending and number - self._last_submitted >= cfg.min_frames_per_detection
         windows: list[Window] = []
         if submit:
             t = time.perf_counter()
@@ -294,6 +313,7 @@ class TrackingPipeline:
             self._timed("convert", t)
             jobs.put(job)
             pending.append(job)
+            self._last_submitted = number
             self.stats.detection_jobs += 1
             self.stats.windows_detected += len(windows)
         t = time.perf_counter()

@@ -119,6 +119,16 @@ def test_drone_frame_sliced_zebras_with_masks_inside_boxes(sliced_fp32):
         assert xs.min() >= x1 - 1 and xs.max() <= x2 + 1 and ys.min() >= y1 - 1 and ys.max() <= y2 + 1
 
 
+def test_concurrent_runs_find_exactly_what_one_run_at_a_time_finds(drone_frame):
+    model = shared_file("models/yolov8n-seg-320-fp32.onnx")
+    one = load_detector(model, threads=1).detect_sliced(drone_frame)
+    two = load_detector(model, threads=1, concurrent_runs=2).detect_sliced(drone_frame)
+    assert len(one) == len(two) >= 11
+    for a, b in zip(one, two):
+        assert (a.box, a.score, a.class_id, a.mask_offset) == (b.box, b.score, b.class_id, b.mask_offset)
+        np.testing.assert_array_equal(a.mask, b.mask)
+
+
 def test_drone_frame_sliced_matches_the_reference_tracker_boxes(sliced_fp32):
     rows = read_mot(shared_file("data/wildlive-dji0117/reference-tracker-output.txt"))
     reference = [(x, y, x + w, y + h) for x, y, w, h in rows[rows[:, 0] == 1][:, 2:6]]

@@ -85,19 +85,36 @@ def test_deterministic_runs_repeat_exactly(scene_dir):
 
 def test_free_running_at_one_frame_per_detection_applies_every_frame_on_its_own_frame(scene_dir):
     sync = scores(scene_dir, track(scene_dir, PipelineConfig(threaded=False))[0])
-    rows, _, pipeline = track(scene_dir, PipelineConfig(max_frames_per_detection=1))
+    rows, _, pipeline = track(scene_dir, PipelineConfig(max_frames_per_detection=1, min_frames_per_detection=1))
     assert pipeline.stats.detection_jobs == FRAMES and set(pipeline.stats.applied_lags) == {0}
     free = scores(scene_dir, rows)
     assert free[0] >= sync[0] - 0.01 and free[1] >= sync[1] - 0.01, (sync, free)
 
 
 def test_free_running_pipeline_yields_every_frame_and_never_drops_a_detection(scene_dir):
-    rows, indices, pipeline = track(scene_dir, PipelineConfig())
+    config = PipelineConfig()
+    rows, indices, pipeline = track(scene_dir, config)
     assert indices == list(range(1, FRAMES + 1))
     assert pipeline.tracker.dropped_detections == 0
-    assert pipeline.stats.applied_lags and max(pipeline.stats.applied_lags) <= 1
+    assert pipeline.stats.applied_lags and max(pipeline.stats.applied_lags) <= config.max_frames_per_detection - 1
     mota, idf1 = scores(scene_dir, rows)
     assert mota >= 0.7 and idf1 >= 0.7
+
+
+def test_free_running_detection_jobs_keep_their_minimum_spacing(scene_dir):
+    detector = SimGtDetector(scene_dir, NOISE)
+    pipeline = TrackingPipeline(detector, None, PipelineConfig(min_frames_per_detection=3), select_frame=detector.set_frame)
+    with pipeline.open(scene_dir / "video.mp4") as source:
+        submitted = [result.index for result in pipeline.run(source) if result.windows]
+    assert submitted[0] == 1 and len(submitted) == pipeline.stats.detection_jobs
+    assert min(np.diff(submitted)) >= 3 and len(submitted) >= FRAMES // 6
+
+
+def test_steady_state_counts_only_the_frames_after_the_first_full_scan(scene_dir):
+    _, _, pipeline = track(scene_dir, PipelineConfig())
+    stats = pipeline.stats
+    assert stats.steady_frames == stats.frames - len(stats.startup_latencies_s) > 0
+    assert 0 < stats.steady_s <= stats.wall_s and stats.steady_fps == stats.steady_frames / stats.steady_s
 
 
 class FailingDetector:
