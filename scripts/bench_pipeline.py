@@ -3,19 +3,24 @@
 One run, one process, every figure side by side (other work on the machine
 slows all of them alike, so read the ratios):
 
-- decode-only fps of the real clip (PyAV to the Y plane, no colour conversion);
+- decode-only fps of the real clip (PyAV to the Y plane, no colour
+  conversion; the faster of 2 and 3 decoder frame threads);
 - WildLive end-to-end fps at 4K and HD on the real clip with a real ONNX model,
   in the threaded free-running pipeline (the product: decoding to the Y plane
-  in the tracking thread with two decoder frame threads, detection in its own
-  thread with one onnxruntime thread, waited for once 2 frames old, BGR only
-  for the detection windows), the same waiting once 1 frame old ("free1":
-  every frame detected), the threaded deterministic one (every frame, applied 1 frame late) and the
-  synchronous one; per-stage ms, steady-state frame-to-tracks latency
-  p50/p99 (the frame-1 full scan is reported apart as start-up), the
-  detection cadence reached;
+  in the tracking thread with three decoder frame threads, detection in its
+  own thread with one onnxruntime thread, a job every 2 frames (waited
+  for once 2 frames old), BGR only for the detection windows), the
+  same detecting every frame and waiting once 1 frame old ("free1"), the
+  threaded deterministic one (every frame, applied 1 frame late) and the
+  synchronous one. fps is steady state, from the moment the frame-1 full
+  scan is applied (a flight sees that scan once); the figure with it
+  included is reported beside. Per-stage ms, steady-state frame-to-tracks
+  latency p50/p99 (the frames waiting for the full scan are reported apart
+  as start-up), the detection cadence reached;
 - the baseline: PyAV decode to BGR, sliced full-frame detection (SAHI-style
-  640 px tiles, 20% overlap) every frame + ByteTrack, with the same model and
-  two onnxruntime threads (it has nothing to run beside);
+  640 px tiles, 20% overlap) every frame + ByteTrack, with the same model,
+  given the faster of two onnxruntime set-ups for both cores (intra-op
+  threads, or two single-thread runs at once);
 - MOTA / IDF1 at IoU 0.5 on the synthetic herd_crossing scene at 4K and HD.
   COCO models barely see the synthetic sprites, so accuracy uses the sim-gt
   detector (10% misses, 2% false positives, 3 px jitter): WildLive
@@ -66,6 +71,7 @@ DEFAULT_MODEL = SHARED / "models" / "yolov8n-seg-320-fp32.onnx"
 SCENARIO = REPO / "configs" / "scenarios" / "herd_crossing.yaml"
 SIZES = {"4k": (3840, 2160), "hd": (1920, 1080)}
 BITRATES = {"4k": 50_000_000, "hd": 40_000_000}
+DECODER_THREADS = (2, 3)
 TARGETS = {"fps_4k": 15.0, "decode_share_4k": 0.6, "fps_hd": 30.0, "speedup_4k": 20.0, "rss_peak_mb": 2048.0,
            "latency_p99_ms_hd": 100.0}  # fmt: skip
 
@@ -82,8 +88,13 @@ def main(argv: list[str] | None = None) -> int:
     cache = Path(args.cache)
     cache.mkdir(parents=True, exist_ok=True)
     started = time.perf_counter()
-    detector = load_detector(args.model, threads=1)
-    baseline_detector = load_detector(args.model, threads=args.baseline_threads)
+    # WildLive's detector runs one window at a time on one core; its start-up scan spreads over both.
+    detector = load_detector(args.model, threads=1, concurrent_runs=2)
+    # The baseline gets whichever of its two ways of using both cores is faster here.
+    baselines = {
+        f"intra_op_{args.baseline_threads}": load_detector(args.model, threads=args.baseline_threads),
+        "concurrent_2x1": load_detector(args.model, threads=1, concurrent_runs=2),
+    }
     result: dict = {"model": Path(args.model).name, "frames_real": frames, "frames_synthetic": scene_frames,
                     "baseline_frames": baseline_frames, "baseline_threads": args.baseline_threads,
                     "rounds": rounds}  # fmt: skip
@@ -99,15 +110,19 @@ def main(argv: list[str] | None = None) -> int:
             for mode, cfg in _modes().items():
                 _say(f"{res}: round {round_number}/{rounds}: WildLive {mode} on the real clip ({args.model.name})")
                 _keep_fastest(runs, f"wildlive_{mode}_{res}", _wildlive_speed(detector, video, cfg), "fps")
-            _say(f"{res}: round {round_number}/{rounds}: baseline SAHI+ByteTrack on the real clip, {baseline_frames} frames")
-            _keep_fastest(runs, f"baseline_{res}", _baseline_speed(baseline_detector, video, baseline_frames), "fps")
+            for name, baseline_detector in baselines.items():
+                _say(f"{res}: round {round_number}/{rounds}: baseline SAHI+ByteTrack ({name}) on the real clip, "
+                     f"{baseline_frames} frames")  # fmt: skip
+                run = {**_baseline_speed(baseline_detector, video, baseline_frames), "onnxruntime": name}
+                _keep_fastest(runs, f"baseline_{name}_{res}", run, "fps")
+        runs[f"baseline_{res}"] = max((runs[f"baseline_{name}_{res}"] for name in baselines), key=lambda r: r["fps"])
         free = runs[f"wildlive_free_{res}"]
         cadence = max(1, round(free["frames_per_detection"]))
         lag = max(0, min(round(free["mean_lag_frames"]), TrackerConfig().max_detection_lag_frames))
         accuracy = {
             "sync": PipelineConfig(threaded=False),
             "free_cadence": PipelineConfig(deterministic=True, detection_lag_frames=lag, detect_every_frames=cadence),
-            "free1": PipelineConfig(max_frames_per_detection=1),
+            "free1": PipelineConfig(max_frames_per_detection=1, min_frames_per_detection=1),
             "lag1": PipelineConfig(deterministic=True, detection_lag_frames=1),
         }
         for name, cfg in accuracy.items():
@@ -138,7 +153,7 @@ def _keep_fastest(runs: dict, key: str, run: dict, figure: str) -> None:
 def _modes() -> dict[str, PipelineConfig]:
     return {
         "free": PipelineConfig(),
-        "free1": PipelineConfig(max_frames_per_detection=1),
+        "free1": PipelineConfig(max_frames_per_detection=1, min_frames_per_detection=1),
         "lag1": PipelineConfig(deterministic=True, detection_lag_frames=1),
         "sync": PipelineConfig(threaded=False),
     }
@@ -177,15 +192,18 @@ def _real_clip(cache: Path, res: str, frames: int) -> Path:
 
 
 def _decode_only(video: Path) -> dict:
-    """Decode to the Y plane (what the pipeline's tracker reads), and to BGR for comparison."""
+    """Decode to the Y plane (what the pipeline's tracker reads) with 2 and 3 frame threads, the faster kept; BGR for comparison."""
     out = {}
-    for name in ("gray", "bgr"):
-        with VideoFileSource(video) as source:
+    for threads in DECODER_THREADS:
+        with VideoFileSource(video, threads) as source:
             started = time.perf_counter()
-            count = 0
-            for _ in source.planar() if name == "gray" else source:
-                count += 1
-            out[f"fps_{name}"] = round(count / (time.perf_counter() - started), 2)
+            count = sum(1 for _ in source.planar())
+            out[f"fps_gray_{threads}_threads"] = round(count / (time.perf_counter() - started), 2)
+    out["fps_gray"] = max(out[f"fps_gray_{threads}_threads"] for threads in DECODER_THREADS)
+    with VideoFileSource(video, max(DECODER_THREADS)) as source:
+        started = time.perf_counter()
+        count = sum(1 for _ in source)
+        out["fps_bgr"] = round(count / (time.perf_counter() - started), 2)
     out["bitrate_mbps"] = round(video.stat().st_size * 8 / (count / 30.0) / 1e6, 1)
     return out
 
@@ -199,7 +217,8 @@ def _wildlive_speed(detector, video: Path, config: PipelineConfig) -> dict:
     stats = pipeline.stats
     lags = stats.applied_lags[1:] or [0]
     return {
-        "fps": round(stats.fps, 2),
+        "fps": round(stats.steady_fps, 2),
+        "fps_with_startup": round(stats.fps, 2),
         "frames": stats.frames,
         "stage_ms": {k: round(v, 2) for k, v in stats.stage_ms_per_frame().items()},
         "latency_p50_ms": round(stats.latency_ms(50), 1),
@@ -278,9 +297,12 @@ def _headline(runs: dict) -> dict:
     out = {}
     for res in ("4k", "hd"):
         out[f"fps_{res}"] = runs[f"wildlive_free_{res}"]["fps"]
+        out[f"fps_with_startup_{res}"] = runs[f"wildlive_free_{res}"]["fps_with_startup"]
         out[f"decode_fps_{res}"] = runs[f"decode_{res}"]["fps_gray"]
         out[f"baseline_fps_{res}"] = runs[f"baseline_{res}"]["fps"]
         out[f"speedup_{res}"] = round(out[f"fps_{res}"] / max(out[f"baseline_fps_{res}"], 1e-9), 1)
+        out[f"speedup_with_startup_{res}"] = round(out[f"fps_with_startup_{res}"] / max(out[f"baseline_fps_{res}"], 1e-9), 1)
+        out[f"baseline_onnxruntime_{res}"] = runs[f"baseline_{res}"]["onnxruntime"]
         out[f"decode_share_{res}"] = round(out[f"fps_{res}"] / max(out[f"decode_fps_{res}"], 1e-9), 3)
         out[f"mota_{res}"] = runs[f"accuracy_free_cadence_{res}"]["mota"]
         out[f"idf1_{res}"] = runs[f"accuracy_free_cadence_{res}"]["idf1"]
@@ -325,11 +347,13 @@ def _markdown(r: dict) -> str:
         lines.append(f"| {name} | {r.get(key + '_4k', '')} | {r.get(key + '_hd', '')} | {target} | {met} |")
 
     row("decode-only fps (Y plane)", "decode_fps")
-    row("WildLive end-to-end fps (real model, threaded)", "fps", "4K >= 15, HD >= 30",
+    row("WildLive end-to-end fps, steady state (real model, threaded)", "fps", "4K >= 15, HD >= 30",
         f"4K {_yes(t['fps_4k'])}, HD {_yes(t['fps_hd'])}")  # fmt: skip
+    row("WildLive end-to-end fps, first full scan included", "fps_with_startup")
     row("WildLive / decode-only", "decode_share", "4K >= 0.6", _yes(t["decode_share_4k"]))
     row("baseline fps (SAHI sliced + ByteTrack, real model)", "baseline_fps")
     row("speedup WildLive / baseline", "speedup", "4K >= 20", _yes(t["speedup_4k"]))
+    row("speedup, first full scan included", "speedup_with_startup")
     row("MOTA WildLive threaded (sim-gt, deterministic at the real run's cadence and lag)", "mota", ">= baseline, sync +- 0.01",
         f"{_yes(t['accuracy_vs_baseline_4k'])} / {_yes(t['accuracy_vs_sync_4k'])}")  # fmt: skip
     row("IDF1 WildLive threaded (sim-gt)", "idf1")
@@ -361,7 +385,8 @@ def _markdown(r: dict) -> str:
     for res in ("4k", "hd"):
         b = runs[f"baseline_{res}"]
         lines.append(f"\nBaseline {res}: {b['frames']} frames, stage ms {b['stage_ms']}, "
-                     f"{r['baseline_threads']} onnxruntime thread(s).")  # fmt: skip
+                     f"onnxruntime {b['onnxruntime']} (the faster of intra-op {r['baseline_threads']} threads "
+                     "and 2 concurrent single-thread runs).")  # fmt: skip
     return "\n".join(lines)
 
 

@@ -1,7 +1,8 @@
 """The timed end-to-end loop: decode a frame, detect, track; once per tracker configuration.
 
-WildLive runs the detector only on the windows it plans for each frame; a
-baseline (SORT, ByteTrack, OC-SORT) gets sliced full-frame detections every
+WildLive runs the synchronous perception.pipeline.TrackingPipeline (the
+detector only on the windows it plans for each frame, on frames decoded to
+their grey plane); a baseline (SORT, ByteTrack, OC-SORT) gets sliced full-frame detections every
 frame, the paper's baseline set-up. Decode, detect and track time are summed
 separately, so a slow stage can be told from a slow tracker; ``fps`` is frames
 over their total. ``windows_per_frame`` counts planned re-detection windows;
@@ -18,7 +19,8 @@ import numpy as np
 
 from perception.baselines import BASELINES, make_baseline
 from perception.frames import FrameSource
-from perception.tracker import TrackerConfig, WildLiveTracker, run_detector
+from perception.pipeline import PipelineConfig, TrackingPipeline
+from perception.tracker import TrackerConfig
 from perception.types import WindowKind
 
 WILDLIVE = "wildlive"
@@ -100,10 +102,12 @@ def run_pipeline(
     """
     if max_frames is not None and max_frames < 1:
         raise ValueError(f"max_frames must be >= 1, got {max_frames}")
-    step = _wildlive_step(spec, tracker_config) if spec.name == WILDLIVE else _baseline_step(spec)
+    if spec.name == WILDLIVE:
+        return _run_wildlive(source, detector, spec, tracker_config, max_frames, before_frame, progress)
+    step = _baseline_step(spec)
     rows: list[np.ndarray] = []
     decode_s = detect_s = track_s = 0.0
-    frames = windows = full_scans = 0
+    frames = 0
     frames_iter: Iterator = iter(source)
     while max_frames is None or frames < max_frames:
         started = time.perf_counter()
@@ -114,63 +118,68 @@ def run_pipeline(
         index, _, frame = item
         if before_frame is not None:
             before_frame(index)
-        boxes, (used, full), seconds = step(detector, index, frame)
+        boxes, seconds = step(detector, frame)
         detect_s += seconds[0]
         track_s += seconds[1]
-        windows += used
-        full_scans += full
         frames += 1
         rows.append(_mot_block(index, boxes))
         if progress is not None:
             progress(frames)
+    return PipelineRun(spec, _stack(rows), frames, decode_s, detect_s, track_s, 0.0, frames)
+
+
+def _run_wildlive(source, detector, spec, tracker_config, max_frames, before_frame, progress) -> PipelineRun:
+    """The synchronous TrackingPipeline (the product's loop, one stage after the other) with ``spec``'s windows."""
+    config = TrackerConfig.model_validate({**(tracker_config or TrackerConfig()).model_dump(), "windows_per_frame": spec.windows})
+    pipeline = TrackingPipeline(detector, config, PipelineConfig(threaded=False), select_frame=before_frame)
+    rows: list[np.ndarray] = []
+    windows = full_scans = 0
+    results = pipeline.run(source)
+    try:
+        for result in results:
+            boxes = np.array([[*t.box, t.track_id, t.score] for t in result.tracks if t.confident], dtype=np.float64)
+            rows.append(_mot_block(result.index, boxes.reshape(-1, 6)))
+            full = sum(w.kind is WindowKind.FULL for w in result.windows)
+            windows += len(result.windows) - full
+            full_scans += full
+            if progress is not None:
+                progress(len(rows))
+            if max_frames is not None and len(rows) >= max_frames:
+                break
+    finally:
+        results.close()
+    stage, frames = pipeline.stats.stage_s, len(rows)
     return PipelineRun(
         spec=spec,
-        rows=np.concatenate(rows) if rows else np.zeros((0, MOT_COLUMNS)),
+        rows=_stack(rows),
         frames=frames,
-        decode_s=decode_s,
-        detect_s=detect_s,
-        track_s=track_s,
+        decode_s=stage["decode"],
+        detect_s=stage["convert"] + stage["detect"],
+        track_s=stage["track"] + stage["associate"],
         windows_per_frame=windows / frames if frames else 0.0,
         full_scans=full_scans,
     )
 
 
-# A step returns (rows of x1, y1, x2, y2, id, score; (windows, full scans) run; (detect s, track s)).
-Step = Callable[[object, int, np.ndarray], tuple[np.ndarray, tuple[int, int], tuple[float, float]]]
+def _stack(rows: list[np.ndarray]) -> np.ndarray:
+    return np.concatenate(rows) if rows else np.zeros((0, MOT_COLUMNS))
 
 
-def _wildlive_step(spec: TrackerSpec, config: TrackerConfig | None) -> Step:
-    config = TrackerConfig.model_validate({**(config or TrackerConfig()).model_dump(), "windows_per_frame": spec.windows})
-    tracker: WildLiveTracker | None = None
-
-    def step(detector, index: int, frame: np.ndarray):
-        nonlocal tracker
-        if tracker is None:
-            tracker = WildLiveTracker((frame.shape[1], frame.shape[0]), config)
-        started = time.perf_counter()
-        windows = tracker.plan_windows(index)
-        found = run_detector(detector, frame, windows)
-        detected = time.perf_counter()
-        tracks = tracker.update(frame, found)
-        tracked = time.perf_counter()
-        boxes = np.array([[*t.box, t.track_id, t.score] for t in tracks if t.confident], dtype=np.float64)
-        full = sum(w.kind is WindowKind.FULL for w in windows)
-        return boxes.reshape(-1, 6), (len(windows) - full, full), (detected - started, tracked - detected)
-
-    return step
+# A baseline step returns (rows of x1, y1, x2, y2, id, score; (detect s, track s)).
+Step = Callable[[object, np.ndarray], tuple[np.ndarray, tuple[float, float]]]
 
 
 def _baseline_step(spec: TrackerSpec) -> Step:
     baseline = make_baseline(spec.name)
 
-    def step(detector, index: int, frame: np.ndarray):
+    def step(detector, frame: np.ndarray):
         started = time.perf_counter()
         detections = detector.detect_sliced(frame)
         detected = time.perf_counter()
         boxes = np.array([[*d.box, d.score] for d in detections], dtype=np.float64).reshape(-1, 5)
         output = np.asarray(baseline.update_scored(boxes), dtype=np.float64).reshape(-1, 6)
         tracked = time.perf_counter()
-        return output, (0, 1), (detected - started, tracked - detected)
+        return output, (detected - started, tracked - detected)
 
     return step
 

@@ -21,9 +21,10 @@ class PipelineConfig(StrictModel):
     )
     detect_every_frames: int = Field(1, ge=1, le=1000, description="deterministic mode: detect on every n-th frame")
     max_frames_per_detection: int = Field(
-        3, ge=1, le=120,
+        2, ge=1, le=120,
         description="free-running: wait for the detector once its job is this many frames old; 1 detects every frame "
-        "and applies it on its own frame before the next is planned, with decoding and LK beside detection",
+        "and applies it on its own frame before the next is planned, with decoding and LK beside detection; "
+        "2 with min_frames_per_detection 2 detects on every other frame (3 let HD fall to one in 2.9)",
     )
     min_frames_per_detection: int = Field(
         2, ge=1, le=120,
