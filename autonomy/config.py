@@ -9,6 +9,7 @@ from pydantic import Field
 from perception.camera import CameraConfig
 from perception.configuration import StrictModel, load_yaml
 from perception.detector.config import DetectorConfig
+from perception.pipeline.config import PipelineConfig
 from perception.tracker.config import TrackerConfig
 
 from autonomy.app.config import AppSettings
@@ -29,6 +30,9 @@ class AppConfig(StrictModel):
     camera: CameraConfig = Field(default_factory=CameraConfig, description="camera intrinsics")
     detector: DetectorConfig = Field(default_factory=DetectorConfig, description="object detector")
     tracker: TrackerConfig = Field(default_factory=TrackerConfig, description="WildLive tracker")
+    pipeline: PipelineConfig = Field(
+        default_factory=PipelineConfig, description="camera-rate decode, detect and track pipeline (wildlive track)"
+    )
     outputs: OutputsConfig = Field(default_factory=OutputsConfig, description="per-run output folder and logs")
     export: ExportConfig = Field(default_factory=ExportConfig, description="exports to TAK (CoT) and EarthRanger")
     geotag: GeotagConfig = Field(default_factory=GeotagConfig, description="pixel to ground geotagging")

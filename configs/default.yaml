@@ -39,6 +39,8 @@ tracker:  # WildLive tracker
   velocity_lk_weight: 0.5  # weight of each frame's LK median motion in the motion prior (0 = detections only)
   lk_use_crops: true  # run LK on crops around the tracks instead of the whole frame
   lk_crop_margin_px: 128  # crop margin around a track's points; bounds the motion LK can follow
+  box_rotation: true  # turn a tracklet's box with its points' rotation since the anchor, using the mask's oriented rectangle (a turning animal changes its box's shape); false moves the box only, as in the paper
+  box_rotation_min_spread_px: 8.0  # points closer than this (RMS distance from their centroid) give no rotation: its angle would be noise
   windows_per_frame: 1  # re-detection windows per frame (24 = full 4K frame)
   window_size: 640  # re-detection window size in pixels
   border_slots: 2  # border windows in each round-robin cycle of the scheduler
@@ -61,6 +63,16 @@ tracker:  # WildLive tracker
   point_outside_probes: 2  # M: a point outside its own mask for this many matches in a row is dropped
   max_detection_lag_frames: 8  # detections may be applied this many frames after the frame they were computed on (threaded pipeline)
   blank_frame_std: 1.0  # a frame whose grey-level spread is below this is skipped as blank
+pipeline:  # camera-rate decode, detect and track pipeline (wildlive track)
+  threaded: true  # decode, detection and tracking in their own threads (false: one loop, detection inline)
+  deterministic: false  # threaded: detect on every detect_every_frames-th frame and apply each result exactly detection_lag_frames later (reproducible); false: detect whenever the detector is free, apply when ready
+  detection_lag_frames: 1  # deterministic mode: frames between a detection's frame and the frame it is applied on
+  detect_every_frames: 1  # deterministic mode: detect on every n-th frame
+  max_frames_per_detection: 2  # free-running: wait for the detector once its job is this many frames old; 1 detects every frame and applies it on its own frame before the next is planned, with decoding and LK beside detection; 2 with min_frames_per_detection 2 detects on every other frame (3 let HD fall to one in 2.9)
+  min_frames_per_detection: 2  # free-running: start a detection job at most every this many frames, even when the detector is idle, leaving the cores to decoding and LK in between (1 = whenever idle; 2 took 4K from 24 to 28 fps here)
+  decode_thread: false  # threaded: decode in a thread of its own (false: in the tracking thread, beside the decoder's own threads)
+  prefetch_frames: 1  # decoded frames buffered ahead of tracking
+  decoder_threads: 3  # video decoder frame threads (0 = PyAV's default); 3 keeps the 2 cores busy while the tracking thread waits (4K: 27 fps against 24 with 2)
 outputs:  # per-run output folder and logs
   flush_interval_s: 0.5  # append files are flushed and fsync'd at least this often (a crash loses at most this much)
   geoid_separation_m: -15.0  # geoid height N (EGM96 above the WGS84 ellipsoid) at the mission area, so h = H_msl + N; -15 approximates Ol Pejeta, Kenya: set it for your area

@@ -3,6 +3,10 @@
 Outputs in ``--out``: ``tracks.txt`` (MOT rows of confident tracks),
 ``summary.json`` and, with ``--render``, ``annotated.mp4``. Ctrl-C stops
 early and still writes valid outputs for the frames done so far.
+
+The WildLive tracker runs in perception.pipeline.TrackingPipeline, as on the
+aircraft: threaded and free-running as the ``pipeline`` config section says,
+or with ``--sync`` one reproducible loop with detection inline.
 """
 
 from __future__ import annotations
@@ -13,6 +17,7 @@ import logging
 import sys
 import time
 from collections.abc import Callable, Iterator
+from contextlib import closing
 from pathlib import Path
 
 import numpy as np
@@ -21,7 +26,8 @@ from pydantic import ValidationError
 from perception.baselines import detections_by_frame, make_baseline
 from perception.frames import FrameSource, SourceError, VideoWriter, open_source
 from perception.motio import MotFormatError, format_mot_row, read_mot
-from perception.tracker import TrackerConfig, WildLiveTracker, run_detector
+from perception.pipeline import FrameResult, PipelineConfig, TrackingPipeline
+from perception.tracker import TrackerConfig
 from perception.tracker.annotate import annotate
 from perception.types import Track, Window
 
@@ -54,6 +60,12 @@ def register(commands: argparse._SubParsersAction) -> None:
     parser.add_argument("--detections", help="MOT detection file to feed a baseline tracker instead of a detector")
     parser.add_argument("--config", help="configuration YAML (default: built-in defaults)")
     parser.add_argument("--max-frames", type=int, help="stop after this many frames")
+    parser.add_argument(
+        "--sync",
+        action="store_true",
+        help="wildlive: synchronous pipeline, detection inline on every frame (reproducible); "
+        "default: the config's pipeline section (threaded, free-running)",
+    )
     parser.set_defaults(func=_run)
 
 
@@ -75,9 +87,11 @@ def _run(args: argparse.Namespace) -> int:
     elif not args.source or not args.model:
         raise CliError("give SOURCE and --model MODEL (or --detections DET.txt with a baseline tracker)")
 
+    pipeline_config = config.pipeline.model_copy(update={"threaded": False}) if args.sync else config.pipeline
+
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
-    run = _Run(out, args, tracker_config)
+    run = _Run(out, args, tracker_config, pipeline_config)
     try:
         if args.detections:
             run.track_detection_file(Path(args.detections))
@@ -92,10 +106,13 @@ def _run(args: argparse.Namespace) -> int:
 class _Run:
     """One tracking run: the loop, its outputs and its summary."""
 
-    def __init__(self, out: Path, args: argparse.Namespace, tracker_config: TrackerConfig) -> None:
+    def __init__(
+        self, out: Path, args: argparse.Namespace, tracker_config: TrackerConfig, pipeline_config: PipelineConfig
+    ) -> None:
         self.out = out
         self.args = args
         self.tracker_config = tracker_config
+        self.pipeline_config = pipeline_config
         self.tracks_file = (out / "tracks.txt").open("w")
         self.writer: VideoWriter | None = None
         self.frames = 0
@@ -109,14 +126,18 @@ class _Run:
         self.model = args.model or ""
 
     def track_source(self) -> None:
+        wildlive = self.args.tracker == "wildlive"
+        # The pipeline's decoder threads, as TrackingPipeline.open sets them; opened before the detector
+        # loads so that a bad source is reported first.
+        decoder_threads = (self.pipeline_config.decoder_threads or None) if wildlive else None
         try:
-            source = open_source(self.args.source)
+            source = open_source(self.args.source, decoder_threads)
         except SourceError as exc:
             raise CliError(str(exc)) from None
-        detector = self._detector()
         try:
-            if self.args.tracker == "wildlive":
-                self._loop(source, self._wildlive_step(detector))
+            detector = self._detector()
+            if wildlive:
+                self._track_wildlive(source, detector)
             else:
                 self._loop(source, self._baseline_step(detector))
         finally:
@@ -159,27 +180,6 @@ class _Run:
         except (DetectorError, OSError) as exc:
             raise CliError(f"{model}: {exc}") from None
 
-    def _wildlive_step(self, detector) -> Callable[[int, np.ndarray], tuple[list[Track], list[Window]]]:
-        tracker: WildLiveTracker | None = None
-
-        def step(index: int, frame: np.ndarray) -> tuple[list[Track], list[Window]]:
-            nonlocal tracker
-            if tracker is None:
-                tracker = WildLiveTracker((frame.shape[1], frame.shape[0]), self.tracker_config)
-                self.extra["coverage_period_frames"] = tracker.coverage_period
-            if self.sim_gt:
-                detector.set_frame(index)
-            windows = tracker.plan_windows(index)
-            tracks = tracker.update(frame, run_detector(detector, frame, windows))
-            self.extra["blank_frames"] = tracker.blank_frames
-            for track in tracks:
-                if track.confident:
-                    self.confirmed.add(track.track_id)
-                    self.tracks_file.write(format_mot_row(index, track.track_id, track.box, track.score) + "\n")
-            return tracks, windows
-
-        return step
-
     def _baseline_step(self, detector) -> Callable[[int, np.ndarray], tuple[list[Track], list[Window]]]:
         baseline = make_baseline(self.args.tracker)
 
@@ -204,6 +204,53 @@ class _Run:
             self.confirmed.add(int(track_id))
             self.tracks_file.write(format_mot_row(frame, int(track_id), (x1, y1, x2, y2), score) + "\n")
         return rows
+
+    def _pipeline(self, detector) -> TrackingPipeline:
+        try:
+            return TrackingPipeline(
+                detector, self.tracker_config, self.pipeline_config, select_frame=detector.set_frame if self.sim_gt else None
+            )
+        except ValueError as exc:
+            raise CliError(f"pipeline: {exc}") from None
+
+    def _track_wildlive(self, source: FrameSource, detector) -> None:
+        pipeline = self._pipeline(detector)
+        progress = _Progress(source.frame_count)
+        try:
+            # closing() ends the generator, and with it the pipeline's threads, when the loop stops early.
+            with closing(pipeline.run(source)) as results:
+                for result in results:
+                    self._write_wildlive(result)
+                    self.frames += 1
+                    if self.args.render:
+                        self._render(result.frame.bgr(), result.tracks, result.windows, source.fps)
+                    progress.show(result.index, self.frames, len(self.confirmed))
+                    if self.args.max_frames is not None and self.frames >= self.args.max_frames:
+                        break
+        except KeyboardInterrupt:
+            self.interrupted = True
+            log.warning("interrupted after %d frames; writing outputs for them", self.frames)
+        finally:
+            progress.close()
+            self._pipeline_summary(pipeline)
+
+    def _write_wildlive(self, result: FrameResult) -> None:
+        for track in result.tracks:
+            if track.confident:
+                self.confirmed.add(track.track_id)
+                self.tracks_file.write(format_mot_row(result.index, track.track_id, track.box, track.score) + "\n")
+
+    def _pipeline_summary(self, pipeline: TrackingPipeline) -> None:
+        stats = pipeline.stats
+        self.extra.update(
+            pipeline="threaded" if self.pipeline_config.threaded else "sync",
+            steady_fps=round(stats.steady_fps, 3),
+            detection_jobs=stats.detection_jobs,
+            latency_p99_ms=round(stats.latency_ms(99), 3),
+        )
+        if pipeline.tracker is not None:
+            self.extra["coverage_period_frames"] = pipeline.tracker.coverage_period
+            self.extra["blank_frames"] = pipeline.tracker.blank_frames
 
     def _loop(self, source: FrameSource, step) -> None:
         progress = _Progress(source.frame_count)

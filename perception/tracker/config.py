@@ -67,6 +67,15 @@ class TrackerConfig(StrictModel):
     lk_crop_margin_px: int = Field(
         128, ge=16, le=2048, description="crop margin around a track's points; bounds the motion LK can follow"
     )
+    box_rotation: bool = Field(
+        True,
+        description="turn a tracklet's box with its points' rotation since the anchor, using the mask's oriented "
+        "rectangle (a turning animal changes its box's shape); false moves the box only, as in the paper",
+    )
+    box_rotation_min_spread_px: float = Field(
+        8.0, ge=0.0, le=1000.0,
+        description="points closer than this (RMS distance from their centroid) give no rotation: its angle would be noise",
+    )
     windows_per_frame: int = Field(1, ge=1, le=64, description="re-detection windows per frame (24 = full 4K frame)")
     window_size: int = Field(640, ge=64, le=4096, description="re-detection window size in pixels")
     border_slots: int = Field(

@@ -53,6 +53,7 @@ from perception.tracker.association import Candidate, associate, intersection_ov
 from perception.tracker.config import TrackerConfig
 from perception.tracker.flow import match_motion, pyramid_levels, track_points
 from perception.tracker.points import detection_mask, select_points, to_gray
+from perception.tracker.shape import OrientedShape, moved_box, oriented_shape
 from perception.tracker.windows import WindowScheduler, coverage, full_window
 from perception.types import Detection, Track, Window, WindowKind
 
@@ -75,6 +76,7 @@ class _Tracklet:
     last_trusted: int
     velocity: np.ndarray
     sightings: int = 1
+    shape: OrientedShape | None = None
     seed: tuple[np.ndarray, tuple[int, int]] | None = None
     point_ids: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
     # frame number -> (point ids, positions) of the points alive then, ids ascending.
@@ -109,15 +111,13 @@ class _Tracklet:
         """The box on the frame where the ``present`` points stood at ``points``; None without points."""
         if not present.any():
             return None
-        shift = (points - self.anchor_points[present]).mean(axis=0)
-        x1, y1, x2, y2 = self.anchor_box
-        return (x1 + shift[0], y1 + shift[1], x2 + shift[0], y2 + shift[1])
+        return moved_box(self.anchor_box, self.shape, self.anchor_points[present], points)
 
     @property
     def box(self) -> tuple[float, float, float, float]:
-        shift = (self.points - self.anchor_points).mean(axis=0) if len(self.points) else np.zeros(2)
-        x1, y1, x2, y2 = self.anchor_box
-        return (x1 + shift[0], y1 + shift[1], x2 + shift[0], y2 + shift[1])
+        if not len(self.points):
+            return tuple(float(v) for v in self.anchor_box)
+        return moved_box(self.anchor_box, self.shape, self.anchor_points, self.points)
 
     def keep(self, mask: np.ndarray) -> None:
         self.points = self.points[mask]
@@ -369,6 +369,7 @@ class WildLiveTracker:
             ids = t.add_points(extra + motion, extra)
             self._carry_by_motion(t, ids, extra, frame_number)
         t.anchor_box = np.asarray(det.box, dtype=np.float64)
+        t.shape = self._shape(det)
         t.class_id, t.class_name = det.class_id, det.class_name
 
     def _carry_by_motion(self, t: _Tracklet, ids: np.ndarray, points: np.ndarray, frame_number: int) -> None:
@@ -384,6 +385,9 @@ class WildLiveTracker:
                 if len(common):
                     motion = (old_points[at_k] - reference[1][at_ref]).mean(axis=0)
             t.trail[k] = (np.concatenate([old_ids, ids]), np.concatenate([old_points, points + motion]).astype(np.float32))
+
+    def _shape(self, det: Detection) -> OrientedShape | None:
+        return oriented_shape(det, self.config.box_rotation_min_spread_px) if self.config.box_rotation else None
 
     def _seed(self, det: Detection, shape: tuple[int, int]) -> tuple[np.ndarray, tuple[int, int]] | None:
         if self.config.motion_init_search_px == 0 or not self.config.lk_motion_prior:
@@ -447,6 +451,7 @@ class WildLiveTracker:
                 last_probed=frame_number,
                 last_trusted=frame_number,
                 velocity=np.zeros(2),
+                shape=self._shape(det),
                 seed=self._seed(det, gray.shape[:2]),
             )
             self._next_id += 1

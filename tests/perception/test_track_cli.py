@@ -3,6 +3,7 @@ import os
 import signal
 import subprocess
 import sys
+import threading
 import time
 from pathlib import Path
 
@@ -13,10 +14,15 @@ from autonomy.cli import main
 from perception.evaluation import evaluate_files
 from perception.frames import open_source
 from perception.motio import read_mot
+from perception.pipeline import PipelineConfig, TrackingPipeline
+from perception.tracker import TrackerConfig
+from sim.gt_detector import load_sim_gt
 from tests.perception.tracker_scenes import Scene, write_scene
 
 ANIMALS = [(120, 100, 30, 14, 3, 1), (400, 300, 26, 16, -2, 1), (300, 180, 34, 15, 2, -1), (520, 90, 28, 14, -3, 2)]
 SUMMARY_KEYS = {"frames", "seconds", "fps", "tracks_confirmed", "windows_per_frame", "model", "tracker", "decode_errors", "sim_gt"}
+PIPELINE_KEYS = {"pipeline", "steady_fps", "detection_jobs", "latency_p99_ms", "coverage_period_frames", "blank_frames"}
+NOISE = "miss_rate=0.1&false_positive_rate=0.02&box_jitter_px=3"
 
 
 @pytest.fixture(scope="module")
@@ -115,3 +121,73 @@ def test_sigint_writes_valid_outputs_for_the_frames_done(tmp_path):
     assert summary["interrupted"] is True and 0 < summary["frames"] < 600
     rows = read_mot(out / "tracks.txt")
     assert len(rows) and rows[:, 0].max() <= summary["frames"]
+
+
+def direct_sync_rows(scene_dir: Path, model: str) -> np.ndarray:
+    """Confident tracks of a synchronous TrackingPipeline driven here, as MOT rows (x, y, w, h)."""
+    detector = load_sim_gt(model)
+    pipeline = TrackingPipeline(detector, TrackerConfig(), PipelineConfig(threaded=False), select_frame=detector.set_frame)
+    rows = []
+    with open_source(scene_dir / "frames") as source:
+        for result in pipeline.run(source):
+            for t in result.tracks:
+                if t.confident:
+                    x1, y1, x2, y2 = t.box
+                    rows.append([result.index, t.track_id, x1, y1, x2 - x1, y2 - y1, t.score, -1, -1, -1])
+    return np.array(rows, dtype=np.float64).reshape(-1, 10)
+
+
+def test_sync_gives_the_rows_of_a_synchronous_pipeline(scene_dir, tmp_path):
+    model = f"sim-gt:{scene_dir}?{NOISE}"
+    assert track([scene_dir / "frames", "--model", model, "--sync", "--out", tmp_path]) == 0
+    rows = read_mot(tmp_path / "tracks.txt")
+    expected = direct_sync_rows(scene_dir, model)
+    assert rows.shape == expected.shape and len(rows) > 0
+    # tracks.txt rounds boxes to hundredths and scores to ten-thousandths.
+    np.testing.assert_allclose(rows, expected, rtol=0, atol=0.011)
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert SUMMARY_KEYS | PIPELINE_KEYS <= set(summary)
+    assert summary["pipeline"] == "sync" and summary["detection_jobs"] == 40 and summary["frames"] == 40
+
+
+def test_threaded_default_tracks_every_frame_about_as_well_as_sync(scene_dir, tmp_path):
+    model = f"sim-gt:{scene_dir}?{NOISE}"
+    gt = scene_dir / "gt" / "gt.txt"
+    assert track([scene_dir / "frames", "--model", model, "--sync", "--out", tmp_path / "sync"]) == 0
+    assert track([scene_dir / "frames", "--model", model, "--out", tmp_path / "threaded"]) == 0
+    summary = json.loads((tmp_path / "threaded" / "summary.json").read_text())
+    assert SUMMARY_KEYS | PIPELINE_KEYS <= set(summary)
+    assert summary["pipeline"] == "threaded" and summary["frames"] == 40 and summary["interrupted"] is False
+    assert 1 <= summary["detection_jobs"] <= 40 and summary["steady_fps"] > 0
+    rows = read_mot(tmp_path / "threaded" / "tracks.txt")
+    assert sorted(set(rows[:, 0].astype(int))) == list(range(1, 41))
+    assert len(np.unique(rows[:, :2], axis=0)) == len(rows), "each frame's tracks are written once"
+    sync = evaluate_files(gt, tmp_path / "sync" / "tracks.txt", iou_threshold=0.5)
+    threaded = evaluate_files(gt, tmp_path / "threaded" / "tracks.txt", iou_threshold=0.5)
+    assert threaded.mota >= max(sync.mota - 0.1, 0.6), (sync.mota, threaded.mota)
+    assert threaded.idf1 >= max(sync.idf1 - 0.1, 0.6), (sync.idf1, threaded.idf1)
+
+
+@pytest.mark.timeout(60)
+def test_max_frames_stops_the_threaded_pipeline_and_its_threads(tmp_path):
+    root = tmp_path / "video_scene"
+    write_scene(Scene(320, 240, ANIMALS[:2], seed=4), root, 30, video=True)
+    before = set(threading.enumerate())
+    out = tmp_path / "out"
+    assert track([root / "video.mp4", "--model", f"sim-gt:{root}", "--max-frames", 5, "--out", out]) == 0
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["pipeline"] == "threaded" and summary["frames"] == 5
+    assert read_mot(out / "tracks.txt")[:, 0].max() <= 5
+    assert [t.name for t in set(threading.enumerate()) - before if t.is_alive()] == []
+
+
+def test_pipeline_config_section_is_used_and_checked(scene_dir, tmp_path, capsys):
+    config = tmp_path / "sync.yaml"
+    config.write_text("pipeline:\n  threaded: false\n")
+    out = tmp_path / "out"
+    assert track([scene_dir / "frames", "--model", f"sim-gt:{scene_dir}", "--config", config, "--max-frames", 3, "--out", out]) == 0
+    assert json.loads((out / "summary.json").read_text())["pipeline"] == "sync"
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("pipeline:\n  bogus: 1\n")
+    assert track([scene_dir / "frames", "--model", f"sim-gt:{scene_dir}", "--config", bad, "--out", out]) == 2
+    assert "pipeline.bogus" in capsys.readouterr().err

@@ -12,7 +12,8 @@ from tests.helpers import shared_file
 def test_real_zebras_are_confirmed_early_and_keep_their_ids(tmp_path):
     frames = shared_file("data/wildlive-dji0117/frames")
     model = shared_file("models/yolov8n-seg-320-fp32.onnx")
-    assert main(["track", str(frames), "--model", str(model), "--windows", "1", "--out", str(tmp_path)]) == 0
+    # The synchronous pipeline: every frame's window is detected and applied on that frame.
+    assert main(["track", str(frames), "--model", str(model), "--windows", "1", "--sync", "--out", str(tmp_path)]) == 0
     rows = read_mot(tmp_path / "tracks.txt")
     confident_by_3 = set(rows[rows[:, 0] == 3, 1].astype(int))
     assert len(confident_by_3) >= 11
