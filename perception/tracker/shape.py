@@ -43,8 +43,9 @@ def oriented_shape(det: Detection, min_spread_px: float) -> OrientedShape | None
     """The oriented rectangle of ``det``'s mask, or None without a usable mask."""
     if det.mask is None or not det.mask.any():
         return None
-    rows, cols = np.nonzero(det.mask)
-    (_, _), (w, h), angle = cv2.minAreaRect(np.column_stack([cols, rows]).astype(np.float32))
+    # The outline's points are enough for the rectangle, and far fewer than the mask's.
+    contours, _ = cv2.findContours(det.mask.view(np.uint8), cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
+    (_, _), (w, h), angle = cv2.minAreaRect(np.concatenate(contours))
     if min(w, h) < 1.0:
         return None
     return OrientedShape(float(w), float(h), math.radians(angle), min_spread_px)

@@ -82,6 +82,8 @@ class _Tracklet:
     # frame number -> (point ids, positions) of the points alive then, ids ascending.
     trail: dict[int, tuple[np.ndarray, np.ndarray]] = field(default_factory=dict)
     next_point_id: int = 0
+    _box_key: tuple | None = field(default=None, repr=False)
+    _box: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0)
 
     def __post_init__(self) -> None:
         if len(self.point_ids) != len(self.points):
@@ -115,9 +117,15 @@ class _Tracklet:
 
     @property
     def box(self) -> tuple[float, float, float, float]:
-        if not len(self.points):
-            return tuple(float(v) for v in self.anchor_box)
-        return moved_box(self.anchor_box, self.shape, self.anchor_points, self.points)
+        # Asked for several times a frame; the arrays are replaced, never changed in place, when the tracklet moves.
+        key = (self.points, self.anchor_points, self.anchor_box, self.shape)
+        if self._box_key is None or any(x is not y for x, y in zip(key, self._box_key)):
+            if not len(self.points):
+                self._box = tuple(float(v) for v in self.anchor_box)
+            else:
+                self._box = moved_box(self.anchor_box, self.shape, self.anchor_points, self.points)
+            self._box_key = key
+        return self._box
 
     def keep(self, mask: np.ndarray) -> None:
         self.points = self.points[mask]
