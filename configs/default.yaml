@@ -28,7 +28,7 @@ tracker:  # WildLive tracker
   point_min_distance_px: 3.0  # minimum spacing between the points of one animal
   lk_max_level: 5  # pyramidal LK maximum level
   lk_window: 21  # LK window size in pixels
-  lk_max_iterations: 30  # LK iterations per pyramid level
+  lk_max_iterations: 10  # LK iterations per pyramid level; started from the motion prior LK needs few, and more let it wander along the stripes (synthetic herd, 4K and HD: MOTA and IDF1 no lower than at 30)
   lk_epsilon: 0.01  # LK convergence threshold in pixels
   lk_fb_max_error_px: 1.0  # reject a point whose forward-backward LK error exceeds this
   lk_fit_levels: true  # use only pyramid levels at which the LK window still fits inside the animal

@@ -40,7 +40,11 @@ class TrackerConfig(StrictModel):
     )
     lk_max_level: int = Field(5, ge=0, le=8, description="pyramidal LK maximum level")
     lk_window: int = Field(21, ge=5, le=101, description="LK window size in pixels")
-    lk_max_iterations: int = Field(30, ge=1, le=1000, description="LK iterations per pyramid level")
+    lk_max_iterations: int = Field(
+        10, ge=1, le=1000,
+        description="LK iterations per pyramid level; started from the motion prior LK needs few, and more let it "
+        "wander along the stripes (synthetic herd, 4K and HD: MOTA and IDF1 no lower than at 30)",
+    )
     lk_epsilon: float = Field(0.01, gt=0.0, le=10.0, description="LK convergence threshold in pixels")
     lk_fb_max_error_px: float = Field(
         1.0, gt=0.0, le=100.0, description="reject a point whose forward-backward LK error exceeds this"
