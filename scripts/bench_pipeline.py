@@ -26,7 +26,9 @@ slows all of them alike, so read the ratios):
   detector (10% misses, 2% false positives, 3 px jitter): WildLive
   synchronous, free1 (timing-independent), deterministic at lag 1,
   deterministic at the cadence and lag the real model reached in the
-  free-running run (its stand-in, as sim-gt costs nothing), and the baseline;
+  free-running run (its stand-in, as sim-gt costs nothing; the headline),
+  synchronous at that cadence (lag 0: what threading alone changes), and
+  the baseline;
 - peak RSS of the whole process.
 
 The real clip is the 21 WildLive 4K frames played back and forth (ping-pong)
@@ -121,6 +123,8 @@ def main(argv: list[str] | None = None) -> int:
         lag = max(0, min(round(free["mean_lag_frames"]), TrackerConfig().max_detection_lag_frames))
         accuracy = {
             "sync": PipelineConfig(threaded=False),
+            # Lag 0 is the synchronous loop detecting on the same frames: the effect of threading alone.
+            "sync_cadence": PipelineConfig(deterministic=True, detection_lag_frames=0, detect_every_frames=cadence),
             "free_cadence": PipelineConfig(deterministic=True, detection_lag_frames=lag, detect_every_frames=cadence),
             "free1": PipelineConfig(max_frames_per_detection=1, min_frames_per_detection=1),
             "lag1": PipelineConfig(deterministic=True, detection_lag_frames=1),
@@ -308,6 +312,8 @@ def _headline(runs: dict) -> dict:
         out[f"idf1_{res}"] = runs[f"accuracy_free_cadence_{res}"]["idf1"]
         out[f"sync_mota_{res}"] = runs[f"accuracy_sync_{res}"]["mota"]
         out[f"sync_idf1_{res}"] = runs[f"accuracy_sync_{res}"]["idf1"]
+        out[f"sync_cadence_mota_{res}"] = runs[f"accuracy_sync_cadence_{res}"]["mota"]
+        out[f"sync_cadence_idf1_{res}"] = runs[f"accuracy_sync_cadence_{res}"]["idf1"]
         out[f"baseline_mota_{res}"] = runs[f"accuracy_baseline_{res}"]["mota"]
         out[f"baseline_idf1_{res}"] = runs[f"accuracy_baseline_{res}"]["idf1"]
         out[f"latency_p50_ms_{res}"] = runs[f"wildlive_free_{res}"]["latency_p50_ms"]
@@ -323,6 +329,8 @@ def _targets(r: dict) -> dict:
         "speedup_4k": r["speedup_4k"] >= TARGETS["speedup_4k"],
         "accuracy_vs_baseline_4k": r["mota_4k"] >= r["baseline_mota_4k"] and r["idf1_4k"] >= r["baseline_idf1_4k"],
         "accuracy_vs_sync_4k": abs(r["mota_4k"] - r["sync_mota_4k"]) <= 0.01 and abs(r["idf1_4k"] - r["sync_idf1_4k"]) <= 0.01,
+        "accuracy_vs_sync_same_cadence_4k": abs(r["mota_4k"] - r["sync_cadence_mota_4k"]) <= 0.01
+        and abs(r["idf1_4k"] - r["sync_cadence_idf1_4k"]) <= 0.01,
         "rss_peak_mb": r["rss_peak_mb"] < TARGETS["rss_peak_mb"],
         "latency_p99_ms_hd": r["latency_p99_ms_hd"] < TARGETS["latency_p99_ms_hd"],
     }
@@ -359,6 +367,9 @@ def _markdown(r: dict) -> str:
     row("IDF1 WildLive threaded (sim-gt)", "idf1")
     row("MOTA WildLive synchronous (sim-gt)", "sync_mota")
     row("IDF1 WildLive synchronous (sim-gt)", "sync_idf1")
+    row("MOTA synchronous at the threaded run's detection cadence (threading's own effect)", "sync_cadence_mota",
+        "+- 0.01", _yes(t["accuracy_vs_sync_same_cadence_4k"]))  # fmt: skip
+    row("IDF1 synchronous at the threaded run's detection cadence", "sync_cadence_idf1")
     row("MOTA baseline (sim-gt)", "baseline_mota")
     row("IDF1 baseline (sim-gt)", "baseline_idf1")
     row("latency p50 ms (decoded -> tracks, steady state)", "latency_p50_ms")
@@ -379,7 +390,7 @@ def _markdown(r: dict) -> str:
     lines += ["", "Stage ms are per frame, summed per thread (decode and detect run beside tracking when threaded).",
               "", "### Accuracy on the synthetic scene (sim-gt detector, IoU 0.5)", "",
               "| run | 4K MOTA | 4K IDF1 | HD MOTA | HD IDF1 |", "|---|---|---|---|---|"]  # fmt: skip
-    for name in ("sync", "free_cadence", "free1", "lag1", "baseline"):
+    for name in ("sync", "sync_cadence", "free_cadence", "free1", "lag1", "baseline"):
         a4, ah = runs[f"accuracy_{name}_4k"], runs[f"accuracy_{name}_hd"]
         lines.append(f"| {name} | {a4['mota']} | {a4['idf1']} | {ah['mota']} | {ah['idf1']} |")
     for res in ("4k", "hd"):
