@@ -17,7 +17,7 @@ detector:  # object detector
   edge_margin: 2.0  # pixels from an inner window side within which a box is at_window_edge
   max_batch: 8  # most windows per inference call on dynamic-batch models
   threads: 1  # onnxruntime intra-op threads
-  concurrent_runs: 1  # inference calls run at once when one request has several (a sliced scan); each uses `threads` threads, so 2 x 1 thread puts a 4K scan on two cores without slowing single windows
+  concurrent_runs: 2  # inference calls run at once when one request has several (a sliced scan); each uses `threads` threads, so 2 x 1 thread puts a 4K scan on two cores without slowing single windows (4K: 490 ms against 584 with 2 intra-op threads and 906 with one)
   providers: [TensorrtExecutionProvider, CUDAExecutionProvider, CPUExecutionProvider]  # onnxruntime execution providers tried in order
 tracker:  # WildLive tracker
   points_per_track: 5  # Harris corners per animal (N)

@@ -70,7 +70,7 @@ def bench_batch(frame, repeats: int, sizes: list[int]) -> list[dict]:
     windows = sliced_windows(frame.shape[1], frame.shape[0])
     rows = []
     for stem, precision in (("yolov8n-seg-320", "fp32"), ("yolo11n-320", "fp32")):
-        detector = load_detector(_model_path(stem, precision), threads=1)
+        detector = load_detector(_model_path(stem, precision), threads=1, concurrent_runs=1)
         for size in sizes:
             ms = _median_ms(lambda: detector.detect_windows(frame, windows[:size]), repeats)
             rows.append(
@@ -87,7 +87,8 @@ def bench_sliced(frame, repeats: int, threads: int) -> list[dict]:
     rows = []
     for stem, precision in (("yolov8n-seg-320", "fp32"), ("yolov8n-seg-320", "int8"), ("yolo11n-320", "fp32"),
                             ("yolov8n-640", "fp32"), ("yolox-nano-416", "")):  # fmt: skip
-        detector = load_detector(_model_path(stem, precision), threads=threads)
+        # One call at a time, so the figure is what `threads` intra-op threads give.
+        detector = load_detector(_model_path(stem, precision), threads=threads, concurrent_runs=1)
         for name, image in frames.items():
             tiles = len(sliced_windows(image.shape[1], image.shape[0]))
             ms = _median_ms(lambda: detector.detect_sliced(image), repeats)

@@ -94,7 +94,7 @@ def main(argv: list[str] | None = None) -> int:
     detector = load_detector(args.model, threads=1, concurrent_runs=2)
     # The baseline gets whichever of its two ways of using both cores is faster here.
     baselines = {
-        f"intra_op_{args.baseline_threads}": load_detector(args.model, threads=args.baseline_threads),
+        f"intra_op_{args.baseline_threads}": load_detector(args.model, threads=args.baseline_threads, concurrent_runs=1),
         "concurrent_2x1": load_detector(args.model, threads=1, concurrent_runs=2),
     }
     result: dict = {"model": Path(args.model).name, "frames_real": frames, "frames_synthetic": scene_frames,
