@@ -31,7 +31,7 @@ class AppConfig(StrictModel):
     detector: DetectorConfig = Field(default_factory=DetectorConfig, description="object detector")
     tracker: TrackerConfig = Field(default_factory=TrackerConfig, description="WildLive tracker")
     pipeline: PipelineConfig = Field(
-        default_factory=PipelineConfig, description="camera-rate decode, detect and track pipeline (wildlive track)"
+        default_factory=PipelineConfig, description="camera-rate decode, detect and track pipeline (the onboard app and wildlive track)"
     )
     outputs: OutputsConfig = Field(default_factory=OutputsConfig, description="per-run output folder and logs")
     export: ExportConfig = Field(default_factory=ExportConfig, description="exports to TAK (CoT) and EarthRanger")

@@ -63,7 +63,7 @@ tracker:  # WildLive tracker
   point_outside_probes: 2  # M: a point outside its own mask for this many matches in a row is dropped
   max_detection_lag_frames: 8  # detections may be applied this many frames after the frame they were computed on (threaded pipeline)
   blank_frame_std: 1.0  # a frame whose grey-level spread is below this is skipped as blank
-pipeline:  # camera-rate decode, detect and track pipeline (wildlive track)
+pipeline:  # camera-rate decode, detect and track pipeline (the onboard app and wildlive track)
   threaded: true  # decode, detection and tracking in their own threads (false: one loop, detection inline)
   deterministic: false  # threaded: detect on every detect_every_frames-th frame and apply each result exactly detection_lag_frames later (reproducible); false: detect whenever the detector is free, apply when ready
   detection_lag_frames: 1  # deterministic mode: frames between a detection's frame and the frame it is applied on

@@ -300,7 +300,7 @@ class App:
 
         self._worker = PerceptionWorker(
             self.slot, self.detector, self.config.tracker, deliver, self.select_frame, self.clock,
-            nice=self.config.app.worker_nice,
+            nice=self.config.app.worker_nice, pipeline_config=self.config.pipeline,
         ).start()
 
     def _accept_result(self, item: PerceptionResult | PerceptionFailure) -> None:

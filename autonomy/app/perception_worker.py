@@ -1,25 +1,39 @@
-"""The perception worker: detector and tracker in their own thread, fed one frame at a time.
+"""The perception worker: the camera-rate TrackingPipeline in its own thread, fed from the newest frame.
 
 Frames arrive through a :class:`LatestFrame` slot that holds at most one
 frame: a frame the worker has not started on when the next one arrives is
 dropped and counted, so perception always works on the newest image and
-never falls behind without bound. Results and failures go back to the event
-loop through a callback the app provides (``loop.call_soon_threadsafe``).
+never falls behind without bound (the tracker then just sees a larger motion).
+
+The worker runs perception.pipeline.TrackingPipeline over the frames it takes.
+Threaded (the default), the tracks are moved on by LK on every frame in the
+worker thread while the detector runs beside it in the pipeline's detection
+thread; a detection is applied on the frame it was computed on and carried to
+the current one. So at 4K a frame waits for LK, not for a detector call, and
+fewer frames are dropped than when each one waited for its detections.
+``PipelineConfig(threaded=False)`` detects inline, one frame after the other.
+
+Results and failures go back to the event loop through a callback the app
+provides (``loop.call_soon_threadsafe``).
 """
 
 from __future__ import annotations
 
+import contextlib
 import logging
 import os
 import threading
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 from typing import Protocol
 
 import numpy as np
 
-from perception.tracker import TrackerConfig, WildLiveTracker, run_detector
+from perception.frames import FrameSource, PlanarFrame
+from perception.pipeline.config import PipelineConfig
+from perception.pipeline.pipeline import TrackingPipeline
+from perception.tracker import TrackerConfig
 from perception.types import Detection, Track, Window
 
 log = logging.getLogger(__name__)
@@ -98,13 +112,51 @@ class LatestFrame:
         return self._closed
 
 
-class PerceptionWorker:
-    """Runs detector + WildLive tracker on frames from ``slot`` until stopped or it fails.
+class _SlotFrames(FrameSource):
+    """The frames taken from ``slot`` as a FrameSource, numbered 1, 2, ... in the order taken.
 
-    ``select_frame``, when given, is told each frame index before detection
-    (a simulator's ground-truth detector answers for a given frame). A worker
-    that raises reports a :class:`PerceptionFailure` and ends; the app starts
-    a new one, which begins a fresh tracker.
+    The tracker plans by its own 1-based frame count, so the pipeline sees these
+    numbers rather than camera indices (which skip where the slot dropped a frame,
+    and do not start at 1 for a restarted worker); ``captured`` and
+    ``camera_index`` map them back.
+    """
+
+    def __init__(self, slot: LatestFrame, stop: threading.Event) -> None:
+        super().__init__()
+        self.name = "camera slot"
+        self.fps = 0.0
+        self.frame_count = None
+        self.slot = slot
+        self.stop = stop
+        self.captured: dict[int, CapturedFrame] = {}
+        self.camera_index: dict[int, int] = {}
+        self.current: CapturedFrame | None = None
+
+    def planar(self) -> Iterator[tuple[int, float, PlanarFrame]]:
+        number = 0
+        while not self.stop.is_set():
+            frame = self.slot.take(timeout_s=0.2)
+            if frame is None:
+                if self.slot.closed:
+                    return
+                continue
+            number += 1
+            self.current = frame
+            self.captured[number] = frame
+            self.camera_index[number] = frame.index
+            yield number, frame.capture_time_s, PlanarFrame.from_bgr(frame.image)
+
+
+class PerceptionWorker:
+    """Runs the tracking pipeline (detector + WildLive tracker) on frames from ``slot`` until stopped or it fails.
+
+    ``select_frame``, when given, is told each frame's camera index before
+    detection on it (a simulator's ground-truth detector answers for a given
+    frame); in the threaded pipeline it is called from the detection thread.
+    A worker that raises, or whose detector raises, reports a
+    :class:`PerceptionFailure` and ends; the app starts a new one, which begins
+    a fresh tracker. ``pipeline_config`` chooses threaded or synchronous
+    detection and how late detections are timed (AppConfig.pipeline).
     """
 
     def __init__(
@@ -116,10 +168,12 @@ class PerceptionWorker:
         select_frame: Callable[[int], None] | None = None,
         clock: Callable[[], float] = time.monotonic,
         nice: int = 0,
+        pipeline_config: PipelineConfig | None = None,
     ) -> None:
         self.slot = slot
         self.detector = detector
         self.tracker_config = tracker_config
+        self.pipeline_config = pipeline_config or PipelineConfig()
         self.deliver = deliver
         self.select_frame = select_frame
         self.clock = clock
@@ -134,6 +188,7 @@ class PerceptionWorker:
         return self
 
     def stop(self, timeout_s: float = 5.0) -> None:
+        """Ends the worker and the pipeline's detection thread (it is joined as the pipeline closes)."""
         self._stop.set()
         if self._thread is not None:
             self._thread.join(timeout_s)
@@ -143,27 +198,29 @@ class PerceptionWorker:
         return self._thread is not None and self._thread.is_alive()
 
     def _run(self) -> None:
+        # On Linux a thread starts with its creator's nice value (checked with os.getpriority), so the
+        # pipeline's detection (and decode) threads, started from this one, are lowered too.
         lower_thread_priority(self.nice)
-        tracker: WildLiveTracker | None = None
-        frame_number = 0
-        while not self._stop.is_set():
-            frame = self.slot.take(timeout_s=0.2)
-            if frame is None:
-                if self.slot.closed:
-                    return
-                continue
-            try:
-                if tracker is None:
-                    height, width = frame.image.shape[:2]
-                    tracker = WildLiveTracker((width, height), self.tracker_config)
-                frame_number += 1
-                if self.select_frame is not None:
-                    self.select_frame(frame.index)
-                windows = tracker.plan_windows(frame_number)
-                tracks = tracker.update(frame.image, run_detector(self.detector, frame.image, windows))
-            except Exception as exc:  # any failure of detector or tracker: report, end, be restarted
-                log.exception("perception failed on frame %d", frame.index)
-                self.deliver(PerceptionFailure(frame.index, f"{type(exc).__name__}: {exc}"))
-                return
-            self.processed += 1
-            self.deliver(PerceptionResult(frame, tuple(tracks), self.clock() - frame.capture_time_s))
+        source = _SlotFrames(self.slot, self._stop)
+        # A detection job is applied (or waited for) at most this many frames after its
+        # frame, so older camera indices are no longer asked for by the detection thread.
+        keep = self.tracker_config.max_detection_lag_frames + 1
+        select = None
+        if self.select_frame is not None:
+            select_frame = self.select_frame
+
+            def select(number: int) -> None:
+                select_frame(source.camera_index[number])
+
+        try:
+            pipeline = TrackingPipeline(self.detector, self.tracker_config, self.pipeline_config, select_frame=select)
+            with contextlib.closing(pipeline.run(source)) as results:
+                for result in results:
+                    frame = source.captured.pop(result.index)
+                    source.camera_index.pop(result.index - keep, None)
+                    self.processed += 1
+                    self.deliver(PerceptionResult(frame, tuple(result.tracks), self.clock() - frame.capture_time_s))
+        except Exception as exc:  # any failure of detector, tracker or pipeline: report, end, be restarted
+            index = source.current.index if source.current is not None else -1
+            log.exception("perception failed at frame %d", index)
+            self.deliver(PerceptionFailure(index, f"{type(exc).__name__}: {exc}"))

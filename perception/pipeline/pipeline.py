@@ -61,6 +61,8 @@ from perception.pipeline.config import PipelineConfig
 from perception.tracker import TrackerConfig, WildLiveTracker, run_detector
 from perception.types import Detection, Track, Window
 
+# Per-frame statistics kept (about an hour at 30 fps): a pipeline on a long flight must not grow without bound.
+STATS_HISTORY = 100_000
 STAGES = ("decode", "convert", "detect", "track", "associate", "wait_frames", "wait_detections")
 
 
@@ -78,7 +80,10 @@ class FrameResult:
 
 @dataclass
 class PipelineStats:
-    """What a run cost: per-stage seconds (summed over threads), latencies, detection jobs."""
+    """What a run cost: per-stage seconds (summed over threads), latencies, detection jobs.
+
+    The per-frame lists keep the newest STATS_HISTORY entries at least (older ones are dropped in bulk).
+    """
 
     frames: int = 0
     wall_s: float = 0.0
@@ -200,7 +205,7 @@ class TrackingPipeline:
         self.stats.frames += 1
         latency = time.perf_counter() - ready
         steady = self._started_at is not None and ready >= self._started_at
-        (self.stats.latencies_s if steady else self.stats.startup_latencies_s).append(latency)
+        _record(self.stats.latencies_s if steady else self.stats.startup_latencies_s, latency)
         self.stats.steady_frames += steady
         return FrameResult(index, seconds, frame, tracks, windows, latency)
 
@@ -218,8 +223,9 @@ class TrackingPipeline:
             index, seconds, frame = item
             ready = t = self._timed("decode", t)
             tracker = self._setup(frame)
-            full = tracker.needs_full_scan(index)
-            windows = tracker.plan_windows(index)
+            # The tracker plans by its own frame count: source indices skip where a frame failed to decode.
+            full = tracker.needs_full_scan(tracker.frame_number + 1)
+            windows = tracker.plan_windows(tracker.frame_number + 1)
             canvas = paint(frame, windows, self._pool.take())
             t = self._timed("convert", t)
             pairs = self._detect(index, canvas, windows)
@@ -231,7 +237,7 @@ class TrackingPipeline:
             t = self._timed("track", t)
             tracker.apply_detections(number, pairs)
             self._applied(full)
-            self.stats.applied_lags.append(0)
+            _record(self.stats.applied_lags, 0)
             self._timed("associate", t)
             yield self._finish(index, seconds, frame, windows, ready)
 
@@ -306,8 +312,8 @@ class TrackingPipeline:
         windows: list[Window] = []
         if submit:
             t = time.perf_counter()
-            full = tracker.needs_full_scan(index)
-            windows = tracker.plan_windows(index)
+            full = tracker.needs_full_scan(number)
+            windows = tracker.plan_windows(number)
             canvas = paint(frame, windows, self._pool.take())
             job = _Job(number, index, windows, canvas, full)
             self._timed("convert", t)
@@ -345,7 +351,7 @@ class TrackingPipeline:
             raise job.error
         self.tracker.apply_detections(job.number, job.pairs)
         self._applied(job.full)
-        self.stats.applied_lags.append(self.tracker.frame_number - job.number)
+        _record(self.stats.applied_lags, self.tracker.frame_number - job.number)
         self._timed("associate", t)
 
     def _decode_loop(self, source: FrameSource, frames: queue.Queue, stop: threading.Event) -> None:
@@ -376,6 +382,13 @@ class TrackingPipeline:
                 job.error = exc
             self._timed("detect", t)
             done.put(job.number)
+
+
+def _record(values: list, value) -> None:
+    """Append ``value``, keeping only the newest STATS_HISTORY entries once there are twice as many."""
+    values.append(value)
+    if len(values) >= 2 * STATS_HISTORY:
+        del values[:-STATS_HISTORY]
 
 
 def _put(frames: queue.Queue, item, stop: threading.Event) -> None:

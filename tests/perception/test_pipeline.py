@@ -1,14 +1,17 @@
 import time
 from pathlib import Path
 
+import cv2
 import numpy as np
 import pytest
 
 from perception.evaluation import evaluate_arrays
-from perception.frames import VideoFileSource
+from perception.frames import FolderSource, VideoFileSource
 from perception.motio import read_mot
 from perception.pipeline import PipelineConfig, TrackingPipeline
+from perception.pipeline import pipeline as pipeline_module
 from perception.tracker import TrackerConfig
+from perception.types import WindowKind
 from sim.gt_detector import SimGtConfig, SimGtDetector
 from tests.perception.tracker_scenes import Scene, write_scene
 
@@ -164,3 +167,38 @@ def test_stopping_early_ends_the_threads(scene_dir):
 def test_a_lag_beyond_the_trackers_history_is_refused():
     with pytest.raises(ValueError, match="max_detection_lag_frames"):
         TrackingPipeline(None, TrackerConfig(max_detection_lag_frames=2), PipelineConfig(deterministic=True, detection_lag_frames=3))
+
+
+class EveryOtherFrame(FolderSource):
+    """The scene's frames with every second one lost, as a source that failed to decode them reports them."""
+
+    def __iter__(self):
+        for index, seconds, frame in super().__iter__():
+            if index % 2:
+                yield index, seconds, frame
+
+
+@pytest.mark.parametrize("threaded", [False, True], ids=["sync", "threaded"])
+def test_full_scans_follow_the_frames_tracked_not_the_source_indices(scene_dir, tmp_path, threaded):
+    folder = tmp_path / "frames"
+    folder.mkdir()
+    with VideoFileSource(scene_dir / "video.mp4") as source:
+        for index, _, frame in source:
+            cv2.imwrite(str(folder / f"{index:06d}.png"), frame)
+    detector = SimGtDetector(scene_dir, NOISE)
+    config = PipelineConfig(threaded=threaded, deterministic=True, detection_lag_frames=0)
+    pipeline = TrackingPipeline(detector, TrackerConfig(reinit_interval=4), config, select_frame=detector.set_frame)
+    full = [
+        n
+        for n, result in enumerate(pipeline.run(EveryOtherFrame(folder)), start=1)
+        if any(w.kind is WindowKind.FULL for w in result.windows)
+    ]
+    assert full == list(range(1, FRAMES // 2 + 1, 4))
+
+
+def test_per_frame_statistics_stay_bounded_on_a_long_run(scene_dir, monkeypatch):
+    monkeypatch.setattr(pipeline_module, "STATS_HISTORY", 10)
+    _, _, pipeline = track(scene_dir, PipelineConfig(threaded=False))
+    stats = pipeline.stats
+    assert stats.frames == FRAMES
+    assert 10 <= len(stats.latencies_s) < 20 and 10 <= len(stats.applied_lags) < 20
