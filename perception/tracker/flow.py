@@ -116,11 +116,8 @@ def track_points(
             offset = np.array([x0, y0], dtype=np.float32)
             stacked = np.concatenate([point_sets[i] for i in sets]).astype(np.float32) - offset
             guess = np.concatenate([guesses[i] for i in sets]).astype(np.float32)
-            moved, keep = _flow(
-                np.ascontiguousarray(prev_gray[y0:y1, x0:x1]),
-                np.ascontiguousarray(gray[y0:y1, x0:x1]),
-                stacked, guess, level, config,
-            )  # fmt: skip
+            # OpenCV reads a crop in place through its row stride: no copy.
+            moved, keep = _flow(prev_gray[y0:y1, x0:x1], gray[y0:y1, x0:x1], stacked, guess, level, config)
             _split(results, sets, point_sets, moved + offset, keep, config.lk_max_deviation_px)
     return results
 

@@ -47,6 +47,7 @@ from __future__ import annotations
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
 
+import cv2
 import numpy as np
 
 from perception.tracker.association import Candidate, associate, intersection_over_smaller
@@ -217,7 +218,7 @@ class WildLiveTracker:
             )
         self._frame += 1
         gray = to_gray(frame)
-        if float(gray[::8, ::8].std()) < self.config.blank_frame_std:
+        if float(cv2.meanStdDev(gray[::8, ::8])[1][0, 0]) < self.config.blank_frame_std:
             # A blank frame carries no motion and no animals: keep the state for the next real frame.
             self.blank_frames += 1
             return self._frame
