@@ -16,6 +16,7 @@ import pytest
 from autonomy.cli.demo_cmd import DEMO_CONFIG, DEMO_PROFILE, ClosedLoop
 from autonomy.config import AppConfig, load_config
 from autonomy.mission import MissionProfile, load_profile
+from tests.autonomy.fault_injection import FailsOnCall
 
 # The vehicle climbs at 5 m/s and the governor allows it, so a 60 m take-off takes about 13 s.
 FAST_CLIMB = {"MPC_Z_VEL_MAX_UP": 5.0}
@@ -78,33 +79,11 @@ def test_silent_vehicle_makes_the_app_hold_within_1_5_s(tmp_path):
     assert summary["stop_reason"] == "test complete"
 
 
-class FailsOnce:
-    """A detector that raises on one call and otherwise answers like the one it wraps (fault injection)."""
-
-    def __init__(self, detector, fail_on_call: int) -> None:
-        self.detector = detector
-        self.fail_on_call = fail_on_call
-        self.calls = 0
-
-    def _count(self) -> None:
-        self.calls += 1
-        if self.calls == self.fail_on_call:
-            raise RuntimeError("injected detector fault")
-
-    def detect_windows(self, frame, windows):
-        self._count()
-        return self.detector.detect_windows(frame, windows)
-
-    def detect_sliced(self, frame):
-        self._count()
-        return self.detector.detect_sliced(frame)
-
-
 def test_perception_failure_holds_logs_and_restarts_the_worker(tmp_path):
-    wrapped: list[FailsOnce] = []
+    wrapped: list[FailsOnCall] = []
 
     def wrap(detector):
-        wrapped.append(FailsOnce(detector, fail_on_call=10**9))
+        wrapped.append(FailsOnCall(detector))
         return wrapped[0]
 
     loop = ClosedLoop(tmp_path, config=fast_config(), profile=fast_profile(), vehicle_params=FAST_CLIMB,
@@ -113,8 +92,7 @@ def test_perception_failure_holds_logs_and_restarts_the_worker(tmp_path):
 
     async def break_perception(loop: ClosedLoop) -> None:
         await until(lambda: airborne_in_offboard(loop), timeout_s=30.0)
-        faulty = wrapped[0]
-        faulty.fail_on_call = faulty.calls + 1
+        wrapped[0].arm()
         await until(lambda: any(e["kind"] == "perception_restarted" for e in events(tmp_path)), timeout_s=5.0)
         counts["after_restart"] = loop.app.stats.processed
         await until(lambda: loop.app.stats.processed >= counts["after_restart"] + 10, timeout_s=10.0)

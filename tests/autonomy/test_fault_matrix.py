@@ -52,6 +52,7 @@ from tests.autonomy.fault_harness import (
     low_profile,
     validate_outputs,
 )
+from tests.autonomy.fault_injection import FailsOnCall
 from tests.autonomy.test_app_closed_loop import events, until
 from tests.helpers import shared_file
 
@@ -245,33 +246,12 @@ def camera_disappears(tmp_path: Path) -> Measured:
     return measured
 
 
-class RaisesOnDemand:
-    """A detector that raises once when armed and otherwise answers like the one it wraps."""
-
-    def __init__(self, detector) -> None:
-        self.detector = detector
-        self.armed = False
-
-    def _maybe_raise(self) -> None:
-        if self.armed:
-            self.armed = False
-            raise RuntimeError("injected perception fault")
-
-    def detect_windows(self, frame, windows):
-        self._maybe_raise()
-        return self.detector.detect_windows(frame, windows)
-
-    def detect_sliced(self, frame):
-        self._maybe_raise()
-        return self.detector.detect_sliced(frame)
-
-
 def perception_exception(tmp_path: Path) -> Measured:
     measured = Measured()
-    wrapped: list[RaisesOnDemand] = []
+    wrapped: list[FailsOnCall] = []
 
     def wrap(detector):
-        wrapped.append(RaisesOnDemand(detector))
+        wrapped.append(FailsOnCall(detector))
         return wrapped[0]
 
     fl = faulty_loop(tmp_path, wrap_detector=wrap)
@@ -280,7 +260,7 @@ def perception_exception(tmp_path: Path) -> Measured:
     async def script(loop: ClosedLoop) -> None:
         await until(lambda: cruising(loop), timeout_s=30.0)
         start = loop.clock()
-        wrapped[0].armed = True
+        wrapped[0].arm()
         event = await react(out, start, "failsafe", 5.0, condition="perception_stalled")
         measured.reaction_s = event["time_s"] - start
         measured.action = "hold, worker restarted"

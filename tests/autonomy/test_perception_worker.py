@@ -21,6 +21,7 @@ from perception.pipeline import PipelineConfig, TrackingPipeline
 from perception.tracker import TrackerConfig
 from perception.types import WindowKind
 from sim.gt_detector import SimGtConfig, SimGtDetector
+from tests.autonomy.fault_injection import FailsOnCall
 from tests.perception.tracker_scenes import Scene, write_scene
 
 # x, y, rx, ry, vx, vy: slow enough to stay in view, far apart enough for windows smaller than the frame.
@@ -54,13 +55,14 @@ class Worker:
 
     def __init__(
         self, detector: SimGtDetector, pipeline_config: PipelineConfig | None = None,
-        tracker_config: TrackerConfig | None = None,
+        tracker_config: TrackerConfig | None = None, wrap=None,
     ) -> None:
         self.threads_before = set(threading.enumerate())
         self.slot = LatestFrame()
         self.delivered: queue.Queue = queue.Queue()
         self.worker = PerceptionWorker(
-            self.slot, detector, tracker_config or TrackerConfig(), self.delivered.put, detector.set_frame,
+            self.slot, wrap(detector) if wrap else detector, tracker_config or TrackerConfig(), self.delivered.put,
+            detector.set_frame,
             pipeline_config=pipeline_config,
         ).start()
 
@@ -74,26 +76,6 @@ class Worker:
             if isinstance(item, PerceptionFailure):
                 break
         return out
-
-
-class FailsOnCall(SimGtDetector):
-    def __init__(self, scene_dir: Path, fail_on_call: int) -> None:
-        super().__init__(scene_dir, NOISE)
-        self.calls = 0
-        self.fail_on_call = fail_on_call
-
-    def _count(self) -> None:
-        self.calls += 1
-        if self.calls == self.fail_on_call:
-            raise RuntimeError("injected detector fault")
-
-    def detect_windows(self, frame, windows):
-        self._count()
-        return super().detect_windows(frame, windows)
-
-    def detect_sliced(self, frame):
-        self._count()
-        return super().detect_sliced(frame)
 
 
 def iou(a, b) -> float:
@@ -146,7 +128,7 @@ def test_frames_put_faster_than_tracked_are_dropped_and_results_stay_in_order(sc
 
 @pytest.mark.parametrize("fail_on_call", [1, 5], ids=["full-scan", "detection-thread"])
 def test_a_detector_error_is_reported_and_the_worker_ends_without_threads(scene_dir, frames, fail_on_call):
-    run = Worker(FailsOnCall(scene_dir, fail_on_call))
+    run = Worker(SimGtDetector(scene_dir, NOISE), wrap=lambda detector: FailsOnCall(detector, fail_on_call))
     results = run.lockstep(frames)
     failure = results[-1]
     assert isinstance(failure, PerceptionFailure), results
