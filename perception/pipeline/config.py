@@ -29,7 +29,8 @@ class PipelineConfig(StrictModel):
     min_frames_per_detection: int = Field(
         2, ge=1, le=120,
         description="free-running: start a detection job at most every this many frames, even when the detector "
-        "is idle, leaving the cores to decoding and LK in between (1 = whenever idle; 2 took 4K from 24 to 28 fps here)",
+        "is idle, leaving the cores to decoding and LK in between (1 = whenever idle; with 3 decoder threads, 2 gave "
+        "4K 28 fps against 27 at 1 here)",
     )
     decode_thread: bool = Field(
         False, description="threaded: decode in a thread of its own (false: in the tracking thread, beside the decoder's own threads)"
