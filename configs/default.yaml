@@ -39,6 +39,7 @@ tracker:  # WildLive tracker
   velocity_lk_weight: 0.5  # weight of each frame's LK median motion in the motion prior (0 = detections only)
   lk_use_crops: true  # run LK on crops around the tracks instead of the whole frame
   lk_crop_margin_px: 128  # crop margin around a track's points; bounds the motion LK can follow
+  max_coast_frames: 20  # frames a tracklet whose points LK lost all at once moves on its motion prior, waiting for a re-detection to give it new points (0 = it ends at once)
   box_rotation: true  # turn a tracklet's box with its points' rotation since the anchor, using the mask's oriented rectangle (a turning animal changes its box's shape); false moves the box only, as in the paper
   box_rotation_min_spread_px: 8.0  # points closer than this (RMS distance from their centroid) give no rotation: its angle would be noise
   windows_per_frame: 1  # re-detection windows per frame (24 = full 4K frame)

@@ -308,6 +308,11 @@ def _headline(runs: dict) -> dict:
         out[f"speedup_with_startup_{res}"] = round(out[f"fps_with_startup_{res}"] / max(out[f"baseline_fps_{res}"], 1e-9), 1)
         out[f"baseline_onnxruntime_{res}"] = runs[f"baseline_{res}"]["onnxruntime"]
         out[f"decode_share_{res}"] = round(out[f"fps_{res}"] / max(out[f"decode_fps_{res}"], 1e-9), 3)
+        # What the speedup target asks of the pipeline on this machine: decoding alone sets a ceiling on it.
+        out[f"fps_needed_for_speedup_{res}"] = round(TARGETS["speedup_4k"] * out[f"baseline_fps_{res}"], 2)
+        out[f"decode_share_needed_for_speedup_{res}"] = round(
+            out[f"fps_needed_for_speedup_{res}"] / max(out[f"decode_fps_{res}"], 1e-9), 3
+        )
         out[f"mota_{res}"] = runs[f"accuracy_free_cadence_{res}"]["mota"]
         out[f"idf1_{res}"] = runs[f"accuracy_free_cadence_{res}"]["idf1"]
         out[f"sync_mota_{res}"] = runs[f"accuracy_sync_{res}"]["mota"]
@@ -362,6 +367,8 @@ def _markdown(r: dict) -> str:
     row("baseline fps (SAHI sliced + ByteTrack, real model)", "baseline_fps")
     row("speedup WildLive / baseline", "speedup", "4K >= 20", _yes(t["speedup_4k"]))
     row("speedup, first full scan included", "speedup_with_startup")
+    row("fps the 20x speedup needs", "fps_needed_for_speedup")
+    row("... as a share of decode-only fps (decoding alone leaves the rest)", "decode_share_needed_for_speedup")
     row("MOTA WildLive threaded (sim-gt, deterministic at the real run's cadence and lag)", "mota", ">= baseline, sync +- 0.01",
         f"{_yes(t['accuracy_vs_baseline_4k'])} / {_yes(t['accuracy_vs_sync_4k'])}")  # fmt: skip
     row("IDF1 WildLive threaded (sim-gt)", "idf1")

@@ -71,6 +71,11 @@ class TrackerConfig(StrictModel):
     lk_crop_margin_px: int = Field(
         128, ge=16, le=2048, description="crop margin around a track's points; bounds the motion LK can follow"
     )
+    max_coast_frames: int = Field(
+        20, ge=0, le=1000,
+        description="frames a tracklet whose points LK lost all at once moves on its motion prior, waiting for a "
+        "re-detection to give it new points (0 = it ends at once)",
+    )
     box_rotation: bool = Field(
         True,
         description="turn a tracklet's box with its points' rotation since the anchor, using the mask's oriented "

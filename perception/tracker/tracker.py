@@ -77,6 +77,7 @@ class _Tracklet:
     last_trusted: int
     velocity: np.ndarray
     sightings: int = 1
+    coasting: int = 0
     shape: OrientedShape | None = None
     seed: tuple[np.ndarray, tuple[int, int]] | None = None
     point_ids: np.ndarray = field(default_factory=lambda: np.zeros(0, np.int64))
@@ -193,7 +194,7 @@ class WildLiveTracker:
                 t.box,
                 (frame_index - t.last_probed)
                 * _probe_boost(t, cfg)
-                * (cfg.points_per_track / max(len(t.points), 1)),
+                * (cfg.points_per_track / max(0 if t.coasting else len(t.points), 1)),
             )
             for t in self._tracklets
         ]
@@ -276,6 +277,9 @@ class WildLiveTracker:
     def tracks(self) -> list[Track]:
         out = []
         for t in self._tracklets:
+            if t.coasting:
+                # A prediction kept to re-acquire the animal, not a sighting: the app remembers confirmed animals.
+                continue
             x1, y1, x2, y2 = t.box
             box = (max(x1, 0.0), max(y1, 0.0), min(x2, float(self.width)), min(y2, float(self.height)))
             if box[2] <= box[0] or box[3] <= box[1]:
@@ -305,27 +309,49 @@ class WildLiveTracker:
                 found = match_motion(prev_gray, gray, mask, origin, cfg.motion_init_search_px)
                 if found is not None:
                     t.velocity = found
-        motions = [t.velocity for t in group] if cfg.lk_motion_prior else None
-        levels = [pyramid_levels(t.box, cfg) for t in group]
-        moved = track_points(prev_gray, gray, [t.points for t in group], cfg, motions, levels)
-        survivors = []
-        for t, (points, keep) in zip(group, moved):
+        coasting = [t for t in group if t.coasting]
+        flowing = [t for t in group if not t.coasting]
+        alive = {id(t) for t in coasting if self._coast(t)}
+        motions = [t.velocity for t in flowing] if cfg.lk_motion_prior else None
+        levels = [pyramid_levels(t.box, cfg) for t in flowing]
+        moved = track_points(prev_gray, gray, [t.points for t in flowing], cfg, motions, levels) if flowing else []
+        for t, (points, keep) in zip(flowing, moved):
             inside = (points[:, 0] >= 0) & (points[:, 0] < self.width) & (points[:, 1] >= 0) & (points[:, 1] < self.height)
             survived = keep & inside
             if survived.any():
                 shift = np.median(points[survived] - t.points[survived], axis=0)
                 t.velocity = (1.0 - cfg.velocity_lk_weight) * t.velocity + cfg.velocity_lk_weight * shift
-            t.points = points
-            t.keep(survived)
-            if not len(t.points):
-                continue
-            x1, y1, x2, y2 = t.box
-            if x2 <= 0 or y2 <= 0 or x1 >= self.width or y1 >= self.height:
-                t.keep(np.zeros(len(t.points), bool))
-                continue
-            survivors.append(t)
+                t.points = points
+                t.keep(survived)
+                alive.add(id(t))
+            elif self._coast(t):
+                alive.add(id(t))
+        survivors = [t for t in group if id(t) in alive and self._inside_frame(t)]
         if tracklets is None:
             self._tracklets = survivors
+
+    def _coast(self, t: _Tracklet) -> bool:
+        """Move a tracklet whose points LK lost on its motion prior; False once it has coasted too long.
+
+        A crossing or motion blur can lose every point at once; a re-detection soon puts new points on the
+        animal (LK is not run on the coasted points, which would lock onto the background).
+        """
+        predicted = (t.points + t.velocity).astype(np.float32)
+        inside = (predicted[:, 0] >= 0) & (predicted[:, 0] < self.width) & (predicted[:, 1] >= 0) & (predicted[:, 1] < self.height)
+        # A tracklet seen once has no measured motion to coast on, and one heading out of the frame has left.
+        if t.coasting >= self.config.max_coast_frames or t.sightings < 2 or not inside.any():
+            t.keep(np.zeros(len(t.points), bool))
+            return False
+        t.coasting += 1
+        t.points = predicted
+        return True
+
+    def _inside_frame(self, t: _Tracklet) -> bool:
+        x1, y1, x2, y2 = t.box
+        if x2 <= 0 or y2 <= 0 or x1 >= self.width or y1 >= self.height:
+            t.keep(np.zeros(len(t.points), bool))
+            return False
+        return True
 
     def _associate(
         self, frame_number: int, gray: np.ndarray, views: list[_View], detections: list[tuple[Window, Detection]]
@@ -364,11 +390,18 @@ class WildLiveTracker:
         keep = t.outside < cfg.point_outside_probes
         for other in others:
             keep[present] &= ~other.contains(points)
+        if t.coasting:
+            # Coasted points are predictions, not observations: the tracklet starts over on the detection's points.
+            keep[:] = False
+            t.coasting = 0
         points = points[keep[present]]
         t.keep(keep)
         present = present[keep]
         # How far the points moved since the detection's frame; points born since then are taken to have moved alike.
-        motion = (t.points[present] - points).mean(axis=0) if present.any() else np.zeros(2, np.float32)
+        if present.any():
+            motion = (t.points[present] - points).mean(axis=0)
+        else:
+            motion = (t.velocity * (self._frame - frame_number)).astype(np.float32)
         anchors = t.points - motion
         anchors[present] = points
         t.anchor_points = anchors.astype(np.float32)

@@ -178,3 +178,35 @@ def test_wrong_frame_size_is_rejected():
     tracker = WildLiveTracker((640, 480))
     with pytest.raises(ValueError, match="640x480"):
         tracker.update(np.zeros((100, 100, 3), np.uint8), [])
+
+
+def _scramble(tracker: WildLiveTracker, scene: Scene, index: int, seed: int) -> list:
+    """Feed a frame of unrelated texture (a burst of glare or blur): LK loses every point on it."""
+    rng = np.random.default_rng(seed)
+    noise = rng.uniform(0, 255, (scene.height, scene.width, 3)).astype(np.uint8)
+    return tracker.update(noise, [(w, []) for w in tracker.plan_windows(index)])
+
+
+@pytest.mark.parametrize("coast_frames, same_id", [(20, True), (0, False)])
+def test_a_tracklet_whose_points_are_all_lost_coasts_until_it_is_redetected(coast_frames, same_id):
+    scene = Scene(640, 480, [(200, 240, 30, 20, 4, 1)], seed=14)
+    tracker = WildLiveTracker((640, 480), TrackerConfig(max_coast_frames=coast_frames))
+    (_, [before]), = run(scene, tracker, range(1, 11))[-1:]
+    assert _scramble(tracker, scene, 11, seed=3) == [], "a coasting prediction is not reported as a sighting"
+    (_, [after]), = run(scene, tracker, [12])
+    assert (after.track_id == before.track_id) is same_id
+    _, masks = scene.render(12)
+    (truth,) = scene.detections(masks)
+    assert np.abs(np.subtract(after.box, truth.box)).max() < 3.0
+
+
+def test_a_coasting_tracklet_ends_after_max_coast_frames():
+    config = TrackerConfig(max_coast_frames=3, probe_penalty=0.0)
+    scene = Scene(640, 480, [(200, 240, 30, 20, 4, 1)], seed=14)
+    tracker = WildLiveTracker((640, 480), config)
+    (_, [before]), = run(scene, tracker, range(1, 11))[-1:]
+    _scramble(tracker, scene, 11, seed=3)
+    for index, tracks in run(scene, tracker, range(12, 12 + config.max_coast_frames), skip={0}):
+        assert tracks == []
+    (_, [after]), = run(scene, tracker, [12 + config.max_coast_frames])
+    assert after.track_id != before.track_id
