@@ -21,7 +21,8 @@ slows all of them alike, so read the ratios):
   640 px tiles, 20% overlap) every frame + ByteTrack, with the same model,
   given the faster of two onnxruntime set-ups for both cores (intra-op
   threads, or two single-thread runs at once);
-- MOTA / IDF1 at IoU 0.5 on the synthetic herd_crossing scene at 4K and HD.
+- MOTA / IDF1 at IoU 0.5 on the synthetic herd_crossing scene at 4K and HD,
+  averaged over several seeds of it (per seed in the JSON).
   COCO models barely see the synthetic sprites, so accuracy uses the sim-gt
   detector (10% misses, 2% false positives, 3 px jitter): WildLive
   synchronous, free1 (timing-independent), deterministic at lag 1,
@@ -84,7 +85,8 @@ def main(argv: list[str] | None = None) -> int:
     args = _parse(argv)
     logging.basicConfig(level=logging.WARNING, format="%(levelname)s %(name)s: %(message)s")
     frames = args.frames or (100 if args.quick else 300)
-    scene_frames = args.scene_frames or (100 if args.quick else 300)
+    scene_frames = args.scene_frames or (100 if args.quick else 150)
+    seeds = args.seeds or ((11, 21) if args.quick else (11, 21, 31, 41))
     baseline_frames = args.baseline_frames or (6 if args.quick else 20)
     rounds = args.rounds or (2 if args.quick else 3)
     cache = Path(args.cache)
@@ -98,12 +100,13 @@ def main(argv: list[str] | None = None) -> int:
         "concurrent_2x1": load_detector(args.model, threads=1, concurrent_runs=2),
     }
     result: dict = {"model": Path(args.model).name, "frames_real": frames, "frames_synthetic": scene_frames,
+                    "scene_seeds": list(seeds),
                     "baseline_frames": baseline_frames, "baseline_threads": args.baseline_threads,
                     "rounds": rounds}  # fmt: skip
     runs: dict = {}
     for res in ("4k", "hd"):
         video = _real_clip(cache, res, frames)
-        scene = cached_scene(SCENARIO, res, scene_frames, cache, progress=sys.stderr)
+        scenes = [cached_scene(SCENARIO, res, scene_frames, cache, seed, progress=sys.stderr) for seed in seeds]
         # Rounds interleave every speed run, and each keeps its fastest round: load from other work on the
         # machine comes and goes within minutes, and would otherwise favour whichever ran in a quiet spell.
         for round_number in range(1, rounds + 1):
@@ -130,10 +133,10 @@ def main(argv: list[str] | None = None) -> int:
             "lag1": PipelineConfig(deterministic=True, detection_lag_frames=1),
         }
         for name, cfg in accuracy.items():
-            _say(f"{res}: accuracy, WildLive {name} on the synthetic scene (sim-gt)")
-            runs[f"accuracy_{name}_{res}"] = {**_wildlive_accuracy(scene, cfg), **cfg.model_dump()}
-        _say(f"{res}: accuracy, baseline on the synthetic scene (sim-gt)")
-        runs[f"accuracy_baseline_{res}"] = _baseline_accuracy(scene)
+            _say(f"{res}: accuracy, WildLive {name} on the synthetic scenes (sim-gt, seeds {list(seeds)})")
+            runs[f"accuracy_{name}_{res}"] = {**_over_seeds(seeds, scenes, _wildlive_accuracy, cfg), **cfg.model_dump()}
+        _say(f"{res}: accuracy, baseline on the synthetic scenes (sim-gt)")
+        runs[f"accuracy_baseline_{res}"] = _over_seeds(seeds, scenes, _baseline_accuracy)
     result.update(_headline(runs))
     result["rss_peak_mb"] = round(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0, 1)
     result["targets"] = _targets(result)
@@ -265,6 +268,17 @@ def _boxes(detections) -> np.ndarray:
     return np.array([[*d.box, d.score] for d in detections], dtype=np.float64).reshape(-1, 5)
 
 
+def _over_seeds(seeds, scenes: list[Path], score, *args) -> dict:
+    """Mean MOTA / IDF1 over the scene's seeds, and each seed's.
+
+    One seed is not enough to compare trackers: a small change that moves one point early in a clip can swap
+    an identity hundreds of frames later, which moves one 300-frame scene's IDF1 by several hundredths.
+    """
+    per_seed = {str(seed): score(scene, *args) for seed, scene in zip(seeds, scenes)}
+    means = {key: round(float(np.mean([m[key] for m in per_seed.values()])), 4) for key in ("mota", "idf1")}
+    return {**means, "per_seed": per_seed}
+
+
 def _wildlive_accuracy(scene: Path, config: PipelineConfig) -> dict:
     detector = sim_gt_detector(scene)
     pipeline = TrackingPipeline(detector, TrackerConfig(), config, select_frame=detector.set_frame)
@@ -346,7 +360,7 @@ def _markdown(r: dict) -> str:
     runs = r["runs"]
     lines = [
         f"## Pipeline benchmark ({r['model']}, real clip {r['frames_real']} frames; accuracy: sim-gt on synthetic "
-        f"herd_crossing, {r['frames_synthetic']} frames)",
+        f"herd_crossing, {r['frames_synthetic']} frames, mean of seeds {r['scene_seeds']})",
         "",
         f"All figures from one process; speed runs interleaved over {r['rounds']} rounds, each keeping its fastest "
         "(per-round fps in the JSON), because other work on the machine comes and goes.",
@@ -395,7 +409,7 @@ def _markdown(r: dict) -> str:
             lines.append(f"| {mode} {res} | {run['fps']} | {run['frames_per_detection']} | {run['mean_lag_frames']} | "
                          f"{run['latency_p50_ms']}/{run['latency_p99_ms']} | {stages} |")  # fmt: skip
     lines += ["", "Stage ms are per frame, summed per thread (decode and detect run beside tracking when threaded).",
-              "", "### Accuracy on the synthetic scene (sim-gt detector, IoU 0.5)", "",
+              "", f"### Accuracy on the synthetic scene (sim-gt detector, IoU 0.5, mean of seeds {r['scene_seeds']})", "",
               "| run | 4K MOTA | 4K IDF1 | HD MOTA | HD IDF1 |", "|---|---|---|---|---|"]  # fmt: skip
     for name in ("sync", "sync_cadence", "free_cadence", "free1", "lag1", "baseline"):
         a4, ah = runs[f"accuracy_{name}_4k"], runs[f"accuracy_{name}_hd"]
@@ -426,10 +440,14 @@ def _say(message: str) -> None:
 def _parse(argv: list[str] | None) -> argparse.Namespace:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument(
-        "--quick", action="store_true", help="fewer frames (100 real, 100 synthetic, 6 baseline) and 2 rounds; inputs made once in --cache"
+        "--quick", action="store_true", help="fewer frames (100 real, 100 synthetic in 2 seeds, 6 baseline) and 2 rounds; inputs made once in --cache"
     )
     parser.add_argument("--frames", type=int, help="frames of the real ping-pong clip (default 300)")
-    parser.add_argument("--scene-frames", type=int, help="frames of the synthetic scene (default 300)")
+    parser.add_argument("--scene-frames", type=int, help="frames of each synthetic scene (default 150; quick 100)")
+    parser.add_argument(
+        "--seeds", type=_seeds, help="comma-separated seeds of the synthetic scene, accuracy averaged over them "
+        "(default 11,21,31,41; quick 11,21)",
+    )
     parser.add_argument("--baseline-frames", type=int, help="frames the baseline is timed on (default 20)")
     parser.add_argument("--rounds", type=int, help="interleaved rounds of the speed runs, fastest kept (default 3)")
     parser.add_argument("--baseline-threads", type=int, default=2, help="onnxruntime threads for the baseline (default 2)")
@@ -440,6 +458,16 @@ def _parse(argv: list[str] | None) -> argparse.Namespace:
     if not args.model.is_file():
         parser.error(f"--model {args.model}: no such file")
     return args
+
+
+def _seeds(text: str) -> tuple[int, ...]:
+    try:
+        seeds = tuple(int(part) for part in text.split(","))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected comma-separated integers, got {text!r}") from None
+    if not seeds or len(set(seeds)) != len(seeds):
+        raise argparse.ArgumentTypeError(f"expected distinct seeds, got {text!r}")
+    return seeds
 
 
 if __name__ == "__main__":
