@@ -9,7 +9,10 @@ Each frame:
    the forward-backward check, points far from the animal's median motion and
    points that left the frame on any edge are removed; the box is the anchor
    box shifted by the mean displacement of the surviving points since the
-   anchor was set;
+   anchor was set; a tracklet whose points were all lost at once (and which
+   has been seen twice, so its motion is measured) coasts on its motion
+   prior, unreported, for up to ``max_coast_frames`` until a re-detection
+   gives it new points;
 2. detections are matched one-to-one to tracklets (PoA + 0.5 IoU, Hungarian);
 3. a match adds ``score - min_detection_score`` to the tracklet's confidence;
    a trusted match (not clipped by its window) also resets the anchor, tops
@@ -24,8 +27,9 @@ Departures from the paper's description, each a config value: the motion
 prior (``lk_motion_prior``, ``motion_init_search_px``, ``velocity_*``) and
 fitted pyramid levels (``lk_fit_levels``), because zebra stripes repeat about
 as often as a walking zebra moves per frame at 4K and LK from zero motion
-locks one stripe off; the median-motion check (``lk_max_deviation_px``); and
-track windows going first to tracklets that are unconfirmed or short of
+locks one stripe off; the median-motion check (``lk_max_deviation_px``);
+coasting (``max_coast_frames``), which keeps identities through frames where
+LK fails; and track windows going first to tracklets that are unconfirmed or short of
 points. On the synthetic herd_crossing benchmark (4K, 300 frames, sim-gt at
 10% misses, 2% false positives, 3 px jitter) plain LK reached MOTA 0.52 /
 IDF1 0.47 at one window per frame; with these, 0.94 / 0.94.
