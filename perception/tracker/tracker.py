@@ -320,8 +320,7 @@ class WildLiveTracker:
         levels = [pyramid_levels(t.box, cfg) for t in flowing]
         moved = track_points(prev_gray, gray, [t.points for t in flowing], cfg, motions, levels) if flowing else []
         for t, (points, keep) in zip(flowing, moved):
-            inside = (points[:, 0] >= 0) & (points[:, 0] < self.width) & (points[:, 1] >= 0) & (points[:, 1] < self.height)
-            survived = keep & inside
+            survived = keep & self._in_frame(points)
             if survived.any():
                 shift = np.median(points[survived] - t.points[survived], axis=0)
                 t.velocity = (1.0 - cfg.velocity_lk_weight) * t.velocity + cfg.velocity_lk_weight * shift
@@ -341,14 +340,16 @@ class WildLiveTracker:
         animal (LK is not run on the coasted points, which would lock onto the background).
         """
         predicted = (t.points + t.velocity).astype(np.float32)
-        inside = (predicted[:, 0] >= 0) & (predicted[:, 0] < self.width) & (predicted[:, 1] >= 0) & (predicted[:, 1] < self.height)
         # A tracklet seen once has no measured motion to coast on, and one heading out of the frame has left.
-        if t.coasting >= self.config.max_coast_frames or t.sightings < 2 or not inside.any():
+        if t.coasting >= self.config.max_coast_frames or t.sightings < 2 or not self._in_frame(predicted).any():
             t.keep(np.zeros(len(t.points), bool))
             return False
         t.coasting += 1
         t.points = predicted
         return True
+
+    def _in_frame(self, points: np.ndarray) -> np.ndarray:
+        return (points[:, 0] >= 0) & (points[:, 0] < self.width) & (points[:, 1] >= 0) & (points[:, 1] < self.height)
 
     def _inside_frame(self, t: _Tracklet) -> bool:
         x1, y1, x2, y2 = t.box
