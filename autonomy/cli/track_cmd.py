@@ -26,7 +26,7 @@ from pydantic import ValidationError
 from perception.baselines import detections_by_frame, make_baseline
 from perception.frames import FrameSource, SourceError, VideoWriter, open_source
 from perception.motio import MotFormatError, format_mot_row, read_mot
-from perception.pipeline import FrameResult, PipelineConfig, TrackingPipeline
+from perception.pipeline import FrameResult, PipelineConfig, TrackingPipeline, open_pipeline_source
 from perception.tracker import TrackerConfig
 from perception.tracker.annotate import annotate
 from perception.types import Track, Window
@@ -127,11 +127,12 @@ class _Run:
 
     def track_source(self) -> None:
         wildlive = self.args.tracker == "wildlive"
-        # The pipeline's decoder threads, as TrackingPipeline.open sets them; opened before the detector
-        # loads so that a bad source is reported first.
-        decoder_threads = (self.pipeline_config.decoder_threads or None) if wildlive else None
+        # Opened before the detector loads, so that a bad source is reported first.
         try:
-            source = open_source(self.args.source, decoder_threads)
+            if wildlive:
+                source = open_pipeline_source(self.args.source, self.pipeline_config)
+            else:
+                source = open_source(self.args.source)
         except SourceError as exc:
             raise CliError(str(exc)) from None
         try:

@@ -165,7 +165,7 @@ class TrackingPipeline:
 
     def open(self, source: str | Path) -> FrameSource:
         """``source`` opened as perception.frames.open_source does, with the configured decoder threads."""
-        return open_source(source, self.config.decoder_threads or None)
+        return open_pipeline_source(source, self.config)
 
     def run(self, source: FrameSource) -> Iterator[FrameResult]:
         """Track every frame of ``source``; yields one FrameResult per frame, in order."""
@@ -382,6 +382,11 @@ class TrackingPipeline:
                 job.error = exc
             self._timed("detect", t)
             done.put(job.number)
+
+
+def open_pipeline_source(source: str | Path, config: PipelineConfig) -> FrameSource:
+    """``source`` opened as perception.frames.open_source does, with ``config``'s decoder threads (0 = PyAV's)."""
+    return open_source(source, config.decoder_threads or None)
 
 
 def _record(values: list, value) -> None:
