@@ -72,6 +72,8 @@ tracker:  # WildLive tracker
   new_track_min_area: 100.0  # an unmatched detection starts a tracklet from this box area (px^2)
   new_track_max_overlap: 0.5  # largest intersection-over-smaller-area of a new box with any existing box
   shared_detection_no_refresh: true  # a detection holding the points of two or more tracks (one box over animals in tight file) sights the track it matches but does not reset its box, shape or points
+  reid_frames: 25  # a confirmed tracklet that ends is remembered this many frames, its box carried by the camera's motion and its own, and a new detection over that prediction takes its id back (0 = every new detection starts a new id)
+  reid_min_iou: 0.3  # least IoU of a new detection with a lost track's predicted box to take its id
   point_outside_probes: 2  # M: a point outside its own mask for this many matches in a row is dropped
   max_detection_lag_frames: 8  # detections may be applied this many frames after the frame they were computed on (threaded pipeline)
   blank_frame_std: 1.0  # a frame whose grey-level spread is below this is skipped as blank

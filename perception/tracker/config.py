@@ -173,6 +173,15 @@ class TrackerConfig(StrictModel):
         description="a detection holding the points of two or more tracks (one box over animals in tight file) "
         "sights the track it matches but does not reset its box, shape or points",
     )
+    reid_frames: int = Field(
+        25, ge=0, le=100_000,
+        description="a confirmed tracklet that ends is remembered this many frames, its box carried by the camera's "
+        "motion and its own, and a new detection over that prediction takes its id back (0 = every new "
+        "detection starts a new id)",
+    )
+    reid_min_iou: float = Field(
+        0.3, gt=0.0, le=1.0, description="least IoU of a new detection with a lost track's predicted box to take its id"
+    )
     point_outside_probes: int = Field(
         2, ge=1, le=100, description="M: a point outside its own mask for this many matches in a row is dropped"
     )

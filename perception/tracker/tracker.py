@@ -62,6 +62,7 @@ import numpy as np
 from perception.tracker.association import Candidate, association, intersection_over_smaller
 from perception.tracker.camera_motion import STILL, CameraMotion, CameraMotionEstimator
 from perception.tracker.config import TrackerConfig
+from perception.tracker.lost import LostTracks
 from perception.tracker.flow import match_motion, pyramid_levels, track_points
 from perception.tracker.points import detection_mask, select_points, to_gray
 from perception.tracker.shape import OrientedShape, moved_box, oriented_shape
@@ -179,6 +180,7 @@ class WildLiveTracker:
         self.camera_cuts = 0
         self.dropped_detections = 0
         self._spurious: list[int] = []
+        self._lost = LostTracks(self.config.reid_frames, self.config.reid_min_iou)
 
     @property
     def coverage_period(self) -> int:
@@ -242,10 +244,11 @@ class WildLiveTracker:
         motion = self._camera.update(gray, [t.box for t in self._tracklets]) if self._camera is not None else STILL
         if motion.cut:
             self.camera_cuts += 1
+        oldest = self._frame - self.config.max_detection_lag_frames
+        self._lost.advance(self._frame, motion, oldest)
         if self._prev_gray is not None:
             self._propagate(self._prev_gray, gray, motion)
         self._prev_gray = gray
-        oldest = self._frame - self.config.max_detection_lag_frames
         self._grays = {k: g for k, g in self._grays.items() if k >= oldest}
         self._grays[self._frame] = gray
         self._motions = {k: m for k, m in self._motions.items() if k >= oldest}
@@ -281,7 +284,7 @@ class WildLiveTracker:
         # sighting: a false detection, not a lost animal; one strong false positive confirms itself on sight.
         self._spurious.extend(t.track_id for t in self._tracklets
                               if t.score < self.config.end_score and (not t.confident or t.sightings < 2))
-        self._tracklets = [t for t in self._tracklets if t.score >= self.config.end_score and len(t.points)]
+        self._keep_tracklets([t for t in self._tracklets if t.score >= self.config.end_score and len(t.points)])
         if frame_number == self._frame:
             for t in self._tracklets:
                 t.remember(frame_number)
@@ -346,7 +349,7 @@ class WildLiveTracker:
             alive = {id(t) for t in group if self._coast(t, camera)}
             survivors = [t for t in group if id(t) in alive and self._inside_frame(t)]
             if tracklets is None:
-                self._tracklets = survivors
+                self._keep_tracklets(survivors)
             return
         for t in group:
             if t.seed is not None:
@@ -375,7 +378,15 @@ class WildLiveTracker:
                 alive.add(id(t))
         survivors = [t for t in group if id(t) in alive and self._inside_frame(t)]
         if tracklets is None:
-            self._tracklets = survivors
+            self._keep_tracklets(survivors)
+
+    def _keep_tracklets(self, survivors: list[_Tracklet]) -> None:
+        """Keep ``survivors``; the confirmed animals among the others are remembered as lost."""
+        kept = {id(t) for t in survivors}
+        for t in self._tracklets:
+            if id(t) not in kept and t.confident and t.sightings >= 2:
+                self._lost.add(t.track_id, self._frame, t.box, t.velocity, t.sightings)
+        self._tracklets = survivors
 
     def _coast(self, t: _Tracklet, camera: CameraMotion) -> bool:
         """Move a tracklet whose points LK lost on its motion prior; False once it has coasted too long.
@@ -538,24 +549,27 @@ class WildLiveTracker:
             if not len(points):
                 continue
             score = min(det.score - cfg.min_detection_score, cfg.score_cap)
+            lost = self._lost.claim(frame_number, det.box)
             tracklet = _Tracklet(
-                track_id=self._next_id,
+                track_id=self._next_id if lost is None else lost.track_id,
                 class_id=det.class_id,
                 class_name=det.class_name,
                 anchor_box=np.asarray(det.box, dtype=np.float64),
                 anchor_points=points.copy(),
                 points=points,
                 outside=np.zeros(len(points), dtype=np.int64),
-                score=score,
-                confident=score >= cfg.confirm_score,
+                score=score if lost is None else max(score, cfg.confirm_score),
+                confident=lost is not None or score >= cfg.confirm_score,
                 first_frame=frame_number,
                 last_probed=frame_number,
                 last_trusted=frame_number,
-                velocity=np.zeros(2),
+                velocity=np.zeros(2) if lost is None else lost.velocity,
+                sightings=1 if lost is None else lost.sightings + 1,
                 shape=self._shape(det),
-                seed=self._seed(det, gray.shape[:2]),
+                seed=self._seed(det, gray.shape[:2]) if lost is None else None,
             )
-            self._next_id += 1
+            if lost is None:
+                self._next_id += 1
             boxes.append(det.box)
             if frame_number < self._frame:
                 tracklet.remember(frame_number)

@@ -210,10 +210,14 @@ def _scramble(tracker: WildLiveTracker, scene: Scene, index: int, seed: int) -> 
     return tracker.update(noise, [(w, []) for w in tracker.plan_windows(index)])
 
 
-@pytest.mark.parametrize("coast_frames, same_id", [(20, True), (0, False)])
-def test_a_tracklet_whose_points_are_all_lost_coasts_until_it_is_redetected(coast_frames, same_id):
+@pytest.mark.parametrize(
+    "coast_frames, reid_frames, same_id",
+    [(20, 0, True), (0, 0, False), (0, 25, True)],
+    ids=["coasts", "ends", "ends-and-is-found-again"],
+)
+def test_a_tracklet_whose_points_are_all_lost_coasts_until_it_is_redetected(coast_frames, reid_frames, same_id):
     scene = Scene(640, 480, [(200, 240, 30, 20, 4, 1)], seed=14)
-    tracker = WildLiveTracker((640, 480), TrackerConfig(max_coast_frames=coast_frames))
+    tracker = WildLiveTracker((640, 480), TrackerConfig(max_coast_frames=coast_frames, reid_frames=reid_frames))
     (_, [before]), = run(scene, tracker, range(1, 11))[-1:]
     assert _scramble(tracker, scene, 11, seed=3) == [], "a coasting prediction is not reported as a sighting"
     (_, [after]), = run(scene, tracker, [12])
@@ -224,7 +228,7 @@ def test_a_tracklet_whose_points_are_all_lost_coasts_until_it_is_redetected(coas
 
 
 def test_a_coasting_tracklet_ends_after_max_coast_frames():
-    config = TrackerConfig(max_coast_frames=3, probe_penalty=0.0)
+    config = TrackerConfig(max_coast_frames=3, probe_penalty=0.0, reid_frames=0)
     scene = Scene(640, 480, [(200, 240, 30, 20, 4, 1)], seed=14)
     tracker = WildLiveTracker((640, 480), config)
     (_, [before]), = run(scene, tracker, range(1, 11))[-1:]
@@ -233,6 +237,32 @@ def test_a_coasting_tracklet_ends_after_max_coast_frames():
         assert tracks == []
     (_, [after]), = run(scene, tracker, [12 + config.max_coast_frames])
     assert after.track_id != before.track_id
+
+
+def _ids_by_animal(scene: Scene, index: int, tracks) -> list[int]:
+    """The track id over each of the scene's animals on frame ``index``, in the scene's order."""
+    _, masks = scene.render(index)
+    truth = [d.box for d in scene.detections(masks)]
+    return [min(tracks, key=lambda t: np.abs(np.subtract(t.box, box)).max()).track_id for box in truth]
+
+
+@pytest.mark.parametrize("missed_frames", [10, 40])
+def test_animals_the_detector_misses_until_their_tracks_end_take_their_own_ids_back(missed_frames):
+    # Two animals walking side by side; the detector misses both until the accumulator ends their tracks.
+    config = TrackerConfig(windows_per_frame=24, reid_frames=25)
+    scene = Scene(640, 480, [(150, 200, 30, 20, 3, 0), (150, 260, 30, 20, 3, 0)], seed=21)
+    tracker = WildLiveTracker((640, 480), config)
+    (_, tracks), = run(scene, tracker, range(1, 6))[-1:]
+    before = _ids_by_animal(scene, 5, tracks)
+    ended = run(scene, tracker, range(6, 6 + missed_frames), skip={0, 1})
+    assert ended[-1][1] == [], "the accumulator ended both tracks"
+    found = 6 + missed_frames
+    (_, tracks), = run(scene, tracker, [found])
+    after = _ids_by_animal(scene, found, tracks)
+    if missed_frames < config.reid_frames:
+        assert after == before
+    else:
+        assert not set(after) & set(before), "an animal lost for longer than reid_frames is a new id"
 
 
 @pytest.mark.parametrize("no_refresh", [True, False])
