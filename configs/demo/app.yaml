@@ -13,6 +13,9 @@ tracker:
   # Distant animals are small: take points close to the mask edge, accept small boxes.
   point_mask_erosion_px: 1
   new_track_min_area: 40.0
+pipeline:
+  # The camera gives a frame every 200 ms and a detection job takes about 120: detect on every frame.
+  min_frames_per_detection: 1
 geotag:
   gimbal_stabilized: true
 app:
