@@ -43,6 +43,7 @@ tracker:  # WildLive tracker
   lk_use_crops: true  # run LK on crops around the tracks instead of the whole frame
   lk_crop_margin_px: 128  # crop margin around a track's points; bounds the motion LK can follow
   max_coast_frames: 20  # frames a tracklet whose points LK lost all at once moves on its motion prior, waiting for a re-detection to give it new points (0 = it ends at once)
+  coast_velocity_decay: 0.8  # a coasting tracklet's own motion shrinks by this factor every frame: an animal LK loses has as often stopped (a walker that turns to graze) as walked on, and a prediction that walks on leaves it behind
   camera_motion: true  # start LK (and coast) from where the ground under each point moved between the frames, found on the whole image, plus the animal's own motion over the ground; false starts from the animal's last image motion, which a camera that turns between frames (a gimbal step of 4 degrees: 250 px at HD) leaves behind
   camera_motion_width_px: 480  # the camera's motion is found on copies of the frames shrunk to this width
   camera_motion_corners: 100  # corners followed across the shrunk frames to fit the camera's motion
@@ -72,8 +73,9 @@ tracker:  # WildLive tracker
   new_track_min_area: 100.0  # an unmatched detection starts a tracklet from this box area (px^2)
   new_track_max_overlap: 0.5  # largest intersection-over-smaller-area of a new box with any existing box
   shared_detection_no_refresh: true  # a detection holding the points of two or more tracks (one box over animals in tight file) sights the track it matches but does not reset its box, shape or points
+  slid_min_iou: 0.3  # a track and a whole detection that point-over-area leaves unmatched are matched when their boxes overlap by this IoU (1 = PoA alone, as in the paper)
   reid_frames: 25  # a confirmed tracklet that ends is remembered this many frames, its box carried by the camera's motion and its own, and a new detection over that prediction takes its id back (0 = every new detection starts a new id)
-  reid_min_iou: 0.3  # least IoU of a new detection with a lost track's predicted box to take its id
+  reid_max_distance: 1.0  # a new detection takes a lost track's id when their centres are at most this many mean box sides apart and their areas within a factor of two
   point_outside_probes: 2  # M: a point outside its own mask for this many matches in a row is dropped
   max_detection_lag_frames: 8  # detections may be applied this many frames after the frame they were computed on (threaded pipeline)
   blank_frame_std: 1.0  # a frame whose grey-level spread is below this is skipped as blank

@@ -97,3 +97,26 @@ def association(
     cost = np.where(allowed, -gain, 1e6)
     rows, cols = linear_sum_assignment(cost)
     return Association([(int(r), int(c)) for r, c in zip(rows, cols) if allowed[r, c]], shared)
+
+
+
+def body_distance(box: Box, reference: Box) -> float:
+    """Distance between the centres of two boxes in mean sides of ``reference``; inf unless their areas
+    are within a factor of two (one animal seen twice, not a neighbour of another size)."""
+    side = ((reference[2] - reference[0]) + (reference[3] - reference[1])) / 2.0
+    area = (reference[2] - reference[0]) * (reference[3] - reference[1])
+    if side <= 0 or area <= 0 or not 0.5 <= (box[2] - box[0]) * (box[3] - box[1]) / area <= 2.0:
+        return float("inf")
+    dx = (box[0] + box[2] - reference[0] - reference[2]) / 2.0
+    dy = (box[1] + box[3] - reference[1] - reference[3]) / 2.0
+    return float(np.hypot(dx, dy)) / side
+
+
+
+def overlap_pairs(boxes: Sequence[Box], detections: Sequence[Detection], min_iou: float) -> list[tuple[int, int]]:
+    """One-to-one (box index, detection index) pairs maximising IoU, each at least ``min_iou``."""
+    if not boxes or not detections:
+        return []
+    iou = np.array([[box_iou(b, d.box) for d in detections] for b in boxes])
+    rows, cols = linear_sum_assignment(-iou)
+    return [(int(r), int(c)) for r, c in zip(rows, cols) if iou[r, c] >= min_iou]

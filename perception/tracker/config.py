@@ -76,6 +76,11 @@ class TrackerConfig(StrictModel):
         description="frames a tracklet whose points LK lost all at once moves on its motion prior, waiting for a "
         "re-detection to give it new points (0 = it ends at once)",
     )
+    coast_velocity_decay: float = Field(
+        0.8, ge=0.0, le=1.0,
+        description="a coasting tracklet's own motion shrinks by this factor every frame: an animal LK loses has as "
+        "often stopped (a walker that turns to graze) as walked on, and a prediction that walks on leaves it behind",
+    )
     camera_motion: bool = Field(
         True,
         description="start LK (and coast) from where the ground under each point moved between the frames, found "
@@ -173,14 +178,21 @@ class TrackerConfig(StrictModel):
         description="a detection holding the points of two or more tracks (one box over animals in tight file) "
         "sights the track it matches but does not reset its box, shape or points",
     )
+    slid_min_iou: float = Field(
+        0.3, gt=0.0, le=1.0,
+        description="a track and a whole detection that point-over-area leaves unmatched are matched when their "
+        "boxes overlap by this IoU (1 = PoA alone, as in the paper)",
+    )
     reid_frames: int = Field(
         25, ge=0, le=100_000,
         description="a confirmed tracklet that ends is remembered this many frames, its box carried by the camera's "
         "motion and its own, and a new detection over that prediction takes its id back (0 = every new "
         "detection starts a new id)",
     )
-    reid_min_iou: float = Field(
-        0.3, gt=0.0, le=1.0, description="least IoU of a new detection with a lost track's predicted box to take its id"
+    reid_max_distance: float = Field(
+        1.0, gt=0.0, le=10.0,
+        description="a new detection takes a lost track's id when their centres are at most this many mean box "
+        "sides apart and their areas within a factor of two",
     )
     point_outside_probes: int = Field(
         2, ge=1, le=100, description="M: a point outside its own mask for this many matches in a row is dropped"

@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from perception.tracker.association import box_iou
+from perception.tracker.association import body_distance
 from perception.tracker.camera_motion import CameraMotion
 from perception.types import Box
 
@@ -34,9 +34,9 @@ class LostTrack:
 class LostTracks:
     """The recently lost confirmed tracks and where each animal is expected to be now."""
 
-    def __init__(self, max_frames: int, min_iou: float) -> None:
+    def __init__(self, max_frames: int, max_distance: float) -> None:
         self.max_frames = max_frames
-        self.min_iou = min_iou
+        self.max_distance = max_distance
         self._lost: list[LostTrack] = []
 
     def __len__(self) -> int:
@@ -64,15 +64,19 @@ class LostTracks:
         self._lost = kept
 
     def claim(self, frame: int, box: Box) -> LostTrack | None:
-        """The lost track whose predicted box on ``frame`` overlaps ``box`` best (IoU >= min_iou), removed."""
-        best, best_iou = None, self.min_iou
+        """The lost track predicted nearest ``box`` on ``frame`` (body_distance at most ``max_distance``), removed.
+
+        A track often ends because its points slid off the animal onto the ground, and then its last motion
+        and box lag the animal by most of a body length: IoU would miss it.
+        """
+        best, best_distance = None, self.max_distance
         for track in self._lost:
             predicted = track.boxes.get(frame)
             if predicted is None:
                 continue
-            overlap = box_iou(tuple(predicted), box)
-            if overlap >= best_iou:
-                best, best_iou = track, overlap
+            distance = body_distance(box, tuple(predicted))
+            if distance <= best_distance:
+                best, best_distance = track, distance
         if best is not None:
             self._lost.remove(best)
         return best

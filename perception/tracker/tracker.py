@@ -59,7 +59,7 @@ from dataclasses import dataclass, field
 import cv2
 import numpy as np
 
-from perception.tracker.association import Candidate, association, intersection_over_smaller
+from perception.tracker.association import Candidate, association, intersection_over_smaller, overlap_pairs
 from perception.tracker.camera_motion import STILL, CameraMotion, CameraMotionEstimator
 from perception.tracker.config import TrackerConfig
 from perception.tracker.lost import LostTracks
@@ -180,7 +180,7 @@ class WildLiveTracker:
         self.camera_cuts = 0
         self.dropped_detections = 0
         self._spurious: list[int] = []
-        self._lost = LostTracks(self.config.reid_frames, self.config.reid_min_iou)
+        self._lost = LostTracks(self.config.reid_frames, self.config.reid_max_distance)
 
     @property
     def coverage_period(self) -> int:
@@ -384,7 +384,7 @@ class WildLiveTracker:
         """Keep ``survivors``; the confirmed animals among the others are remembered as lost."""
         kept = {id(t) for t in survivors}
         for t in self._tracklets:
-            if id(t) not in kept and t.confident and t.sightings >= 2:
+            if id(t) not in kept and t.confident and (t.sightings >= 2 or t.score >= self.config.end_score):
                 self._lost.add(t.track_id, self._frame, t.box, t.velocity, t.sightings)
         self._tracklets = survivors
 
@@ -401,6 +401,7 @@ class WildLiveTracker:
             return False
         t.coasting += 1
         t.points = predicted
+        t.velocity = t.velocity * self.config.coast_velocity_decay
         return True
 
     def _in_frame(self, points: np.ndarray) -> np.ndarray:
@@ -420,6 +421,7 @@ class WildLiveTracker:
         candidates = [Candidate(v.box, v.points) for v in views]
         found = association(candidates, detections, cfg.min_poa, cfg.iou_weight)
         pairs, shared = found.pairs, found.shared if cfg.shared_detection_no_refresh else set()
+        pairs = pairs + self._overlapping(views, detections, pairs)
         matched = {vi: dj for vi, dj in pairs}
         claimed = {dj: vi for vi, dj in pairs}
         for vi, dj in pairs:
@@ -434,6 +436,21 @@ class WildLiveTracker:
                 others = [detections[j][1] for j, owner in claimed.items() if owner != vi]
                 self._refresh(frame_number, gray, views[vi], det, others)
         return matched
+
+    def _overlapping(
+        self, views: list[_View], detections: list[tuple[Window, Detection]], pairs: list[tuple[int, int]]
+    ) -> list[tuple[int, int]]:
+        """Pairs of a track and a whole detection that PoA left apart but whose boxes overlap by ``slid_min_iou``.
+
+        A track whose points slid off its animal onto the ground (points between the legs of a box without a
+        mask) lags the animal: too few of its points lie in the animal's next box for PoA, and without this
+        the box would start a second track on the animal.
+        """
+        taken_views, taken = {vi for vi, _ in pairs}, {dj for _, dj in pairs}
+        rest_views = [i for i in range(len(views)) if i not in taken_views]
+        rest = [j for j, (_, det) in enumerate(detections) if j not in taken and not det.at_window_edge]
+        found = overlap_pairs([views[i].box for i in rest_views], [detections[j][1] for j in rest], self.config.slid_min_iou)
+        return [(rest_views[a], rest[b]) for a, b in found]
 
     def _refresh(self, frame_number: int, gray: np.ndarray, view: _View, det: Detection, others: list[Detection]) -> None:
         """Point upkeep after a trusted match, then reset the anchor to the detection (on its own frame)."""

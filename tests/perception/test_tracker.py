@@ -239,6 +239,39 @@ def test_a_coasting_tracklet_ends_after_max_coast_frames():
     assert after.track_id != before.track_id
 
 
+@pytest.mark.parametrize("slid_min_iou, back_on", [(0.3, True), (1.0, False)])
+def test_a_track_whose_points_slid_off_its_animal_is_put_back_by_the_next_detection(slid_min_iou, back_on):
+    config = TrackerConfig(windows_per_frame=24, slid_min_iou=slid_min_iou)
+    scene = Scene(640, 480, [(300, 240, 30, 20, 2, 0)], seed=11)
+    tracker = WildLiveTracker((640, 480), config)
+    run(scene, tracker, range(1, 4))
+    tracklet = tracker._tracklets[0]
+    # The points slid 45 px behind the animal, onto the ground, and took the box 20 px back with them:
+    # none lies in the animal's next box (PoA 0) while the boxes still overlap (IoU about 0.5).
+    tracklet.points = tracklet.points - np.float32([45.0, 0.0])
+    tracklet.anchor_points = tracklet.anchor_points - np.float32([25.0, 0.0])
+    for index in (4, 5):
+        (_, [track]), = run(scene, tracker, [index])
+    _, masks = scene.render(5)
+    (truth,) = scene.detections(masks)
+    assert track.track_id == 1
+    assert bool(np.abs(np.subtract(track.box, truth.box)).max() < 3.0) is back_on
+
+
+@pytest.mark.parametrize("decay, same_track", [(0.8, True), (1.0, False)])
+def test_a_coasting_track_of_an_animal_that_stopped_waits_for_it(decay, same_track):
+    # The animal walks 4 px a frame, LK loses it on a burst of glare, and it stops to graze.
+    config = TrackerConfig(coast_velocity_decay=decay, probe_penalty=0.0, reid_frames=0)
+    walking = Scene(640, 480, [(200, 240, 30, 20, 4, 0)], seed=14)
+    grazing = Scene(640, 480, [(200 + 4 * 10, 240, 30, 20, 0, 0)], seed=14)
+    tracker = WildLiveTracker((640, 480), config)
+    run(walking, tracker, range(1, 11))
+    _scramble(tracker, walking, 11, seed=3)
+    run(grazing, tracker, range(12, 21), skip={0})
+    (_, tracks), = run(grazing, tracker, [21])
+    assert ([t.track_id for t in tracks] == [1]) is same_track
+
+
 def _ids_by_animal(scene: Scene, index: int, tracks) -> list[int]:
     """The track id over each of the scene's animals on frame ``index``, in the scene's order."""
     _, masks = scene.render(index)
