@@ -280,10 +280,6 @@ class WildLiveTracker:
         matched = self._associate(frame_number, gray, views, detections)
         self._penalise_unfound(frame_number, views, [w for w, _ in pairs], matched)
         self._start_tracklets(frame_number, gray, views, detections, matched)
-        # Ended by the accumulator (probed where it was, and not found, until its score ran out) before a second
-        # sighting: a false detection, not a lost animal; one strong false positive confirms itself on sight.
-        self._spurious.extend(t.track_id for t in self._tracklets
-                              if t.score < self.config.end_score and (not t.confident or t.sightings < 2))
         self._keep_tracklets([t for t in self._tracklets if t.score >= self.config.end_score and len(t.points)])
         if frame_number == self._frame:
             for t in self._tracklets:
@@ -303,10 +299,11 @@ class WildLiveTracker:
         return views
 
     def take_spurious(self) -> list[int]:
-        """Ids of the tracklets the confidence accumulator ended as spurious since the last call.
+        """Ids of the tracklets that ended as false detections since the last call.
 
-        Spurious: ended by the accumulator with at most one sighting (confirmed on sight or never), so a
-        consumer that remembers tracks after they end (the app's standoff memory) can forget these.
+        Spurious: ended with a single sighting (confirmed on sight or never), or ended by the accumulator
+        unconfirmed, so a consumer that remembers tracks after they end (the app's standoff memory) can
+        forget these.
         """
         ids, self._spurious = self._spurious, []
         return ids
@@ -381,10 +378,21 @@ class WildLiveTracker:
             self._keep_tracklets(survivors)
 
     def _keep_tracklets(self, survivors: list[_Tracklet]) -> None:
-        """Keep ``survivors``; the confirmed animals among the others are remembered as lost."""
+        """Keep ``survivors``; of the others, the false detections are told apart and the confirmed animals
+        remembered as lost.
+
+        False: seen once and never again (one strong false positive confirms itself on sight), however it
+        ended, or ended by the accumulator (probed where it was, and not found, until its score ran out)
+        before it was confirmed. A ground patch the detector took for a zebra once at take-off, kept as an
+        animal by the app's standoff memory, would otherwise bar the way home.
+        """
         kept = {id(t) for t in survivors}
         for t in self._tracklets:
-            if id(t) not in kept and t.confident and (t.sightings >= 2 or t.score >= self.config.end_score):
+            if id(t) in kept:
+                continue
+            if t.sightings < 2 or (t.score < self.config.end_score and not t.confident):
+                self._spurious.append(t.track_id)
+            elif t.confident:
                 self._lost.add(t.track_id, self._frame, t.box, t.velocity, t.sightings)
         self._tracklets = survivors
 

@@ -88,6 +88,21 @@ def test_only_a_tracklet_ended_with_a_single_sighting_is_reported_spurious():
     assert tracker.take_spurious() == [], "each id is reported once"
 
 
+@pytest.mark.parametrize("sightings, spurious", [(1, True), (2, False)])
+def test_a_tracklet_that_leaves_the_frame_is_spurious_only_after_a_single_sighting(sightings, spurious):
+    # A patch of ground the detector took for an animal as the drone climbed away from it: it leaves the
+    # frame after one sighting (an animal seen twice and then lost at the edge is still remembered).
+    scene = Scene(640, 480, [(560, 240, 30, 20, 12, 0)], seed=4)
+    tracker = WildLiveTracker((640, 480))
+    run(scene, tracker, range(1, 1 + sightings))
+    ended: list[int] = []
+    for frame in range(1 + sightings, 20):
+        run(scene, tracker, [frame], skip={0})
+        ended += tracker.take_spurious()
+    assert not tracker.tracks(), "the tracklet left the frame"
+    assert (ended == [1]) is spurious
+
+
 def test_score_is_capped_so_lost_animals_end_in_bounded_time():
     config = TrackerConfig(windows_per_frame=24, score_cap=1.1)
     scene = Scene(640, 480, [(320, 240, 30, 20, 0, 0)], seed=4)
