@@ -54,7 +54,7 @@ class CutOut:
     """One frame of a cycle: BGRA mip levels (level k has pixels 2**k larger) and its ground point."""
 
     levels: tuple[np.ndarray, ...]
-    anchor: tuple[float, float]  # level-0 (u, v) of the ground point under the animal, between its hooves
+    anchor: tuple[float, float]  # level-0 (u, v) of the ground point under the middle of the body, at the hooves
 
     @property
     def size_px(self) -> tuple[int, int]:

@@ -89,7 +89,7 @@ _SHADOW_SHARE = 0.1         # ... and over this share of the mask
 _SAME_ANIMAL_IOS = 0.6
 _CROWDED = 0.06             # a cut-out whose box shares this fraction of its area with another animal's is left out
 _MOVING_BODY_LENGTHS = 0.25  # total motion below this (in body lengths) leaves the head end unknown
-_BUILDER_VERSION = 4        # bump when what the builder makes changes, so caches rebuild
+_BUILDER_VERSION = 5        # bump when what the builder makes changes, so caches rebuild
 
 
 @dataclass
@@ -331,12 +331,17 @@ def _with_shadow(crop: np.ndarray, solid: np.ndarray) -> bool:
 
 
 def _shape_of(solid: np.ndarray) -> tuple[tuple[float, float], tuple[float, float], float]:
-    """Ground point (between the lowest hooves), body axis above the legs and horizontal extent of a mask."""
+    """Ground point (under the body, at the lowest hooves), body axis above the legs and horizontal extent of a
+    mask.
+
+    The ground point lies under the middle of the body above the legs, not between the hooves: a grazer's
+    muzzle and a walker's swinging legs move the lowest pixels, and the animal drawn on them would jump
+    along its length when its cycle or its mirror changes (a grazer that turns flips every few seconds).
+    """
     ys, xs = np.nonzero(solid)
     top, bottom = ys.min(), ys.max()
-    feet = ys >= bottom - 0.12 * (bottom - top + 1)
-    anchor = (float(xs[feet].mean()), float(bottom))
     body = ys <= top + 0.65 * (bottom - top + 1)
+    anchor = (float(np.median(xs[body])), float(bottom))
     points = np.column_stack([xs[body], ys[body]]).astype(np.float64)
     points -= points.mean(axis=0)
     _, vectors = np.linalg.eigh(points.T @ points)
