@@ -4,10 +4,10 @@ Renders frames of a scenario (default ``oblique_herd``) in memory at each
 resolution, runs sliced inference with each model and counts a true animal as
 found when a detection of its species overlaps it at IoU >= --iou. Only
 animals at least half visible count: a sliver at the frame edge is no test of
-the renderer. The same models run on the real WildLive 4K frames against
-``reference-tracker-output.txt``, the authors' tracker output (not human
-truth, and it covers about 9 of the 13 zebras), so the real column is recall
-of those boxes. The goal (issue 16) is a rendered zebra recall of at least
+the renderer. The same models run on the real WildLive 4K frames against the
+project's verified truth (``tests/data/wildlive-dji0117/gt.txt``, all 13
+zebras, the one cut by the left edge and the tight group included; the
+authors' tracker output covers about 9 of them and is not truth). The goal (issue 16) is a rendered zebra recall of at least
 0.8 x the real one for yolov8n-seg-320 and yolox-nano-416, at every resolution.
 
     .venv/bin/python scripts/coco_recall.py --json recall.json
@@ -42,6 +42,8 @@ SPECIES = {20: "elephant", 22: "zebra", 23: "giraffe"}
 ZEBRA = 22
 SHARED = REPO.parent / "shared"
 REAL = SHARED / "data" / "wildlive-dji0117"
+# The project's verified truth of the 21 real frames (tests/data/wildlive-dji0117/README.md): every zebra.
+REAL_TRUTH = REPO / "tests" / "data" / "wildlive-dji0117" / "gt.txt"
 DEFAULT_MODELS = ("yolov8n-seg-320-fp32.onnx", "yolov8n-640-fp32.onnx", "yolo11n-320-fp32.onnx", "yolox-nano-416.onnx")
 GOAL_MODELS = ("yolov8n-seg-320", "yolox-nano-416")
 GOAL_RATIO = 0.8
@@ -71,12 +73,13 @@ def rendered_frames(scenario_path: Path, resolution: str, frames: int, stride_s:
 
 
 def real_frames(numbers: list[int]) -> list[Truth]:
-    rows = read_mot(REAL / "reference-tracker-output.txt")
+    rows = read_mot(REAL_TRUTH)
+    rows = rows[rows[:, 7] == ZEBRA]
     out = []
     for number in numbers:
         boxes = rows[rows[:, 0] == number][:, 2:6]
         if not len(boxes):
-            raise ValueError(f"reference-tracker-output.txt has no boxes in frame {number}")
+            raise ValueError(f"{REAL_TRUTH} has no zebras in frame {number}")
         out.append(Truth(read_image(REAL / "frames" / f"{number:06d}.jpg"), boxes, np.full(len(boxes), ZEBRA)))
     return out
 
@@ -131,7 +134,7 @@ def print_table(payload: dict) -> None:
     species = [s for s in SPECIES.values() if s in present]
     columns = [f"{s} {r}" for r in resolutions for s in species]
     print(f"\nRecall at IoU >= {payload['iou']}: {payload['frames']} rendered frames of {payload['scenario']} "
-          f"({payload['stride_s']:g} s apart) and real frames {payload['real_frames']} (reference boxes)\n")
+          f"({payload['stride_s']:g} s apart) and real frames {payload['real_frames']} (verified truth)\n")
     print("| model | zebra real 4k | " + " | ".join(columns) + " | s/frame " + " ".join(resolutions) + " |")
     print("|---|---|" + "---|" * len(columns) + "---|")
     for model, measured in payload["recall"].items():
@@ -153,7 +156,7 @@ def parse_args() -> argparse.Namespace:
     parser.add_argument("--frames", type=int, default=4, help="rendered frames per resolution, --stride-s apart")
     parser.add_argument("--stride-s", type=float, default=5.0, help="scene seconds between rendered frames")
     parser.add_argument("--real-frames", type=int, nargs="+", default=[5, 11, 16, 20],
-                        help="real frame numbers scored against the reference boxes")
+                        help="real frame numbers scored against the verified truth")
     parser.add_argument("--iou", type=float, default=0.5)
     parser.add_argument("--models-dir", type=Path, default=SHARED / "models")
     parser.add_argument("--models", nargs="+", default=list(DEFAULT_MODELS))
@@ -197,7 +200,7 @@ def main() -> int:
     payload = {
         "scenario": args.scenario.stem, "resolutions": args.resolutions, "frames": args.frames,
         "stride_s": args.stride_s, "real_frames": args.real_frames, "iou": args.iou,
-        "min_visibility": MIN_VISIBILITY, "reference": str(REAL / "reference-tracker-output.txt"),
+        "min_visibility": MIN_VISIBILITY, "reference": str(REAL_TRUTH.relative_to(REPO)),
         "recall": results, "seconds_per_frame": timing, "goal": goal(results, args.resolutions),
     }
     print_table(payload)
