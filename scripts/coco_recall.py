@@ -43,6 +43,7 @@ ZEBRA = 22
 SHARED = REPO.parent / "shared"
 REAL = SHARED / "data" / "wildlive-dji0117"
 # The project's verified truth of the 21 real frames (tests/data/wildlive-dji0117/README.md): every zebra.
+REAL_WIDTH = 3840
 REAL_TRUTH = REPO / "tests" / "data" / "wildlive-dji0117" / "gt.txt"
 DEFAULT_MODELS = ("yolov8n-seg-320-fp32.onnx", "yolov8n-640-fp32.onnx", "yolo11n-320-fp32.onnx", "yolox-nano-416.onnx")
 GOAL_MODELS = ("yolov8n-seg-320", "yolox-nano-416")
@@ -103,6 +104,12 @@ def recall(detector, frames: list[Truth], iou: float) -> tuple[dict[str, tuple[i
     return {species: (hits, total) for species, (hits, total) in counts.items()}, seconds / max(len(frames), 1)
 
 
+def tile_size(slice_4k: int, width: int) -> int:
+    """The slice for a frame ``width`` wide: ``slice_4k`` at 4K, shrunk with the frame, so that the model
+    sees an animal at one size whatever the camera's resolution (an HD zebra is half a 4K one's pixels)."""
+    return max(64, int(round(slice_4k * width / REAL_WIDTH)))
+
+
 def entry(hits: int, total: int) -> dict:
     return {"found": hits, "total": total, "recall": round(hits / total, 3) if total else None}
 
@@ -133,8 +140,10 @@ def print_table(payload: dict) -> None:
     present = {s for measured in payload["recall"].values() for r in resolutions for s in measured[r]}
     species = [s for s in SPECIES.values() if s in present]
     columns = [f"{s} {r}" for r in resolutions for s in species]
+    tiles = ", ".join(f"{name} {size}" for name, size in payload["tiles_px"].items())
     print(f"\nRecall at IoU >= {payload['iou']}: {payload['frames']} rendered frames of {payload['scenario']} "
-          f"({payload['stride_s']:g} s apart) and real frames {payload['real_frames']} (verified truth)\n")
+          f"({payload['stride_s']:g} s apart) and real frames {payload['real_frames']} (verified truth); "
+          f"slices (px): {tiles}\n")
     print("| model | zebra real 4k | " + " | ".join(columns) + " | s/frame " + " ".join(resolutions) + " |")
     print("|---|---|" + "---|" * len(columns) + "---|")
     for model, measured in payload["recall"].items():
@@ -158,6 +167,8 @@ def parse_args() -> argparse.Namespace:
     parser.add_argument("--real-frames", type=int, nargs="+", default=[5, 11, 16, 20],
                         help="real frame numbers scored against the verified truth")
     parser.add_argument("--iou", type=float, default=0.5)
+    parser.add_argument("--slice", type=int, default=DetectorConfig().slice_size,
+                        help="sliced-inference tile at 4K, in pixels; lower resolutions slice smaller in proportion")
     parser.add_argument("--models-dir", type=Path, default=SHARED / "models")
     parser.add_argument("--models", nargs="+", default=list(DEFAULT_MODELS))
     parser.add_argument("--threads", type=int, default=1, help="onnxruntime intra-op threads per inference call")
@@ -184,23 +195,24 @@ def main() -> int:
     except (ConfigError, ImageError, MotFormatError, OSError, ValueError) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
+    tiles = {name: tile_size(args.slice, REAL_WIDTH if name == "real" else RESOLUTIONS[name][0]) for name in sets}
     results, timing = {}, {}
     for model, path in paths.items():
-        try:
-            detector = load_detector(DetectorConfig(model=str(path), threads=args.threads))
-        except (DetectorError, OSError) as exc:
-            print(f"error: {path}: {exc}", file=sys.stderr)
-            return 2
         results[model], timing[model] = {}, {}
         for name, frames in sets.items():
-            print(f"detecting with {model} on {name}", file=sys.stderr)
+            try:
+                detector = load_detector(DetectorConfig(model=str(path), threads=args.threads, slice_size=tiles[name]))
+            except (DetectorError, OSError) as exc:
+                print(f"error: {path}: {exc}", file=sys.stderr)
+                return 2
+            print(f"detecting with {model} on {name} ({tiles[name]} px tiles)", file=sys.stderr)
             counts, seconds = recall(detector, frames, args.iou)
             results[model][name] = {species: entry(*found) for species, found in counts.items()}
             timing[model][name] = round(seconds, 3)
     payload = {
         "scenario": args.scenario.stem, "resolutions": args.resolutions, "frames": args.frames,
         "stride_s": args.stride_s, "real_frames": args.real_frames, "iou": args.iou,
-        "min_visibility": MIN_VISIBILITY, "reference": str(REAL_TRUTH.relative_to(REPO)),
+        "min_visibility": MIN_VISIBILITY, "reference": str(REAL_TRUTH.relative_to(REPO)), "tiles_px": tiles,
         "recall": results, "seconds_per_frame": timing, "goal": goal(results, args.resolutions),
     }
     print_table(payload)
