@@ -30,6 +30,11 @@ slows all of them alike, so read the ratios):
   free-running run (its stand-in, as sim-gt costs nothing; the headline),
   synchronous at that cadence (lag 0: what threading alone changes), and
   the baseline;
+- MOTA / IDF1 on ``oblique_herd``, whose animals stand in real appearance,
+  with the sim-gt detector and with the real model side by side (synchronous,
+  and deterministic at the free-running run's cadence and lag): the real
+  model's rows are the accuracy a flight would see, the sim-gt ones the
+  tracker's alone;
 - peak RSS of the whole process.
 
 The real clip is the 21 WildLive 4K frames played back and forth (ping-pong)
@@ -72,6 +77,9 @@ SHARED = REPO.parent / "shared"
 REAL_FRAMES = SHARED / "data" / "wildlive-dji0117" / "frames"
 DEFAULT_MODEL = SHARED / "models" / "yolov8n-seg-320-fp32.onnx"
 SCENARIO = REPO / "configs" / "scenarios" / "herd_crossing.yaml"
+# Animals drawn in real appearance, which the real model detects: its accuracy is scored with both detectors.
+REAL_LOOK_SCENARIO = REPO / "configs" / "scenarios" / "oblique_herd.yaml"
+REAL_LOOK_RUNS = ("sync", "free_cadence")
 SIZES = {"4k": (3840, 2160), "hd": (1920, 1080)}
 BITRATES = {"4k": 50_000_000, "hd": 40_000_000}
 DECODER_THREADS = (2, 3)
@@ -137,6 +145,11 @@ def main(argv: list[str] | None = None) -> int:
             runs[f"accuracy_{name}_{res}"] = {**_over_seeds(seeds, scenes, _wildlive_accuracy, cfg), **cfg.model_dump()}
         _say(f"{res}: accuracy, baseline on the synthetic scenes (sim-gt)")
         runs[f"accuracy_baseline_{res}"] = _over_seeds(seeds, scenes, _baseline_accuracy)
+        oblique = cached_scene(REAL_LOOK_SCENARIO, res, scene_frames, cache, progress=sys.stderr)
+        for name in REAL_LOOK_RUNS:
+            _say(f"{res}: accuracy, WildLive {name} on {REAL_LOOK_SCENARIO.stem} (sim-gt, then {args.model.name})")
+            runs[f"oblique_simgt_{name}_{res}"] = _wildlive_accuracy(oblique, accuracy[name])
+            runs[f"oblique_model_{name}_{res}"] = _wildlive_accuracy(oblique, accuracy[name], detector)
     result.update(_headline(runs))
     result["rss_peak_mb"] = round(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0, 1)
     result["targets"] = _targets(result)
@@ -279,9 +292,13 @@ def _over_seeds(seeds, scenes: list[Path], score, *args) -> dict:
     return {**means, "per_seed": per_seed}
 
 
-def _wildlive_accuracy(scene: Path, config: PipelineConfig) -> dict:
-    detector = sim_gt_detector(scene)
-    pipeline = TrackingPipeline(detector, TrackerConfig(), config, select_frame=detector.set_frame)
+def _wildlive_accuracy(scene: Path, config: PipelineConfig, detector=None) -> dict:
+    """MOTA / IDF1 of WildLive on ``scene``: with ``detector`` (a real model), or the sim-gt detector."""
+    if detector is None:
+        truth = sim_gt_detector(scene)
+        pipeline = TrackingPipeline(truth, TrackerConfig(), config, select_frame=truth.set_frame)
+    else:
+        pipeline = TrackingPipeline(detector, TrackerConfig(), config)
     rows = []
     with VideoFileSource(scene / "video.mp4") as source:
         for result in pipeline.run(source):
@@ -414,6 +431,13 @@ def _markdown(r: dict) -> str:
     for name in ("sync", "sync_cadence", "free_cadence", "free1", "lag1", "baseline"):
         a4, ah = runs[f"accuracy_{name}_4k"], runs[f"accuracy_{name}_hd"]
         lines.append(f"| {name} | {a4['mota']} | {a4['idf1']} | {ah['mota']} | {ah['idf1']} |")
+    lines += ["", f"### Accuracy on {REAL_LOOK_SCENARIO.stem} (real appearance, {r['frames_synthetic']} frames, scenario "
+              f"seed): sim-gt beside the real model ({r['model']}), IoU 0.5", "",
+              "| run | detector | 4K MOTA | 4K IDF1 | HD MOTA | HD IDF1 |", "|---|---|---|---|---|---|"]
+    for name in REAL_LOOK_RUNS:
+        for detector, label in (("simgt", "sim-gt"), ("model", r["model"])):
+            a4, ah = runs[f"oblique_{detector}_{name}_4k"], runs[f"oblique_{detector}_{name}_hd"]
+            lines.append(f"| {name} | {label} | {a4['mota']} | {a4['idf1']} | {ah['mota']} | {ah['idf1']} |")
     for res in ("4k", "hd"):
         b = runs[f"baseline_{res}"]
         lines.append(f"\nBaseline {res}: {b['frames']} frames, stage ms {b['stage_ms']}, "
