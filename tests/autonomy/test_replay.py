@@ -113,8 +113,10 @@ def test_a_rendered_scene_replays_with_exact_geotags_and_tracks_on_its_animals(o
     assert on_animals >= 0.95
 
 
-@pytest.mark.xfail(strict=True, reason="identities split where standing, walking animals cross (issue 16 item 5): "
-                   "on this scene one animal gets two ids and a track moves to another animal")
+@pytest.mark.xfail(strict=True, reason="three of the 21 animals get a second id within 5 frames (two on frame 2): "
+                   "LK loses every point of their first tracks when the renderer steps their walk cycle to its next "
+                   "cut-out, and a tracklet seen once cannot coast (its first motion, matched across that step, is "
+                   "wrong)")
 def test_each_animal_of_a_rendered_scene_keeps_one_track(oblique_herd, tmp_path):
     _replay(oblique_herd / "video.mp4", str(oblique_herd), tmp_path / "out", "--model", f"sim-gt:{oblique_herd}")
     tracks_of, animals_of, _ = _identities(tmp_path / "out", oblique_herd)
