@@ -99,7 +99,6 @@ def association(
     return Association([(int(r), int(c)) for r, c in zip(rows, cols) if allowed[r, c]], shared)
 
 
-
 def body_distance(box: Box, reference: Box) -> float:
     """Distance between the centres of two boxes in mean sides of ``reference``; inf unless their areas
     are within a factor of two (one animal seen twice, not a neighbour of another size)."""
@@ -110,7 +109,6 @@ def body_distance(box: Box, reference: Box) -> float:
     dx = (box[0] + box[2] - reference[0] - reference[2]) / 2.0
     dy = (box[1] + box[3] - reference[1] - reference[3]) / 2.0
     return float(np.hypot(dx, dy)) / side
-
 
 
 def overlap_pairs(boxes: Sequence[Box], detections: Sequence[Detection], min_iou: float) -> list[tuple[int, int]]:

@@ -5,8 +5,8 @@ an animal walking behind another, or one the detector misses a few probes in
 a row. The animal is still there, and the next detection of it would start a
 new id. So a confirmed tracklet that ends is kept here, its box carried frame
 by frame by the camera's motion and the animal's own last motion, and an
-unmatched detection that overlaps that prediction takes the old id back
-instead of a new one.
+unmatched detection near that prediction (within ``reid_max_distance`` body
+sides, association.body_distance) takes the old id back instead of a new one.
 """
 
 from __future__ import annotations
@@ -38,9 +38,6 @@ class LostTracks:
         self.max_frames = max_frames
         self.max_distance = max_distance
         self._lost: list[LostTrack] = []
-
-    def __len__(self) -> int:
-        return len(self._lost)
 
     def add(self, track_id: int, frame: int, box: Box, velocity: np.ndarray, sightings: int) -> None:
         if self.max_frames == 0:
