@@ -71,11 +71,12 @@ tracker:  # WildLive tracker
   score_cap: 1.2  # upper bound of the confidence score, so lost animals end in bounded time
   new_track_min_score: 0.2  # an unmatched detection starts a tracklet from this confidence
   new_track_min_area: 100.0  # an unmatched detection starts a tracklet from this box area (px^2)
-  new_track_max_overlap: 0.5  # largest intersection-over-smaller-area of a new box with any existing box
+  new_track_max_overlap: 0.5  # a new box overlapping a track's box by more than this (intersection over the smaller box) sees that animal; when the track has its own whole detection in the same window, only the new box's share inside the track's box counts (a neighbour in tight file)
   shared_detection_no_refresh: true  # a detection holding the points of two or more tracks (one box over animals in tight file) sights the track it matches but does not reset its box, shape or points
   slid_min_iou: 0.3  # a track and a whole detection that point-over-area leaves unmatched are matched when their boxes overlap by this IoU (1 = PoA alone, as in the paper)
   reid_frames: 25  # a confirmed tracklet that ends is remembered this many frames, its box carried by the camera's motion and its own, and a new detection over that prediction takes its id back (0 = every new detection starts a new id)
   reid_max_distance: 1.0  # a new detection takes a lost track's id when their centres are at most this many mean box sides apart and their areas within a factor of two
+  cut_sighting_windows: true  # an animal seen only cut by a re-detection window's edge, outside every track, gets a window centred on it next time, beside the scheduled ones, so that it is seen whole and starts a tracklet (a grid boundary may cut it in every grid window)
   point_outside_probes: 2  # M: a point outside its own mask for this many matches in a row is dropped
   max_detection_lag_frames: 8  # detections may be applied this many frames after the frame they were computed on (threaded pipeline)
   blank_frame_std: 1.0  # a frame whose grey-level spread is below this is skipped as blank
@@ -85,7 +86,7 @@ pipeline:  # camera-rate decode, detect and track pipeline (the onboard app and 
   detection_lag_frames: 1  # deterministic mode: frames between a detection's frame and the frame it is applied on
   detect_every_frames: 1  # deterministic mode: detect on every n-th frame
   max_frames_per_detection: 2  # free-running: wait for the detector once its job is this many frames old; 1 detects every frame and applies it on its own frame before the next is planned, with decoding and LK beside detection; 2 with min_frames_per_detection 2 detects on every other frame (3 let HD fall to one in 2.9)
-  min_frames_per_detection: 2  # free-running: start a detection job at most every this many frames, even when the detector is idle, leaving the cores to decoding and LK in between (1 = whenever idle; with 3 decoder threads, 2 gave 4K 28 fps against 27 at 1 here)
+  min_frames_per_detection: 1  # free-running: start a detection job at most every this many frames, even when the detector is idle, leaving the cores to decoding and LK in between (1 = whenever idle: on the real 4K clip 2 left MOTA 0.016 below --sync, as a new animal waited two frames more for each window; 4K 23 fps and HD 36 against 24 and 34 at 2 here)
   decode_thread: false  # threaded: decode in a thread of its own (false: in the tracking thread, beside the decoder's own threads)
   prefetch_frames: 1  # decoded frames buffered ahead of tracking
   decoder_threads: 3  # video decoder frame threads (0 = PyAV's default); 3 keeps the 2 cores busy while the tracking thread waits (4K: 27 fps against 24 with 2)

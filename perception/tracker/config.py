@@ -171,7 +171,9 @@ class TrackerConfig(StrictModel):
         100.0, ge=0.0, le=1e7, description="an unmatched detection starts a tracklet from this box area (px^2)"
     )
     new_track_max_overlap: float = Field(
-        0.5, ge=0.0, le=1.0, description="largest intersection-over-smaller-area of a new box with any existing box"
+        0.5, ge=0.0, le=1.0,
+        description="a new box overlapping a track's box by more than this (intersection over the smaller box) sees that animal; when the track has its own whole detection in the same window, only the new box's "
+        "share inside the track's box counts (a neighbour in tight file)"
     )
     shared_detection_no_refresh: bool = Field(
         True,
@@ -193,6 +195,12 @@ class TrackerConfig(StrictModel):
         1.0, gt=0.0, le=10.0,
         description="a new detection takes a lost track's id when their centres are at most this many mean box "
         "sides apart and their areas within a factor of two",
+    )
+    cut_sighting_windows: bool = Field(
+        True,
+        description="an animal seen only cut by a re-detection window's edge, outside every track, gets a window "
+        "centred on it next time, beside the scheduled ones, so that it is seen whole and starts a tracklet (a grid "
+        "boundary may cut it in every grid window)",
     )
     point_outside_probes: int = Field(
         2, ge=1, le=100, description="M: a point outside its own mask for this many matches in a row is dropped"

@@ -66,8 +66,8 @@ from perception.tracker.lost import LostTracks
 from perception.tracker.flow import match_motion, pyramid_levels, track_points
 from perception.tracker.points import detection_mask, select_points, to_gray
 from perception.tracker.shape import OrientedShape, moved_box, oriented_shape
-from perception.tracker.windows import WindowScheduler, coverage, full_window
-from perception.types import Detection, Track, Window, WindowKind
+from perception.tracker.windows import WindowScheduler, coverage, full_window, track_window
+from perception.types import Box, Detection, Track, Window, WindowKind
 
 DetectionsByWindow = Mapping[Window, list[Detection]] | Iterable[tuple[Window, list[Detection]]]
 
@@ -181,6 +181,11 @@ class WildLiveTracker:
         self.dropped_detections = 0
         self._spurious: list[int] = []
         self._lost = LostTracks(self.config.reid_frames, self.config.reid_max_distance)
+        # Animals seen only cut by a re-detection window's edge start no tracklet, and a grid window boundary
+        # may cut them in every grid window: they get a window centred on them, remembered as (plan, box).
+        self._cut_sightings: list[Box] = []
+        self._served: list[tuple[int, Box]] = []
+        self._plans = 0
 
     @property
     def coverage_period(self) -> int:
@@ -216,7 +221,18 @@ class WildLiveTracker:
             )
             for t in self._tracklets
         ]
-        return self.scheduler.plan(priorities)
+        windows = self.scheduler.plan(priorities)
+        # Sightings are few (an animal stops being one once it is tracked), so they get windows beyond the
+        # schedule's instead of its slots: the grid's coverage period holds, and no sighting waits a cycle.
+        # A region just served is not chased again within a cycle, which bounds the extra windows.
+        self._plans += 1
+        serve, self._cut_sightings = self._cut_sightings[: cfg.windows_per_frame], self._cut_sightings[cfg.windows_per_frame :]
+        for box in serve:
+            if all(coverage(box, w) < 1.0 for w in windows):
+                windows.append(track_window(box, self.width, self.height, cfg.window_size))
+        self._served = [(p, b) for p, b in self._served if self._plans - p < len(self.scheduler.cycle)]
+        self._served += [(self._plans, b) for b in serve]
+        return windows
 
     def update(self, frame: np.ndarray, detections_by_window: DetectionsByWindow) -> list[Track]:
         """Advance to ``frame`` using the detections found in the planned windows; returns live tracks."""
@@ -564,11 +580,25 @@ class WildLiveTracker:
             ),
             key=lambda j: (-detections[j][1].score, j),
         )
+        if cfg.cut_sighting_windows:
+            # Matched or not: a cut view that lies mostly outside every track is an animal of its own, even when
+            # it holds a neighbour's points. A view that reaches its window's centre is of an animal too big for
+            # a centred window to see whole.
+            self._cut_sightings += [
+                det.box for window, det in detections
+                if det.at_window_edge and window.kind is not WindowKind.FULL and not _holds_centre(det.box, window)
+                and det.score >= cfg.new_track_min_score
+                and not any(intersection_over_smaller(det.box, b) > cfg.new_track_max_overlap for b in boxes)
+                and not any(
+                    intersection_over_smaller(det.box, b) > cfg.new_track_max_overlap
+                    for b in self._cut_sightings + [b for _, b in self._served]
+                )
+            ]
         for j in order:
             _, det = detections[j]
             if det.score < cfg.new_track_min_score or det.area < cfg.new_track_min_area:
                 continue
-            if any(intersection_over_smaller(det.box, b) > cfg.new_track_max_overlap for b in boxes):
+            if self._seen_already(detections[j], views, {vi: detections[dj] for vi, dj in matched.items()}, boxes):
                 continue
             points = select_points(gray, det, cfg.points_per_track, cfg)
             if not len(points):
@@ -602,6 +632,30 @@ class WildLiveTracker:
             if len(tracklet.points):
                 self._tracklets.append(tracklet)
 
+    def _seen_already(
+        self,
+        view_of: tuple[Window, Detection],
+        views: list[_View],
+        own: dict[int, tuple[Window, Detection]],
+        boxes: list[Box],
+    ) -> bool:
+        """Whether a detection sees an animal a tracklet (or a box started this frame) already follows.
+
+        A track matched to a whole detection of the same window already has its animal there: the window's
+        NMS has kept the other detection apart, so it is a neighbour in tight file unless it lies mostly
+        inside that track's box. Elsewhere an overlap with either box's most part decides.
+        """
+        window, det = view_of
+        limit = self.config.new_track_max_overlap
+        for i, box in enumerate(boxes):
+            mine = own.get(i)
+            if i < len(views) and mine is not None and mine[0] == window and not mine[1].at_window_edge:
+                if _inside(det.box, box) > limit:
+                    return True
+            elif intersection_over_smaller(det.box, box) > limit:
+                return True
+        return False
+
     def _carry_by_flow(self, t: _Tracklet, frame_number: int) -> None:
         """Bring a tracklet born on a past frame up to now by LK over the stored frames, as advance() would have."""
         prev = self._grays[frame_number]
@@ -617,6 +671,19 @@ class WildLiveTracker:
 def _pairs(detections_by_window: DetectionsByWindow) -> list[tuple[Window, list[Detection]]]:
     items = detections_by_window.items() if isinstance(detections_by_window, Mapping) else detections_by_window
     return [(window, list(dets)) for window, dets in items]
+
+
+def _inside(box: Box, other: Box) -> float:
+    """Fraction of ``box``'s area inside ``other``."""
+    iw = min(box[2], other[2]) - max(box[0], other[0])
+    ih = min(box[3], other[3]) - max(box[1], other[1])
+    area = (box[2] - box[0]) * (box[3] - box[1])
+    return iw * ih / area if iw > 0 and ih > 0 and area > 0 else 0.0
+
+
+def _holds_centre(box: Box, window: Window) -> bool:
+    cx, cy = window.x + window.width / 2.0, window.y + window.height / 2.0
+    return box[0] <= cx <= box[2] and box[1] <= cy <= box[3]
 
 
 def _probe_boost(t: _Tracklet, cfg: TrackerConfig) -> float:

@@ -57,18 +57,26 @@ def _default_model():
     return model
 
 
+def _track(frames, out, *flags: str):
+    assert main(["track", str(frames), "--out", str(out), *flags]) == 0
+    assert json.loads((out / "summary.json").read_text())["model"] == str(_default_model().resolve())
+    zebras = TRUTH[TRUTH[:, 7] == ZEBRA]
+    return evaluate_arrays(zebras, read_mot(out / "tracks.txt"), iou_threshold=0.5)
+
+
 def test_default_track_on_the_real_clip_scores_against_the_verified_truth(tmp_path):
     frames = shared_file(FRAMES)
     _default_model()
     # The default configuration, as a user runs it: threaded pipeline, one re-detection window, detector.model.
-    assert main(["track", str(frames), "--out", str(tmp_path)]) == 0
-    assert json.loads((tmp_path / "summary.json").read_text())["model"] == str(_default_model().resolve())
-    zebras = TRUTH[TRUTH[:, 7] == ZEBRA]
-    scores = evaluate_arrays(zebras, read_mot(tmp_path / "tracks.txt"), iou_threshold=0.5)
-    # Measured: MOTA 0.835, IDF1 0.910, no id switch (yolox-nano-416). Zebras 3 and 4 of the tight group are
-    # never tracked (42 of the 45 misses) and the edge zebra only from frame 4; the issue asks for 0.85 / 0.90.
-    assert scores.mota >= 0.83 and scores.idf1 >= 0.9, scores
+    scores = _track(frames, tmp_path / "threaded")
+    # Measured (yolox-nano-416, 1 window, threaded): MOTA 0.897-0.905, IDF1 0.946-0.950, no id switch, in
+    # four runs. Before, 0.835 / 0.910: zebras 3 and 4 of the tight group sat across the window grid and
+    # were never seen whole, and when seen whole their box held 54 % of zebra 5's.
+    assert scores.mota >= 0.85 and scores.idf1 >= 0.9, scores
     assert scores.idsw == 0, scores
+    # Threading only moves work between cores: it scores as the synchronous loop does (0.905 / 0.950).
+    inline = _track(frames, tmp_path / "sync", "--sync")
+    assert abs(scores.mota - inline.mota) <= 0.01 and abs(scores.idf1 - inline.idf1) <= 0.01, (scores, inline)
 
 
 @pytest.mark.parametrize("frame", [11, 20])

@@ -2,6 +2,7 @@ import numpy as np
 import pytest
 
 from perception.tracker import TrackerConfig, WildLiveTracker
+from perception.tracker.association import intersection_over_smaller
 from perception.types import Detection, Window, WindowKind
 from tests.perception.tracker_scenes import Scene
 
@@ -337,3 +338,65 @@ def test_one_box_over_two_neighbours_does_not_become_either_tracks_box(no_refres
         assert max(widths) < 1.3 * true_width, widths
     else:  # what the option prevents: the matched track takes the box of both
         assert max(widths) > 1.8 * true_width, widths
+
+
+def cut_by(window: Window, dets: list[Detection]) -> list[Detection]:
+    """What a detector run on ``window`` returns: animals inside it whole, and those it cuts clipped and flagged."""
+    x1, y1, x2, y2 = window.box
+    out = []
+    for d in dets:
+        box = (max(d.box[0], x1), max(d.box[1], y1), min(d.box[2], x2), min(d.box[3], y2))
+        if box[2] <= box[0] or box[3] <= box[1]:
+            continue
+        out.append(Detection(box, d.score, d.class_id, d.class_name, at_window_edge=box != d.box))
+    return out
+
+
+@pytest.mark.parametrize("follow_up", [True, False])
+def test_an_animal_every_grid_window_cuts_gets_a_window_of_its_own(follow_up):
+    # The right animal straddles x = 640, a boundary of the 640 px window grid; it is missed by the frame-1 scan.
+    scene = Scene(1280, 720, [(200, 600, 30, 20, 0, 0), (640, 360, 30, 20, 0, 0)], seed=6)
+    tracker = WildLiveTracker((1280, 720), TrackerConfig(windows_per_frame=1, cut_sighting_windows=follow_up))
+    tracks = []
+    for index in range(1, 21):
+        frame, masks = scene.render(index)
+        dets = scene.detections(masks, 0.9)
+        if index == 1:
+            dets = dets[:1]
+        tracks = tracker.update(frame, [(w, cut_by(w, dets)) for w in tracker.plan_windows(index)])
+    straddling = [t for t in tracks if t.box[0] < 640 < t.box[2]]
+    assert bool(straddling) is follow_up, [t.box for t in tracks]
+
+
+@pytest.mark.parametrize(
+    "case, own_detection, starts",
+    [
+        ("neighbour's loose box", True, True),  # over 50% of the tracked box, but mostly outside it
+        ("part of the tracked animal", True, False),  # mostly inside the tracked box
+        ("loose box while the track has no detection", False, False),  # nothing says it is another animal
+    ],
+)
+def test_a_neighbour_whose_box_overlaps_a_tracked_animal_starts_its_own_track(case, own_detection, starts):
+    # Animals in tight file: yolox-nano's box of the far zebras on the real clip held 54 % of the near zebra's
+    # box, and a start test on overlap with the smaller box left them untracked.
+    scene = Scene(640, 480, [(300, 240, 30, 20, 0, 0), (400, 240, 30, 20, 0, 0)], seed=3)
+    tracker = WildLiveTracker((640, 480))
+    frame, masks = scene.render(1)
+    tracked, neighbour = scene.detections(masks)
+    (full,) = tracker.plan_windows(1)
+    (first,) = tracker.update(frame, [(full, [tracked])])
+    x1, y1, x2, y2 = tracked.box
+    if case == "part of the tracked animal":
+        extra = Detection((x1 + 2, y1 + 2, (x1 + x2) / 2, y2 - 2), 0.9, 22, "zebra")
+    else:
+        extra = Detection((x1 + 0.4 * (x2 - x1), y1 - 5, neighbour.box[2], y2 + 5), 0.9, 22, "zebra")
+        assert intersection_over_smaller(extra.box, tracked.box) > TrackerConfig().new_track_max_overlap
+    frame, masks = scene.render(2)
+    tracked, _ = scene.detections(masks)
+    (window,) = tracker.plan_windows(2)
+    tracks = tracker.update(frame, [(window, [tracked, extra] if own_detection else [extra])])
+    new = [t for t in tracks if t.track_id != first.track_id]
+    assert [t.track_id for t in tracks if t.track_id == first.track_id] == [first.track_id]
+    assert len(new) == starts, case
+    if starts:
+        assert np.allclose(new[0].box, extra.box, atol=0.01)
