@@ -24,17 +24,17 @@ detector:  # object detector
   providers: [TensorrtExecutionProvider, CUDAExecutionProvider, CPUExecutionProvider]  # onnxruntime execution providers tried in order
 tracker:  # WildLive tracker
   points_per_track: 5  # Harris corners per animal (N)
-  point_mask_erosion_px: 5  # points are taken inside the mask eroded by this many pixels
+  point_mask_erosion_px: 5  # points are taken inside the mask eroded by this many pixels, or by a quarter of the animal's width where that is less (1 px on a zebra 5 px wide)
   harris_block_size: 3  # Harris neighbourhood size in pixels
   harris_k: 0.04  # Harris detector free parameter k
   harris_quality: 0.01  # minimum corner response as a fraction of the strongest in the mask
   point_min_distance_px: 3.0  # minimum spacing between the points of one animal
   lk_max_level: 5  # pyramidal LK maximum level
-  lk_window: 21  # LK window size in pixels
+  lk_window: 21  # LK window size in pixels; with lk_fit_levels an animal narrower than it gets a window across it plus a pixel each side (7 px for a zebra 5 px wide), as a window of mostly ground holds the points still
   lk_max_iterations: 10  # LK iterations per pyramid level; started from the motion prior LK needs few, and more let it wander along the stripes (synthetic herd, 4K and HD: MOTA and IDF1 no lower than at 30)
   lk_epsilon: 0.01  # LK convergence threshold in pixels
   lk_fb_max_error_px: 1.0  # reject a point whose forward-backward LK error exceeds this
-  lk_fit_levels: true  # use only pyramid levels at which the LK window still fits inside the animal
+  lk_fit_levels: true  # use only pyramid levels at which the LK window still fits inside the animal, and shrink the window to an animal narrower than it (false: lk_window and lk_max_level for every animal, as in the paper)
   motion_init_search_px: 24  # a new tracklet's first motion is found by matching its masked appearance this far (0 = off)
   lk_max_deviation_px: 4.0  # reject a point whose motion differs from its animal's median motion by more
   lk_motion_prior: true  # start LK from each animal's last motion instead of zero
@@ -70,7 +70,7 @@ tracker:  # WildLive tracker
   end_score: -0.3  # theta_end: a tracklet ends when its score drops below this
   score_cap: 1.2  # upper bound of the confidence score, so lost animals end in bounded time
   new_track_min_score: 0.2  # an unmatched detection starts a tracklet from this confidence
-  new_track_min_area: 100.0  # an unmatched detection starts a tracklet from this box area (px^2)
+  new_track_min_area: 16.0  # an unmatched detection starts a tracklet from this box area (px^2): 4 x 4 px, as a zebra seen straight down from 400 m at 4K is 5 x 15 px; false detections end through the score, not their size
   new_track_max_overlap: 0.5  # a new box overlapping a track's box by more than this (intersection over the smaller box) sees that animal; when the track has its own whole detection in the same window, only the new box's share inside the track's box counts (a neighbour in tight file)
   shared_detection_no_refresh: true  # a detection holding the points of two or more tracks (one box over animals in tight file) sights the track it matches but does not reset its box, shape or points
   slid_min_iou: 0.3  # a track and a whole detection that point-over-area leaves unmatched are matched when their boxes overlap by this IoU (1 = PoA alone, as in the paper)

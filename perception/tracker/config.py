@@ -28,7 +28,9 @@ from perception.configuration import StrictModel
 class TrackerConfig(StrictModel):
     points_per_track: int = Field(5, ge=1, le=100, description="Harris corners per animal (N)")
     point_mask_erosion_px: int = Field(
-        5, ge=0, le=50, description="points are taken inside the mask eroded by this many pixels"
+        5, ge=0, le=50,
+        description="points are taken inside the mask eroded by this many pixels, or by a quarter of the animal's "
+        "width where that is less (1 px on a zebra 5 px wide)",
     )
     harris_block_size: int = Field(3, ge=2, le=15, description="Harris neighbourhood size in pixels")
     harris_k: float = Field(0.04, gt=0.0, le=0.25, description="Harris detector free parameter k")
@@ -39,7 +41,11 @@ class TrackerConfig(StrictModel):
         3.0, ge=0.0, le=100.0, description="minimum spacing between the points of one animal"
     )
     lk_max_level: int = Field(5, ge=0, le=8, description="pyramidal LK maximum level")
-    lk_window: int = Field(21, ge=5, le=101, description="LK window size in pixels")
+    lk_window: int = Field(
+        21, ge=5, le=101,
+        description="LK window size in pixels; with lk_fit_levels an animal narrower than it gets a window across it "
+        "plus a pixel each side (7 px for a zebra 5 px wide), as a window of mostly ground holds the points still",
+    )
     lk_max_iterations: int = Field(
         10, ge=1, le=1000,
         description="LK iterations per pyramid level; started from the motion prior LK needs few, and more let it "
@@ -50,7 +56,9 @@ class TrackerConfig(StrictModel):
         1.0, gt=0.0, le=100.0, description="reject a point whose forward-backward LK error exceeds this"
     )
     lk_fit_levels: bool = Field(
-        True, description="use only pyramid levels at which the LK window still fits inside the animal"
+        True,
+        description="use only pyramid levels at which the LK window still fits inside the animal, and shrink the "
+        "window to an animal narrower than it (false: lk_window and lk_max_level for every animal, as in the paper)"
     )
     motion_init_search_px: int = Field(
         24, ge=0, le=512,
@@ -168,7 +176,9 @@ class TrackerConfig(StrictModel):
         0.2, ge=0.0, le=1.0, description="an unmatched detection starts a tracklet from this confidence"
     )
     new_track_min_area: float = Field(
-        100.0, ge=0.0, le=1e7, description="an unmatched detection starts a tracklet from this box area (px^2)"
+        16.0, ge=0.0, le=1e7,
+        description="an unmatched detection starts a tracklet from this box area (px^2): 4 x 4 px, as a zebra seen "
+        "straight down from 400 m at 4K is 5 x 15 px; false detections end through the score, not their size",
     )
     new_track_max_overlap: float = Field(
         0.5, ge=0.0, le=1.0,

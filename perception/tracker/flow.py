@@ -36,12 +36,32 @@ def pyramid_levels(box: tuple[float, float, float, float], config: TrackerConfig
     return max(0, min(config.lk_max_level, fitting))
 
 
+def window_size(across: float, config: TrackerConfig) -> int:
+    """The LK window for an animal ``across`` pixels wide: ``lk_window``, or the animal and a pixel each side.
+
+    A 5 px wide zebra seen from 400 m in a 21 px window is mostly ground, which holds its points still while
+    it walks; the window that fits it follows it (odd, and at least 5, the smallest LK solves well).
+    """
+    if not config.lk_fit_levels:
+        return config.lk_window
+    return max(5, min(config.lk_window, (int(math.ceil(max(across, 1.0))) + 2) | 1))
+
+
 def _flow(
-    prev: np.ndarray, cur: np.ndarray, points: np.ndarray, guess: np.ndarray, level: int, config: TrackerConfig
+    prev: np.ndarray,
+    cur: np.ndarray,
+    points: np.ndarray,
+    guess: np.ndarray,
+    setting: tuple[int, int],
+    config: TrackerConfig,
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Forward LK from ``points + guess`` plus the backward check; returns new points and a keep mask."""
+    """Forward LK from ``points + guess`` plus the backward check; returns new points and a keep mask.
+
+    ``setting`` is (deepest pyramid level, window size).
+    """
+    level, window = setting
     params = {
-        "winSize": (config.lk_window, config.lk_window),
+        "winSize": (window, window),
         "maxLevel": level,
         "criteria": (cv2.TERM_CRITERIA_EPS | cv2.TERM_CRITERIA_COUNT, config.lk_max_iterations, config.lk_epsilon),
         "flags": cv2.OPTFLOW_USE_INITIAL_FLOW,
@@ -88,12 +108,12 @@ def track_points(
     point_sets: list[np.ndarray],
     config: TrackerConfig,
     motions: list[np.ndarray] | None = None,
-    levels: list[int] | None = None,
+    settings: list[tuple[int, int]] | None = None,
 ) -> list[tuple[np.ndarray, np.ndarray]]:
     """Move each (K, 2) point set from ``prev_gray`` to ``gray``; returns (moved points, keep mask) per set.
 
     ``motions`` gives each set's expected (dx, dy), LK's starting point (zero without it);
-    ``levels`` each set's deepest pyramid level (``lk_max_level`` without it).
+    ``settings`` each set's (deepest pyramid level, window size) (``lk_max_level`` and ``lk_window`` without it).
     """
     results: list[tuple[np.ndarray, np.ndarray]] = [
         (np.zeros((0, 2), np.float32), np.zeros(0, bool)) for _ in point_sets
@@ -105,9 +125,9 @@ def track_points(
         i: np.broadcast_to(np.zeros(2) if motions is None else np.asarray(motions[i], np.float32), point_sets[i].shape)
         for i in live
     }
-    depth = {i: config.lk_max_level if levels is None else int(levels[i]) for i in live}
-    for level in sorted(set(depth.values())):
-        members = [i for i in live if depth[i] == level]
+    chosen = {i: (config.lk_max_level, config.lk_window) if settings is None else tuple(settings[i]) for i in live}
+    for setting in sorted(set(chosen.values())):
+        members = [i for i in live if chosen[i] == setting]
         if config.lk_use_crops:
             batches = _crops(gray.shape[:2], point_sets, guesses, members, config.lk_crop_margin_px)
         else:
@@ -117,7 +137,7 @@ def track_points(
             stacked = np.concatenate([point_sets[i] for i in sets]).astype(np.float32) - offset
             guess = np.concatenate([guesses[i] for i in sets]).astype(np.float32)
             # OpenCV reads a crop in place through its row stride: no copy.
-            moved, keep = _flow(prev_gray[y0:y1, x0:x1], gray[y0:y1, x0:x1], stacked, guess, level, config)
+            moved, keep = _flow(prev_gray[y0:y1, x0:x1], gray[y0:y1, x0:x1], stacked, guess, setting, config)
             _split(results, sets, point_sets, moved + offset, keep, config.lk_max_deviation_px)
     return results
 

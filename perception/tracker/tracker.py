@@ -63,7 +63,7 @@ from perception.tracker.association import Candidate, association, intersection_
 from perception.tracker.camera_motion import STILL, CameraMotion, CameraMotionEstimator
 from perception.tracker.config import TrackerConfig
 from perception.tracker.lost import LostTracks
-from perception.tracker.flow import match_motion, pyramid_levels, track_points
+from perception.tracker.flow import match_motion, pyramid_levels, track_points, window_size
 from perception.tracker.points import detection_mask, select_points, to_gray
 from perception.tracker.shape import OrientedShape, moved_box, oriented_shape
 from perception.tracker.windows import WindowScheduler, coverage, full_window, track_window
@@ -140,6 +140,13 @@ class _Tracklet:
                 self._box = moved_box(self.anchor_box, self.shape, self.anchor_points, self.points)
             self._box_key = key
         return self._box
+
+    def across(self) -> float:
+        """The animal's width in pixels: its mask's oriented rectangle's short side, or its box's."""
+        if self.shape is not None:
+            return min(self.shape.length, self.shape.width)
+        x1, y1, x2, y2 = self.box
+        return min(x2 - x1, y2 - y1)
 
     def keep(self, mask: np.ndarray) -> None:
         self.points = self.points[mask]
@@ -377,8 +384,8 @@ class WildLiveTracker:
         alive = {id(t) for t in coasting if self._coast(t, camera)}
         carried = [camera.moved(t.points) for t in flowing]
         motions = [c - t.points + (t.velocity if cfg.lk_motion_prior else 0.0) for t, c in zip(flowing, carried)]
-        levels = [pyramid_levels(t.box, cfg) for t in flowing]
-        moved = track_points(prev_gray, gray, [t.points for t in flowing], cfg, motions, levels) if flowing else []
+        settings = [(pyramid_levels(t.box, cfg), window_size(t.across(), cfg)) for t in flowing]
+        moved = track_points(prev_gray, gray, [t.points for t in flowing], cfg, motions, settings) if flowing else []
         for t, ground, (points, keep) in zip(flowing, carried, moved):
             survived = keep & self._in_frame(points)
             if survived.any():
@@ -643,14 +650,15 @@ class WildLiveTracker:
 
         A track matched to a whole detection of the same window already has its animal there: the window's
         NMS has kept the other detection apart, so it is a neighbour in tight file unless it lies mostly
-        inside that track's box. Elsewhere an overlap with either box's most part decides.
+        inside that track's box, or inside the tracks' boxes together (one box over two tracked animals).
+        Elsewhere an overlap with either box's most part decides.
         """
         window, det = view_of
         limit = self.config.new_track_max_overlap
         for i, box in enumerate(boxes):
             mine = own.get(i)
             if i < len(views) and mine is not None and mine[0] == window and not mine[1].at_window_edge:
-                if _inside(det.box, box) > limit:
+                if _covered(det.box, [box]) > limit or _covered(det.box, boxes) > limit:
                     return True
             elif intersection_over_smaller(det.box, box) > limit:
                 return True
@@ -673,12 +681,23 @@ def _pairs(detections_by_window: DetectionsByWindow) -> list[tuple[Window, list[
     return [(window, list(dets)) for window, dets in items]
 
 
-def _inside(box: Box, other: Box) -> float:
-    """Fraction of ``box``'s area inside ``other``."""
-    iw = min(box[2], other[2]) - max(box[0], other[0])
-    ih = min(box[3], other[3]) - max(box[1], other[1])
+def _covered(box: Box, others: list[Box]) -> float:
+    """Fraction of ``box``'s area inside the union of ``others``."""
+    parts = [(max(o[0], box[0]), max(o[1], box[1]), min(o[2], box[2]), min(o[3], box[3])) for o in others]
+    parts = [p for p in parts if p[2] > p[0] and p[3] > p[1]]
     area = (box[2] - box[0]) * (box[3] - box[1])
-    return iw * ih / area if iw > 0 and ih > 0 and area > 0 else 0.0
+    if not parts or area <= 0:
+        return 0.0
+    # Exact: the union's area over the grid that the parts' own edges make.
+    xs = sorted({v for p in parts for v in (p[0], p[2])})
+    ys = sorted({v for p in parts for v in (p[1], p[3])})
+    covered = sum(
+        (x2 - x1) * (y2 - y1)
+        for x1, x2 in zip(xs, xs[1:])
+        for y1, y2 in zip(ys, ys[1:])
+        if any(p[0] <= x1 and x2 <= p[2] and p[1] <= y1 and y2 <= p[3] for p in parts)
+    )
+    return covered / area
 
 
 def _holds_centre(box: Box, window: Window) -> bool:

@@ -146,7 +146,7 @@ def test_window_clipped_detection_is_evidence_only():
 
 def test_new_tracklet_rules():
     config = TrackerConfig()
-    scene = Scene(640, 480, [(100, 100, 30, 20, 0, 0), (400, 300, 30, 20, 0, 0), (600, 200, 4, 4, 0, 0)], seed=8)
+    scene = Scene(640, 480, [(100, 100, 30, 20, 0, 0), (400, 300, 30, 20, 0, 0), (600, 200, 1, 1, 0, 0)], seed=8)
     frame, masks = scene.render(1)
     big, other, tiny = scene.detections(masks)
     weak = Detection(other.box, 0.15, 22, "zebra", other.mask, other.mask_offset)
