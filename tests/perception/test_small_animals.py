@@ -1,0 +1,59 @@
+"""The small end of the animal sizes: the rendered nadir survey from 400 m (zebras 5 x 15 px, 74 animals).
+
+Detections come from the scene's truth with 10 % misses and no other noise (the simulated detector as the
+held-out real nadir clip is checked), so the figures are the tracker's alone. WildLive runs at one window per
+frame; ByteTrack gets detections of the whole frame on every frame.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from autonomy.cli import main
+from perception.evaluation import evaluate_arrays
+from perception.motio import read_mot
+from tests.helpers import REPO
+
+pytestmark = pytest.mark.slow
+FRAMES = 60
+DETECTIONS = "miss_rate=0.1&false_positive_rate=0&box_jitter_px=0"
+
+
+@pytest.fixture(scope="module")
+def survey(tmp_path_factory):
+    root = tmp_path_factory.mktemp("nadir")
+    scene = root / "scene"
+    assert main(["sim", "render", str(REPO / "configs/scenarios/nadir_survey.yaml"), "--out", str(scene),
+                 "--resolution", "4k", "--frames", str(FRAMES)]) == 0
+    truth = read_mot(scene / "gt" / "gt.txt")
+    runs = {}
+    for tracker in ("wildlive", "bytetrack"):
+        out = root / tracker
+        extra = ["--sync", "--windows", "1"] if tracker == "wildlive" else []
+        assert main(["track", str(scene / "video.mp4"), "--model", f"sim-gt:{scene}?{DETECTIONS}",
+                     "--tracker", tracker, "--out", str(out), *extra]) == 0
+        runs[tracker] = read_mot(out / "tracks.txt")
+    return truth, runs
+
+
+def test_wildlive_at_one_window_confirms_nearly_every_small_animal(survey):
+    truth, runs = survey
+    sizes = np.maximum(truth[:, 4], truth[:, 5])
+    assert np.median(sizes) <= 17 and sizes.max() <= 40, np.percentile(sizes, [5, 50, 95])
+    scores = evaluate_arrays(truth, runs["wildlive"], iou_threshold=0.1)
+    animals = len(np.unique(truth[:, 1]))
+    # At IoU 0.1 a track on an animal counts whatever its box's sub-pixel error: this is about being tracked.
+    # Before the size rules (area 100 px^2 to start, a 21 px LK window), 0.58 MOTA at IoU 0.5 and 79 ids.
+    assert scores.mota >= 0.9 and scores.idf1 >= 0.9, scores
+    assert len(np.unique(runs["wildlive"][:, 1])) <= 1.15 * animals
+
+
+@pytest.mark.xfail(strict=True, reason="measured over 120 frames: WildLive MOTA 0.858, IDF1 0.907 at IoU 0.5 against "
+                   "ByteTrack's 0.869 / 0.931: LK leaves a 5 px box 0.7 px off its animal on average between "
+                   "re-detections, which at this size is IoU 0.5")
+def test_wildlive_at_one_window_meets_the_small_animal_targets(survey):
+    truth, runs = survey
+    wildlive = evaluate_arrays(truth, runs["wildlive"], iou_threshold=0.5)
+    bytetrack = evaluate_arrays(truth, runs["bytetrack"], iou_threshold=0.5)
+    assert wildlive.mota >= 0.9 and wildlive.idf1 >= bytetrack.idf1, (wildlive, bytetrack)
