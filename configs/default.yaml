@@ -86,7 +86,7 @@ pipeline:  # camera-rate decode, detect and track pipeline (the onboard app and 
   detection_lag_frames: 1  # deterministic mode: frames between a detection's frame and the frame it is applied on
   detect_every_frames: 1  # deterministic mode: detect on every n-th frame
   max_frames_per_detection: 2  # free-running: wait for the detector once its job is this many frames old; 1 detects every frame and applies it on its own frame before the next is planned, with decoding and LK beside detection; 2 with min_frames_per_detection 2 detects on every other frame (3 let HD fall to one in 2.9)
-  min_frames_per_detection: 1  # free-running: start a detection job at most every this many frames, even when the detector is idle, leaving the cores to decoding and LK in between (1 = whenever idle: on the real 4K clip 2 left MOTA 0.016 below --sync, as a new animal waited two frames more for each window; 4K 23 fps and HD 36 against 24 and 34 at 2 here)
+  min_frames_per_detection: 2  # free-running: start a detection job at most every this many frames, even when the detector is idle, leaving the cores to decoding and LK in between (1 = whenever idle; with 3 decoder threads, 2 gave 4K 28 fps against 27 at 1 here, and on the real clip the same MOTA and IDF1 within 0.01 as --sync)
   decode_thread: false  # threaded: decode in a thread of its own (false: in the tracking thread, beside the decoder's own threads)
   prefetch_frames: 1  # decoded frames buffered ahead of tracking
   decoder_threads: 3  # video decoder frame threads (0 = PyAV's default); 3 keeps the 2 cores busy while the tracking thread waits (4K: 27 fps against 24 with 2)

@@ -64,6 +64,7 @@ import numpy as np
 REPO = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(REPO))
 
+from autonomy.config import load_config  # noqa: E402
 from perception.baselines import make_baseline  # noqa: E402
 from perception.detector import load_detector  # noqa: E402
 from perception.evaluation import evaluate_arrays  # noqa: E402
@@ -75,7 +76,8 @@ from sim.benchmark import cached_scene, sim_gt_detector  # noqa: E402
 
 SHARED = REPO.parent / "shared"
 REAL_FRAMES = SHARED / "data" / "wildlive-dji0117" / "frames"
-DEFAULT_MODEL = SHARED / "models" / "yolov8n-seg-320-fp32.onnx"
+# The pipeline as a user runs it: the configured detector.model (relative paths from the project root).
+DEFAULT_MODEL = REPO / load_config(None).detector.model
 SCENARIO = REPO / "configs" / "scenarios" / "herd_crossing.yaml"
 # Animals drawn in real appearance, which the real model detects: its accuracy is scored with both detectors.
 REAL_LOOK_SCENARIO = REPO / "configs" / "scenarios" / "oblique_herd.yaml"
@@ -475,7 +477,7 @@ def _parse(argv: list[str] | None) -> argparse.Namespace:
     parser.add_argument("--baseline-frames", type=int, help="frames the baseline is timed on (default 20)")
     parser.add_argument("--rounds", type=int, help="interleaved rounds of the speed runs, fastest kept (default 3)")
     parser.add_argument("--baseline-threads", type=int, default=2, help="onnxruntime threads for the baseline (default 2)")
-    parser.add_argument("--model", type=Path, default=DEFAULT_MODEL, help="ONNX model (default yolov8n-seg-320-fp32)")
+    parser.add_argument("--model", type=Path, default=DEFAULT_MODEL, help="ONNX model (default: detector.model)")
     parser.add_argument("--cache", default=str(REPO / "runs" / "bench_pipeline"), help="where inputs are made once")
     parser.add_argument("--json", help="write the results here as JSON")
     args = parser.parse_args(argv)

@@ -27,11 +27,10 @@ class PipelineConfig(StrictModel):
         "2 with min_frames_per_detection 2 detects on every other frame (3 let HD fall to one in 2.9)",
     )
     min_frames_per_detection: int = Field(
-        1, ge=1, le=120,
+        2, ge=1, le=120,
         description="free-running: start a detection job at most every this many frames, even when the detector "
-        "is idle, leaving the cores to decoding and LK in between (1 = whenever idle: on the real 4K clip 2 left "
-        "MOTA 0.016 below --sync, as a new animal waited two frames more for each window; 4K 23 fps and HD 36 "
-        "against 24 and 34 at 2 here)",
+        "is idle, leaving the cores to decoding and LK in between (1 = whenever idle; with 3 decoder threads, 2 gave "
+        "4K 28 fps against 27 at 1 here, and on the real clip the same MOTA and IDF1 within 0.01 as --sync)",
     )
     decode_thread: bool = Field(
         False, description="threaded: decode in a thread of its own (false: in the tracking thread, beside the decoder's own threads)"
