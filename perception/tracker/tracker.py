@@ -655,14 +655,16 @@ class WildLiveTracker:
         """
         window, det = view_of
         limit = self.config.new_track_max_overlap
-        for i, box in enumerate(boxes):
-            mine = own.get(i)
-            if i < len(views) and mine is not None and mine[0] == window and not mine[1].at_window_edge:
-                if _covered(det.box, [box]) > limit or _covered(det.box, boxes) > limit:
-                    return True
-            elif intersection_over_smaller(det.box, box) > limit:
-                return True
-        return False
+        has_own = [
+            i < len(views) and own.get(i) is not None and own[i][0] == window and not own[i][1].at_window_edge
+            for i in range(len(boxes))
+        ]
+        if any(has_own) and _covered(det.box, boxes) > limit:
+            return True
+        return any(
+            _covered(det.box, [box]) > limit if own_here else intersection_over_smaller(det.box, box) > limit
+            for box, own_here in zip(boxes, has_own)
+        )
 
     def _carry_by_flow(self, t: _Tracklet, frame_number: int) -> None:
         """Bring a tracklet born on a past frame up to now by LK over the stored frames, as advance() would have."""
