@@ -400,3 +400,20 @@ def test_a_neighbour_whose_box_overlaps_a_tracked_animal_starts_its_own_track(ca
     assert len(new) == starts, case
     if starts:
         assert np.allclose(new[0].box, extra.box, atol=0.01)
+
+
+def test_one_box_over_two_tracked_neighbours_starts_no_third_track():
+    # Each of the two holds under half of the box, but together they hold most of it (yolox-nano's boxes over
+    # two zebras of the demo's herd, seen beside each zebra's own box).
+    scene = Scene(640, 480, [(280, 240, 30, 20, 0, 0), (345, 240, 30, 20, 0, 0)], seed=7)
+    tracker = WildLiveTracker((640, 480))
+    frame, masks = scene.render(1)
+    first = tracker.update(frame, [(w, scene.detections(masks)) for w in tracker.plan_windows(1)])
+    assert len(first) == 2
+    frame, masks = scene.render(2)
+    a, b = scene.detections(masks)
+    both = Detection((a.box[0], a.box[1] - 4, b.box[2], b.box[3] + 4), 0.9, 22, "zebra")
+    # Each alone holds under half of the box; only the union test stops it.
+    (window,) = tracker.plan_windows(2)
+    tracks = tracker.update(frame, [(window, [a, b, both])])
+    assert sorted(t.track_id for t in tracks) == sorted(t.track_id for t in first)
