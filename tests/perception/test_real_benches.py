@@ -8,6 +8,7 @@ import subprocess
 import sys
 
 import numpy as np
+import pytest
 
 from perception.types import Detection, Window, WindowKind
 from tests.helpers import REPO, shared_file
@@ -72,6 +73,7 @@ def test_greedy_nmm_fuses_neighbours_that_the_project_merge_keeps_apart():
     assert fused.box == (400, 300, 570, 365)
 
 
+@pytest.mark.slow  # 15 s; the default suite runs the same tracking in test_real_accuracy
 def test_real_clip_bench_scores_a_model_against_the_verified_truth(tmp_path):
     shared_file("data/wildlive-dji0117/frames")
     model = shared_file("models/yolox-nano-416.onnx")
