@@ -72,6 +72,7 @@ tracker:  # WildLive tracker
   new_track_min_score: 0.2  # an unmatched detection starts a tracklet from this confidence
   new_track_min_area: 16.0  # an unmatched detection starts a tracklet from this box area (px^2): 4 x 4 px, as a zebra seen straight down from 400 m at 4K is 5 x 15 px; false detections end through the score, not their size
   new_track_max_overlap: 0.5  # a new box overlapping a track's box by more than this (intersection over the smaller box) sees that animal; when the track has its own whole detection in the same window, only the new box's share inside the track's box counts (a neighbour in tight file)
+  new_track_max_containment: 0.9  # a new box that takes in this much of a track's box sees that animal, even when the track has its own detection in the same window (a loose box over it and the ground beside; a neighbour in tight file overlaps the track's box only in part)
   shared_detection_no_refresh: true  # a detection holding the points of two or more tracks (one box over animals in tight file) sights the track it matches but does not reset its box, shape or points
   slid_min_iou: 0.3  # a track and a whole detection that point-over-area leaves unmatched are matched when their boxes overlap by this IoU (1 = PoA alone, as in the paper)
   reid_frames: 25  # a confirmed tracklet that ends is remembered this many frames, its box carried by the camera's motion and its own, and a new detection over that prediction takes its id back (0 = every new detection starts a new id)

@@ -185,6 +185,12 @@ class TrackerConfig(StrictModel):
         description="a new box overlapping a track's box by more than this (intersection over the smaller box) sees that animal; when the track has its own whole detection in the same window, only the new box's "
         "share inside the track's box counts (a neighbour in tight file)"
     )
+    new_track_max_containment: float = Field(
+        0.9, gt=0.0, le=1.0,
+        description="a new box that takes in this much of a track's box sees that animal, even when the track has its "
+        "own detection in the same window (a loose box over it and the ground beside; a neighbour in tight file "
+        "overlaps the track's box only in part)",
+    )
     shared_detection_no_refresh: bool = Field(
         True,
         description="a detection holding the points of two or more tracks (one box over animals in tight file) "

@@ -650,7 +650,8 @@ class WildLiveTracker:
 
         A track matched to a whole detection of the same window already has its animal there: the window's
         NMS has kept the other detection apart, so it is a neighbour in tight file unless it lies mostly
-        inside that track's box, or inside the tracks' boxes together (one box over two tracked animals).
+        inside that track's box, or inside the tracks' boxes together (one box over two tracked animals), or
+        takes in the whole of a track's box (a loose box over a tracked animal and the ground beside it).
         Elsewhere an overlap with either box's most part decides.
         """
         window, det = view_of
@@ -661,8 +662,10 @@ class WildLiveTracker:
         ]
         if any(has_own) and _covered(det.box, boxes) > limit:
             return True
+        contained = self.config.new_track_max_containment
         return any(
-            _covered(det.box, [box]) > limit if own_here else intersection_over_smaller(det.box, box) > limit
+            (_covered(det.box, [box]) > limit or _covered(box, [det.box]) >= contained) if own_here
+            else intersection_over_smaller(det.box, box) > limit
             for box, own_here in zip(boxes, has_own)
         )
 

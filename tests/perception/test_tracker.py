@@ -373,6 +373,7 @@ def test_an_animal_every_grid_window_cuts_gets_a_window_of_its_own(follow_up):
     [
         ("neighbour's loose box", True, True),  # over 50% of the tracked box, but mostly outside it
         ("part of the tracked animal", True, False),  # mostly inside the tracked box
+        ("loose box over it and the ground", True, False),  # takes in the whole tracked box
         ("loose box while the track has no detection", False, False),  # nothing says it is another animal
     ],
 )
@@ -388,6 +389,8 @@ def test_a_neighbour_whose_box_overlaps_a_tracked_animal_starts_its_own_track(ca
     x1, y1, x2, y2 = tracked.box
     if case == "part of the tracked animal":
         extra = Detection((x1 + 2, y1 + 2, (x1 + x2) / 2, y2 - 2), 0.9, 22, "zebra")
+    elif case == "loose box over it and the ground":
+        extra = Detection((x1 - 1.5 * (x2 - x1), y1 - 3, x2 + 2, y2 + 3), 0.9, 22, "zebra")
     else:
         extra = Detection((x1 + 0.4 * (x2 - x1), y1 - 5, neighbour.box[2], y2 + 5), 0.9, 22, "zebra")
         assert intersection_over_smaller(extra.box, tracked.box) > TrackerConfig().new_track_max_overlap
