@@ -39,6 +39,7 @@ from perception.detector.slicing import merge_detections, sliced_windows  # noqa
 from perception.evaluation import evaluate_arrays  # noqa: E402
 from perception.evaluation.frames import box_iou  # noqa: E402
 from perception.motio import read_mot  # noqa: E402
+from perception.tracker.association import intersection_over_smaller  # noqa: E402
 from perception.types import Detection, Window  # noqa: E402
 
 SHARED = REPO.parent / "shared"
@@ -58,19 +59,12 @@ def greedy_nmm(per_window: list[tuple[Window, list[Detection]]], ios: float = 0.
         box = list(keep.box)
         for j in range(i + 1, len(views)):
             other = views[j]
-            if taken[j] or other.class_id != keep.class_id or _ios(keep.box, other.box) < ios:
+            if taken[j] or other.class_id != keep.class_id or intersection_over_smaller(keep.box, other.box) < ios:
                 continue
             taken[j] = True
             box = [min(box[0], other.box[0]), min(box[1], other.box[1]), max(box[2], other.box[2]), max(box[3], other.box[3])]
         merged.append(Detection(tuple(box), keep.score, keep.class_id, keep.class_name))
     return merged
-
-
-def _ios(a, b) -> float:
-    iw, ih = min(a[2], b[2]) - max(a[0], b[0]), min(a[3], b[3]) - max(a[1], b[1])
-    if iw <= 0 or ih <= 0:
-        return 0.0
-    return iw * ih / min((a[2] - a[0]) * (a[3] - a[1]), (b[2] - b[0]) * (b[3] - b[1]))
 
 
 def truth_boxes(truth: np.ndarray, frame: int, zebras: bool) -> np.ndarray:

@@ -6,6 +6,7 @@ import cv2
 import numpy as np
 
 from perception.tracker.config import TrackerConfig
+from perception.tracker.shape import width_across
 from perception.types import Detection
 
 
@@ -64,7 +65,7 @@ def select_points(
     region = mask.astype(np.uint8)
     # The margin keeps points off the outline, where LK sees the ground; on an animal a few pixels wide it
     # shrinks with it (a quarter of its width), so the points stay inside rather than fill the mask.
-    erosion = min(config.point_mask_erosion_px, _width(region) // 4)
+    erosion = min(config.point_mask_erosion_px, int(width_across(detection)) // 4)
     if erosion > 0:
         kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * erosion + 1, 2 * erosion + 1))
         eroded = cv2.erode(region, kernel, borderType=cv2.BORDER_CONSTANT, borderValue=0)
@@ -90,15 +91,6 @@ def select_points(
     if not chosen and not taken:
         chosen.append(_centroid(region, ox, oy))
     return np.asarray(chosen, dtype=np.float32).reshape(-1, 2)
-
-
-def _width(region: np.ndarray) -> int:
-    """The region's width across: the short side of its oriented rectangle."""
-    contours, _ = cv2.findContours(region, cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
-    if not contours:
-        return 0
-    (_, _), (w, h), _ = cv2.minAreaRect(np.concatenate(contours))
-    return int(min(w, h))
 
 
 def _centroid(region: np.ndarray, ox: int, oy: int) -> tuple[float, float]:

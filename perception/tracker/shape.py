@@ -33,6 +33,11 @@ class OrientedShape:
     angle: float
     min_spread_px: float
 
+    @property
+    def across(self) -> float:
+        """The animal's width: the rectangle's short side."""
+        return min(self.length, self.width)
+
     def extent(self, turn: float) -> tuple[float, float]:
         """Axis-aligned width and height of the rectangle turned by ``turn`` radians."""
         c, s = abs(math.cos(self.angle + turn)), abs(math.sin(self.angle + turn))
@@ -49,6 +54,15 @@ def oriented_shape(det: Detection, min_spread_px: float) -> OrientedShape | None
     if min(w, h) < 1.0:
         return None
     return OrientedShape(float(w), float(h), math.radians(angle), min_spread_px)
+
+
+def width_across(det: Detection) -> float:
+    """The animal's width in pixels: its mask's oriented rectangle's short side, or its box's without a mask."""
+    shape = oriented_shape(det, 0.0)
+    if shape is not None:
+        return shape.across
+    x1, y1, x2, y2 = det.box
+    return min(x2 - x1, y2 - y1)
 
 
 def rotation(anchors: np.ndarray, points: np.ndarray, min_spread_px: float) -> float:

@@ -144,7 +144,7 @@ class _Tracklet:
     def across(self) -> float:
         """The animal's width in pixels: its mask's oriented rectangle's short side, or its box's."""
         if self.shape is not None:
-            return min(self.shape.length, self.shape.width)
+            return self.shape.across
         x1, y1, x2, y2 = self.box
         return min(x2 - x1, y2 - y1)
 
@@ -601,11 +601,12 @@ class WildLiveTracker:
                     for b in self._cut_sightings + [b for _, b in self._served]
                 )
             ]
+        own = {vi: detections[dj] for vi, dj in matched.items()}
         for j in order:
             _, det = detections[j]
             if det.score < cfg.new_track_min_score or det.area < cfg.new_track_min_area:
                 continue
-            if self._seen_already(detections[j], views, {vi: detections[dj] for vi, dj in matched.items()}, boxes):
+            if self._seen_already(detections[j], views, own, boxes):
                 continue
             points = select_points(gray, det, cfg.points_per_track, cfg)
             if not len(points):
