@@ -6,6 +6,7 @@ from pathlib import Path
 
 from pydantic import Field, model_validator
 
+from configs import shipped
 from perception.camera import CameraConfig
 from perception.configuration import StrictModel, load_yaml
 from perception.detector.config import DetectorConfig
@@ -23,7 +24,7 @@ from autonomy.geotag import GeotagConfig
 from autonomy.gimbal import GimbalConfig
 from autonomy.standoff import StandoffConfig
 
-DEFAULT_CONFIG_PATH = Path(__file__).resolve().parent.parent / "configs" / "default.yaml"
+DEFAULT_CONFIG_PATH = shipped("default.yaml")
 
 
 class AppConfig(StrictModel):

@@ -166,7 +166,7 @@ gimbal:  # gimbal pointing at the herd
 app:  # onboard service: camera, MAVLink, mission, rates
   source: '0'  # camera: device index, video file, image folder or rtsp:// URL
   mavlink_url: udpin://0.0.0.0:14540  # MAVSDK connection URL, e.g. udpin://0.0.0.0:14540 or serial:///dev/ttyACM0:57600
-  profile: configs/missions/follow_herd.yaml  # mission profile YAML
+  profile: configs/missions/follow_herd.yaml  # mission profile YAML, or the name of a profile shipped in configs/missions/, e.g. orbit
   run_dir: runs  # folder that receives one run folder per start
   connect_timeout_s: 30.0  # give up when no autopilot is heard this long
   command_timeout_s: 3.0  # a MAVSDK command without an answer fails after this

@@ -19,13 +19,10 @@ from pathlib import Path
 
 import cv2
 
-REPO = Path(__file__).resolve().parent.parent
-sys.path.insert(0, str(REPO))
+from perception.detector import load_detector, read_image, sliced_windows
+from perception.types import Window
 
-from perception.detector import load_detector, read_image, sliced_windows  # noqa: E402
-from perception.types import Window  # noqa: E402
-
-SHARED = REPO.parent / "shared"
+SHARED = Path(__file__).resolve().parents[2] / "shared"
 FRAME = SHARED / "data/wildlive-dji0117/frames/000001.jpg"
 PAIRS = (
     ("yolov8n-seg-320", ("int8", "fp32")),

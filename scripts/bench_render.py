@@ -20,12 +20,9 @@ import tempfile
 import time
 from pathlib import Path
 
-REPO = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(REPO))
-
-from sim.scenario import load_scenario  # noqa: E402
-from sim.world import World, sample_trajectory  # noqa: E402
-from sim.world.recording import render_sequence, resolve_scenario  # noqa: E402
+from sim.scenario import load_scenario
+from sim.world import World, sample_trajectory
+from sim.world.recording import render_sequence, resolve_scenario
 
 SCENARIOS = ("herd_crossing", "mixed_species", "approach", "orbit")
 
@@ -65,8 +62,7 @@ def main() -> int:
         root = args.keep or Path(scratch)
         for resolution in args.resolutions:
             for name in args.scenarios:
-                scenario = resolve_scenario(load_scenario(REPO / "configs" / "scenarios" / f"{name}.yaml"),
-                                            resolution, args.frames)
+                scenario = resolve_scenario(load_scenario(name), resolution, args.frames)
                 render_s = bench_render(scenario, args.frames)
                 pipeline_s, gt_rows = bench_pipeline(scenario, root / f"{name}-{resolution}")
                 rows.append({"scenario": name, "resolution": resolution, "width": scenario.camera.width,

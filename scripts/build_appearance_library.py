@@ -13,12 +13,8 @@ from __future__ import annotations
 import argparse
 import collections
 import sys
-from pathlib import Path
 
-REPO = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(REPO))
-
-from sim.world import appearance, cutouts  # noqa: E402
+from sim.world import appearance, cutouts
 
 
 def main() -> int:

@@ -26,18 +26,17 @@ from pathlib import Path
 
 import numpy as np
 
+from configs import shipped
+from perception.configuration import ConfigError
+from perception.detector import DetectorError, ImageError, load_detector, read_image
+from perception.detector.config import DetectorConfig
+from perception.evaluation.frames import box_iou
+from perception.motio import MotFormatError, read_mot
+from sim.scenario import load_scenario
+from sim.world import World, sample_trajectory
+from sim.world.recording import RESOLUTIONS, resolve_scenario
+
 REPO = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(REPO))
-
-from perception.configuration import ConfigError  # noqa: E402
-from perception.detector import DetectorError, ImageError, load_detector, read_image  # noqa: E402
-from perception.detector.config import DetectorConfig  # noqa: E402
-from perception.evaluation.frames import box_iou  # noqa: E402
-from perception.motio import MotFormatError, read_mot  # noqa: E402
-from sim.scenario import load_scenario  # noqa: E402
-from sim.world import World, sample_trajectory  # noqa: E402
-from sim.world.recording import RESOLUTIONS, resolve_scenario  # noqa: E402
-
 SPECIES = {20: "elephant", 22: "zebra", 23: "giraffe"}
 ZEBRA = 22
 SHARED = REPO.parent / "shared"
@@ -160,7 +159,8 @@ def print_table(payload: dict) -> None:
 
 def parse_args() -> argparse.Namespace:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--scenario", type=Path, default=REPO / "configs/scenarios/oblique_herd.yaml")
+    parser.add_argument("--scenario", type=Path, default=shipped("scenarios/oblique_herd.yaml"),
+                        help="scenario YAML file, or the name of a shipped scenario")
     parser.add_argument("--resolutions", nargs="+", choices=sorted(RESOLUTIONS), default=["4k", "hd"])
     parser.add_argument("--frames", type=int, default=4, help="rendered frames per resolution, --stride-s apart")
     parser.add_argument("--stride-s", type=float, default=5.0, help="scene seconds between rendered frames")

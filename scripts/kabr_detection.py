@@ -15,20 +15,17 @@ from __future__ import annotations
 
 import argparse
 import json
-import sys
 from pathlib import Path
 
 import numpy as np
 from scipy.optimize import linear_sum_assignment
 
+from autonomy.config import load_config
+from perception.detector import load_detector, read_image
+from perception.detector.config import DetectorConfig
+from perception.evaluation.frames import box_iou
+
 REPO = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(REPO))
-
-from autonomy.config import load_config  # noqa: E402
-from perception.detector import load_detector, read_image  # noqa: E402
-from perception.detector.config import DetectorConfig  # noqa: E402
-from perception.evaluation.frames import box_iou  # noqa: E402
-
 STILLS = REPO.parent / "shared" / "data" / "kabr"
 TRUTH = REPO / "tests" / "data" / "kabr" / "zebras.json"
 

@@ -26,7 +26,7 @@ from perception.frames import open_source
 
 REPO = Path(__file__).resolve().parent.parent
 REAL_FRAME = REPO.parent / "shared" / "data" / "wildlive-dji0117" / "frames" / "000011.jpg"
-SCENARIO = REPO / "configs" / "scenarios" / "oblique_herd.yaml"
+SCENARIO = "oblique_herd"  # a shipped scenario
 ANIMALS = (20, 22, 23)
 
 
@@ -65,7 +65,7 @@ def main(argv: list[str] | None = None) -> int:
         raise SystemExit(f"needs ../shared: the model {model} and the frame {REAL_FRAME}")
     detector = load_detector(config, model=str(model))
     with tempfile.TemporaryDirectory() as scene:
-        if wildlive(["sim", "render", str(SCENARIO), "--out", scene, "--frames", "1"]) != 0:
+        if wildlive(["sim", "render", SCENARIO, "--out", scene, "--frames", "1"]) != 0:
             raise SystemExit("rendering oblique_herd failed")
         with open_source(Path(scene) / "video.mp4") as frames:
             _, _, rendered = next(iter(frames))

@@ -13,18 +13,15 @@ import collections
 import csv
 import json
 import shutil
-import sys
 import time
 from pathlib import Path
 
 import numpy as np
 import pymap3d
 
+from autonomy.cli import main
+
 REPO = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(REPO))
-
-from autonomy.cli import main  # noqa: E402
-
 SHARED = REPO.parent / "shared"
 MODEL = SHARED / "models" / "yolox-nano-416.onnx"  # detector.model's default
 DJI_SPEC = "synthetic:lat=0.02,lon=36.95,alt=60,heading=0,pitch=-45,hfov=73.7"
@@ -81,7 +78,7 @@ def geotag_spread(folder: Path) -> dict[int, float]:
 
 def render(scenario: str, out: Path, *extra: str) -> Path:
     if not (out / "telemetry.jsonl").is_file():
-        if main(["sim", "render", str(REPO / "configs" / "scenarios" / scenario), "--out", str(out), *extra]) != 0:
+        if main(["sim", "render", scenario, "--out", str(out), *extra]) != 0:
             raise SystemExit(f"rendering {scenario} failed")
     return out
 
@@ -96,8 +93,8 @@ def main_report() -> None:
             raise SystemExit(f"{path} is absent: the report needs ../shared")
     work = args.work
     work.mkdir(parents=True, exist_ok=True)
-    oblique = render("oblique_herd.yaml", work / "scene-oblique", "--resolution", "hd", "--frames", "20")
-    vtol = render("vtol-log.yaml", work / "scene-vtol")
+    oblique = render("oblique_herd", work / "scene-oblique", "--resolution", "hd", "--frames", "20")
+    vtol = render("vtol-log", work / "scene-vtol")
     config = work / "vtol.json"
     config.write_text(json.dumps({"camera": VTOL_CAMERA}))
     video = oblique / "video.mp4"

@@ -2,8 +2,9 @@
 
 A scenario fixes everything a render needs: the geodetic origin of the flat
 ground, the camera intrinsics, the sun and ground texture, the herds and the
-camera trajectory. Load one with :func:`load_scenario`; errors name the file
-and the key path.
+camera trajectory. Load one with :func:`load_scenario`, by file or by the name
+of a shipped scenario (``herd_crossing``); errors name the file and the key
+path.
 
 A ``log`` trajectory flies the path of an autopilot log; its ``path`` is
 relative to the scenario file, and ``origin: from_log`` puts the scenario's
@@ -19,6 +20,7 @@ import pymap3d
 import yaml
 from pydantic import Field, ValidationError, ValidationInfo, field_validator, model_validator
 
+from configs import locate
 from perception.camera import CameraConfig
 from perception.configuration import ConfigError, StrictModel, format_validation_error, read_yaml_mapping
 from sim.log_path import LogPath, read_log_path
@@ -229,9 +231,9 @@ class Scenario(StrictModel):
         return yaml.safe_dump(self.model_dump(mode="json"), sort_keys=False)
 
 
-def load_scenario(path: Path | str) -> Scenario:
-    """Read a scenario YAML file; errors name the file and the key path."""
-    path = Path(path)
+def load_scenario(scenario: Path | str) -> Scenario:
+    """Read a scenario YAML file, or the shipped scenario of a name; errors name the file and the key path."""
+    path = locate(scenario, "scenarios")
     try:
         return Scenario.model_validate(read_yaml_mapping(path), context={"scenario_dir": path.parent})
     except ValidationError as exc:

@@ -15,7 +15,10 @@ class AppSettings(StrictModel):
         "udpin://0.0.0.0:14540", min_length=1,
         description="MAVSDK connection URL, e.g. udpin://0.0.0.0:14540 or serial:///dev/ttyACM0:57600",
     )
-    profile: str = Field("configs/missions/follow_herd.yaml", min_length=1, description="mission profile YAML")
+    profile: str = Field(
+        "configs/missions/follow_herd.yaml", min_length=1,
+        description="mission profile YAML, or the name of a profile shipped in configs/missions/, e.g. orbit",
+    )
     run_dir: str = Field("runs", min_length=1, description="folder that receives one run folder per start")
     connect_timeout_s: float = Field(30.0, gt=0.0, le=600.0, description="give up when no autopilot is heard this long")
     command_timeout_s: float = Field(3.0, gt=0.0, le=30.0, description="a MAVSDK command without an answer fails after this")

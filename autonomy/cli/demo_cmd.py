@@ -25,6 +25,7 @@ import time
 from collections.abc import Awaitable, Callable
 from pathlib import Path
 
+from configs import shipped
 from perception.configuration import ConfigError
 from sim.closed_loop import ClosedLoopCamera, LiveGtDetector, TruthRecorder
 from sim.scenario import load_scenario
@@ -46,10 +47,9 @@ from autonomy.security import SigningKeyError, load_signing_key
 
 log = logging.getLogger(__name__)
 
-ROOT = Path(__file__).resolve().parents[2]
-DEMO_CONFIG = ROOT / "configs" / "demo" / "app.yaml"
-DEMO_WORLD = ROOT / "configs" / "demo" / "follow_herd_world.yaml"
-DEMO_PROFILE = ROOT / "configs" / "missions" / "follow_herd.yaml"
+DEMO_CONFIG = shipped("demo/app.yaml")
+DEMO_WORLD = shipped("demo/follow_herd_world.yaml")
+DEMO_PROFILE = shipped("missions/follow_herd.yaml")
 RENDER_HZ = 5.0
 SETTLE_AFTER_RTL_S = 2.0
 SIM_GT = "sim-gt"

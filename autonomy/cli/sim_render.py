@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from configs import shipped_names
 from sim.scenario import load_scenario
 from sim.world.recording import RESOLUTIONS, RenderSummary, render_sequence, resolve_scenario
 
@@ -15,7 +16,8 @@ def register(commands: argparse._SubParsersAction) -> None:
     parser = commands.add_parser(
         "render", help="render a scenario to video or frames with MOT ground truth, masks and telemetry"
     )
-    parser.add_argument("scenario", type=Path, metavar="SCENARIO.yaml", help="scenario file (configs/scenarios/)")
+    parser.add_argument("scenario", metavar="SCENARIO", help="scenario YAML file, or the name of a shipped scenario "
+                        f"({', '.join(shipped_names('scenarios'))})")
     parser.add_argument("--out", type=Path, required=True, metavar="DIR", help="output folder (created)")
     parser.add_argument("--resolution", choices=sorted(RESOLUTIONS), help="4k (3840x2160) or hd (1920x1080); "
                         "the scenario's camera size when omitted")

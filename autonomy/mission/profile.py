@@ -13,6 +13,7 @@ import numpy as np
 from pydantic import Field, model_validator
 
 from autonomy.geo import LocalFrame
+from configs import locate
 from perception.configuration import StrictModel, load_yaml
 
 
@@ -144,6 +145,6 @@ class MissionProfile(StrictModel):
         )
 
 
-def load_profile(path: Path | str) -> MissionProfile:
-    """Load a mission profile; errors name the file and the key."""
-    return load_yaml(path, MissionProfile)
+def load_profile(profile: Path | str) -> MissionProfile:
+    """Load a mission profile file, or the shipped profile of a name; errors name the file and the key."""
+    return load_yaml(locate(profile, "missions"), MissionProfile)

@@ -5,7 +5,7 @@ Closed-loop use (a vehicle simulator or the mission demo)::
     from sim.world import World, CameraPose
     from sim.scenario import load_scenario
 
-    scenario = load_scenario("configs/scenarios/herd_crossing.yaml")
+    scenario = load_scenario("herd_crossing")            # a shipped scenario; or the path of a scenario YAML
     world = World.from_scenario(scenario, seed=3)
     pose = CameraPose.from_geodetic(world.frame, lat, lon, alt_amsl_m,
                                     yaw_deg=90.0, gimbal_pitch_deg=-90.0, gimbal_yaw_deg=90.0)
