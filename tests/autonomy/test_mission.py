@@ -8,6 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
+from autonomy.config import AppConfig
 from autonomy.geo import LocalFrame
 from autonomy.mission import Behaviour, MissionPhase, MissionProfile, MissionStateMachine, Place, load_profile
 from autonomy.mission.patterns import KeepOut, lawnmower, route_around
@@ -306,3 +307,21 @@ def test_route_around_leaves_a_circle_the_start_is_inside():
     route = route_around(np.array([50.0, 0.0]), np.array([300.0, 0.0]), [KeepOut(0.0, 0.0, 100.0)])
     assert np.allclose(route, [[300.0, 0.0]])
     assert route_around(np.array([300.0, 0.0]), np.zeros(2), []) == [pytest.approx(np.zeros(2))]
+
+
+def test_a_shipped_profile_loads_by_name(tmp_path: Path, monkeypatch: pytest.MonkeyPatch):
+    monkeypatch.chdir(tmp_path)
+    for path in MISSIONS.glob("*.yaml"):
+        assert load_profile(path.stem) == load_profile(path)
+
+
+def test_the_default_profile_is_found_from_any_folder(tmp_path: Path, monkeypatch: pytest.MonkeyPatch):
+    default = AppConfig().app.profile
+    expected = load_profile(REPO / default)
+    monkeypatch.chdir(tmp_path)
+    assert load_profile(default) == expected
+    # A file of that name in the working folder is the one loaded.
+    own = tmp_path / default
+    own.parent.mkdir(parents=True)
+    own.write_text((REPO / default).read_text().replace(f"name: {expected.name}", "name: my_own"))
+    assert load_profile(default).name == "my_own"
