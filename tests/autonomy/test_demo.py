@@ -12,8 +12,9 @@ import math
 import pytest
 
 from autonomy.cli import main
-from autonomy.cli.demo_cmd import ROOT, ClosedLoop
+from autonomy.cli.demo_cmd import ClosedLoop
 from autonomy.mission import MissionProfile
+from configs import shipped
 from tests.autonomy.test_app_closed_loop import FAST_CLIMB, events, fast_config, fast_profile
 
 SUMMARY_KEYS = ("animals_in_view", "animals_confirmed", "geotag_error_rel_median", "min_animal_distance_m",
@@ -60,7 +61,7 @@ def test_herd_walking_at_the_drone_makes_the_governor_push_it_back(tmp_path):
         "search": {"pattern": "loiter", "altitude_agl_m": 80.0, "timeout_s": 60.0},
         "observe": {"standoff_m": 150.0, "altitude_agl_m": 80.0, "duration_s": 22.0, "restation_m": 1000.0},
     })
-    loop = ClosedLoop(tmp_path, world_path=ROOT / "configs" / "demo" / "approach_world.yaml", profile=profile,
+    loop = ClosedLoop(tmp_path, world_path=shipped("demo/approach_world.yaml"), profile=profile,
                       config=fast_config(1920, 1080), vehicle_params=FAST_CLIMB)
     summary = loop.run(time_limit_s=120.0)
     assert summary["standoff_violations"] == 0

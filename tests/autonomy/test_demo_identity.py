@@ -8,12 +8,12 @@ from pathlib import Path
 
 import pytest
 
-from autonomy.cli.demo_cmd import DEMO_CONFIG, LIMITS, ROOT, SIM_GT, demo_model, format_table, passes
+from autonomy.cli.demo_cmd import DEMO_CONFIG, LIMITS, SIM_GT, demo_model, format_table, passes
 from autonomy.cli.demo_score import score_run
 from autonomy.config import AppConfig, load_config
 from autonomy.outputs.layout import GEOTAG_COLUMNS
 from autonomy.standoff import StandoffConfig
-from tests.helpers import SHARED
+from tests.helpers import REPO, SHARED
 
 LAT, LON, GROUND_M = 0.02, 36.9, 1780.0
 FRAMES = 30
@@ -152,7 +152,7 @@ def test_the_split_run_fails_the_demo_on_identity(tmp_path):
 def test_the_demo_runs_the_configured_model_from_any_directory(tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
     config = load_config(DEMO_CONFIG)
-    expected = (ROOT / config.detector.model).resolve()
+    expected = (REPO / config.detector.model).resolve()
     if not expected.is_file():
         pytest.skip(f"shared model {expected} is absent")
     model, line = demo_model(None, config)

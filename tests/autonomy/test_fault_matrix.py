@@ -38,7 +38,7 @@ from pathlib import Path
 
 import pytest
 
-from autonomy.cli.demo_cmd import ROOT, ClosedLoop
+from autonomy.cli.demo_cmd import ClosedLoop
 from autonomy.cli.errors import CliError
 from sim.faults import nan_attitude, without_position
 from tests.autonomy.fault_harness import (
@@ -54,14 +54,14 @@ from tests.autonomy.fault_harness import (
 )
 from tests.autonomy.fault_injection import FailsOnCall
 from tests.autonomy.test_app_closed_loop import events, until
-from tests.helpers import shared_file
+from tests.helpers import REPO, shared_file
 
 FLUSH_INTERVAL_S = 1.0
 # Perception latency between a frame's capture and its row in frames.csv, plus one poll of the writer.
 FLUSH_SLACK_S = 0.6
 HELD_SPEED_MPS = 1.5
 MIN_BRAKING_MPS2 = 0.2
-MATRIX_FILE = ROOT / "runs" / "fault_matrix.md"
+MATRIX_FILE = REPO / "runs" / "fault_matrix.md"
 
 
 @dataclass
@@ -471,7 +471,7 @@ class Mission:
         self.out = out
         self.process = subprocess.Popen(
             [sys.executable, "-m", "tests.autonomy.fault_harness", "--out", str(out)],
-            cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+            cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
         )
         line = self.process.stdout.readline()
         if not line.startswith(CLOCK_ZERO_PREFIX):
