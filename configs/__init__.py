@@ -47,7 +47,8 @@ def locate(given: Path | str, folder: str) -> Path:
     if len(path.parts) == 1 and not path.suffix:
         named = shipped(folder) / f"{path.name}.yaml"
         if not named.is_file():
-            raise ConfigError(f"{given}: no such file, nor one of the shipped {folder} ({', '.join(shipped_names(folder))})")
+            shipped_ones = ", ".join(shipped_names(folder))
+            raise ConfigError(f"{given}: no such file, nor one of the shipped {folder} ({shipped_ones})")
         return named
     if not path.is_absolute() and len(path.parts) > 1 and path.parts[0] == _FOLDER:
         inside = shipped(Path(*path.parts[1:]).as_posix())
