@@ -7,7 +7,7 @@ animals at least half visible count: a sliver at the frame edge is no test of
 the renderer. The same models run on the real WildLive 4K frames against the
 project's verified truth (``tests/data/wildlive-dji0117/gt.txt``, all 13
 zebras, the one cut by the left edge and the tight group included; the
-authors' tracker output covers about 9 of them and is not truth). The goal (issue 16) is a rendered zebra recall of at least
+authors' tracker output covers about 9 of them and is not truth). The goal is a rendered zebra recall of at least
 0.8 x the real one for yolov8n-seg-320 and yolox-nano-416, at every resolution.
 
     .venv/bin/python scripts/coco_recall.py --json recall.json

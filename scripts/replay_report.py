@@ -1,4 +1,4 @@
-"""The four replays of issue 15, measured: frames, fps, geotag error, per-animal spread, commands.
+"""The four kinds of replay, measured: frames, fps, geotag error, per-animal spread, commands.
 
 Renders the scenes it needs into --work (a scratch folder), replays each through
 ``wildlive replay`` and prints a table; ``--json`` writes the figures too.

@@ -1,4 +1,4 @@
-"""``wildlive replay``: recorded frames and telemetry through the whole app (issue 15, replays 1-3).
+"""``wildlive replay``: recorded frames and telemetry through the whole app: recorded real frames, a real autopilot log and a rendered scene.
 
 Scenes are rendered by the test; the real footage, models and autopilot log come from ../shared.
 Truth is always the scene's (or, for the real footage, the animals' own slow walk): never the

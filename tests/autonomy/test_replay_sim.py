@@ -1,4 +1,4 @@
-"""``wildlive replay --vehicle sim`` (issue 15, replay 4): a rendered scene, the simulated vehicle flying its telemetry.
+"""``wildlive replay --vehicle sim``: a rendered scene, the simulated vehicle flying its telemetry.
 
 The scene is rendered here; the replay runs through the CLI in a subprocess, with
 the app connected to the simulated vehicle over real MAVSDK on loopback. What the

@@ -1,4 +1,4 @@
-"""`wildlive run` takes the camera size from the frames (issue 15): HD frames are not geotagged with 4K intrinsics."""
+"""`wildlive run` takes the camera size from the frames: HD frames are not geotagged with 4K intrinsics."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""The standoff section: limits of 0 need an explicit allow_unsafe_limits (issue 14 item 12), top speeds."""
+"""The standoff section: limits of 0 need an explicit allow_unsafe_limits, top speeds."""
 
 from __future__ import annotations
 

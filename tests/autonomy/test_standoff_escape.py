@@ -1,4 +1,4 @@
-"""The governor never hovers into a violation (issue 14 item 3).
+"""The governor never hovers into a violation.
 
 Each closed-loop case flies the kinematic harness with a mission that only
 wants to hover where the vehicle started; the closest approach is the true

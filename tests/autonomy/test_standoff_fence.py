@@ -1,4 +1,4 @@
-"""Geofence recovery from any distance outside (issue 14 item 4, the governor's part).
+"""Geofence recovery from any distance outside (the governor's part).
 
 The fence is the mission profile's default, +-1000 m around home; the mission
 only wants to hover where the vehicle is, outside it.

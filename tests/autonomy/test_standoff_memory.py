@@ -1,4 +1,4 @@
-"""Animals are remembered, and an unseen one's keep-out grows (issue 14 item 7, the governor's part)."""
+"""Animals are remembered, and an unseen one's keep-out grows (the governor's part)."""
 
 from __future__ import annotations
 

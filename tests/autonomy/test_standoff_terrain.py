@@ -1,4 +1,4 @@
-"""Height above the ground, not above home (issue 14 item 8, the governor's part).
+"""Height above the ground, not above home (the governor's part).
 
 The harness judges height from the true ground under the vehicle; the
 governor is given the same ground as its terrain model (``Terrain``:

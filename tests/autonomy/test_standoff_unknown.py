@@ -1,4 +1,4 @@
-"""Non-finite and unknown track values (issue 14 item 9)."""
+"""Non-finite and unknown track values."""
 
 from __future__ import annotations
 
