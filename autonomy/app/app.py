@@ -413,8 +413,8 @@ class App:
             self._submit(self.writer.flush_if_due)
 
     def _write(self, result: PerceptionResult, geotracks: list[GeoTrack]) -> None:
-        self.writer.write_tracks(result.frame.index, result.tracks)
-        self.writer.write_geotags(result.frame.capture_time_s, result.frame.index, geotracks)
+        self.writer.write_tracks(result.frame.index, result.tracks, result.windows)
+        self.writer.write_geotags(result.frame.capture_time_s, result.frame.index, geotracks, result.latency_s)
 
     # ---- telemetry -----------------------------------------------------------------------
 
@@ -450,6 +450,7 @@ class App:
         for change in changes:
             await self._status_text(change.statustext, "critical" if change.active else "info")
         mission = self.mission
+        self.writer.write_vehicle(now, state, mission.phase.value)
         if status.return_home:
             event = mission.abort(now, "battery below reserve")
             if event is not None:

@@ -54,6 +54,7 @@ class PerceptionResult:
     tracks: tuple[Track, ...]
     latency_s: float
     spurious_ids: tuple[int, ...] = ()  # ended by the tracker as false detections (FrameResult.spurious_ids)
+    windows: tuple[Window, ...] = ()  # where the detector looked on this frame
 
 
 @dataclass(frozen=True)
@@ -221,7 +222,7 @@ class PerceptionWorker:
                     source.camera_index.pop(result.index - keep, None)
                     self.processed += 1
                     self.deliver(PerceptionResult(frame, tuple(result.tracks), self.clock() - frame.capture_time_s,
-                                                 result.spurious_ids))
+                                                 result.spurious_ids, tuple(result.windows)))
         except Exception as exc:  # any failure of detector, tracker or pipeline: report, end, be restarted
             index = source.current.index if source.current is not None else -1
             log.exception("perception failed at frame %d", index)

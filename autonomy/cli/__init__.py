@@ -10,7 +10,7 @@ from perception.configuration import ConfigError
 
 from autonomy.cli import config_cmd, dataset_cmd, demo_cmd, detect_cmd, eval_cmd, export_cmd, sim_cmd, track_cmd
 from autonomy.cli import preflight_cmd
-from autonomy.cli import replay_cmd, run_cmd
+from autonomy.cli import replay_cmd, report_cmd, run_cmd
 from autonomy.cli.errors import CliError, os_error_line
 
 
@@ -18,7 +18,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(prog="wildlive", description=__doc__)
     parser.add_argument("-v", "--verbose", action="store_true", help="debug logging")
     commands = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
-    for module in (config_cmd, sim_cmd, demo_cmd, eval_cmd, detect_cmd, track_cmd, dataset_cmd, export_cmd, preflight_cmd, run_cmd, replay_cmd):
+    for module in (config_cmd, sim_cmd, demo_cmd, eval_cmd, detect_cmd, track_cmd, dataset_cmd, export_cmd, preflight_cmd, run_cmd, replay_cmd, report_cmd):
         module.register(commands)
     return parser
 

@@ -1,6 +1,7 @@
 """The run-folder writer: one synchronous object the app's output task drives.
 
-Append files (``tracks_geo.csv``, ``tracks.txt``, ``frames.csv``, ``commands.jsonl``) are buffered
+Append files (``tracks_geo.csv``, ``tracks.txt``, ``frames.csv``, ``vehicle.csv``, ``frame_tracks.txt``,
+``windows.csv``, ``commands.jsonl``) are buffered
 and written, flushed and fsync'd by :meth:`RunWriter.flush_if_due` at least
 every ``flush_interval_s``; every ``write_*`` call checks the interval too, and
 the app should also call it on a timer so a quiet period still flushes. Events
@@ -19,7 +20,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from perception.motio import format_mot_row
-from perception.types import Track
+from perception.types import Track, Window
 
 from autonomy.outputs import layout
 from autonomy.outputs.atomic import AppendFile, atomic_write_json
@@ -27,7 +28,7 @@ from autonomy.outputs.commands import CommandRecord
 from autonomy.outputs.events import EventKind, RunEvent
 from autonomy.outputs.geojson import feature_collection
 from autonomy.outputs.manifest import build_manifest
-from autonomy.types import GeoTrack
+from autonomy.types import GeoTrack, VehicleState
 
 if TYPE_CHECKING:
     from autonomy.config import AppConfig
@@ -77,8 +78,12 @@ class RunWriter:
         self._geotags = AppendFile(self.run_dir / layout.GEOTAGS_CSV, header=",".join(layout.GEOTAG_COLUMNS))
         self._frames = AppendFile(self.run_dir / layout.FRAMES_CSV, header=",".join(layout.FRAME_COLUMNS))
         self._mot = AppendFile(self.run_dir / layout.TRACKS_MOT)
+        self._vehicle = AppendFile(self.run_dir / layout.VEHICLE_CSV, header=",".join(layout.VEHICLE_COLUMNS))
+        self._frame_tracks = AppendFile(self.run_dir / layout.FRAME_TRACKS_TXT)
+        self._windows = AppendFile(self.run_dir / layout.WINDOWS_CSV, header=",".join(layout.WINDOW_COLUMNS))
         self._events = AppendFile(self.run_dir / layout.EVENTS_JSONL)
         self._commands = AppendFile(self.run_dir / layout.COMMANDS_JSONL)
+        self._append_files = (self._geotags, self._frames, self._vehicle, self._frame_tracks, self._windows, self._mot, self._events, self._commands)
         self._last_flush = self._clock()
         self.flush()
 
@@ -86,13 +91,18 @@ class RunWriter:
     def flush_interval_s(self) -> float:
         return self._settings.flush_interval_s
 
-    def write_geotags(self, time_s: float, frame: int, geotracks: Iterable[GeoTrack]) -> None:
-        """One ``tracks_geo.csv`` row per geotag, all at run-clock ``time_s`` of MOT frame ``frame`` (1-based)."""
+    def write_geotags(
+        self, time_s: float, frame: int, geotracks: Iterable[GeoTrack], latency_s: float | None = None
+    ) -> None:
+        """One ``tracks_geo.csv`` row per geotag, all at run-clock ``time_s`` of MOT frame ``frame`` (1-based).
+
+        ``frames.csv`` gets the frame, with its capture-to-tracks ``latency_s`` where known.
+        """
         self._check_open()
         if frame < 1:
             raise ValueError(f"frame numbers are 1-based as in MOT files, got {frame}")
         stamp = layout.format_time_s(time_s)
-        self._frames.append(f"{frame},{stamp}")
+        self._frames.append(f"{frame},{stamp},{'' if latency_s is None else f'{latency_s:.4f}'}")
         for track in geotracks:
             self._geotags.append(
                 _csv_line(
@@ -112,14 +122,43 @@ class RunWriter:
             self._geojson_dirty = True
         self.flush_if_due()
 
-    def write_tracks(self, frame: int, tracks: Iterable[Track]) -> None:
-        """MOT rows ``frame,id,x,y,w,h,score,-1,-1,-1`` of the confident tracks of ``frame`` (1-based)."""
+    def write_vehicle(self, time_s: float, state: VehicleState, phase: str) -> None:
+        """One ``vehicle.csv`` row: the vehicle's state as the app used it at run-clock ``time_s``."""
+        self._check_open()
+        self._vehicle.append(
+            _csv_line(
+                (
+                    layout.format_time_s(time_s),
+                    f"{state.lat_deg:.8f}",
+                    f"{state.lon_deg:.8f}",
+                    f"{state.alt_amsl_m:.3f}",
+                    f"{state.alt_rel_m:.3f}",
+                    f"{state.yaw_deg:.2f}",
+                    f"{state.gimbal_pitch_deg:.2f}",
+                    f"{state.gimbal_yaw_deg:.2f}",
+                    state.flight_mode,
+                    phase,
+                )
+            )
+        )
+
+    def write_tracks(self, frame: int, tracks: Iterable[Track], windows: Iterable[Window] = ()) -> None:
+        """MOT rows ``frame,id,x,y,w,h,score,-1,-1,-1`` of the confident tracks of ``frame`` (1-based).
+
+        ``frame_tracks.txt`` gets every track, ``frame,id,x,y,w,h,score,confident,class_id,-1``, and
+        ``windows.csv`` the windows detected on the frame.
+        """
         self._check_open()
         if frame < 1:
             raise ValueError(f"frame numbers are 1-based as in MOT files, got {frame}")
         for track in tracks:
             if track.confident:
                 self._mot.append(format_mot_row(frame, track.track_id, track.box, track.score))
+            self._frame_tracks.append(
+                format_mot_row(frame, track.track_id, track.box, track.score, (int(track.confident), track.class_id, -1))
+            )
+        for window in windows:
+            self._windows.append(f"{frame},{window.x},{window.y},{window.width},{window.height},{window.kind.value}")
         self.flush_if_due()
 
     def log_event(self, time_s: float, kind: EventKind | str, **fields: object) -> RunEvent:
@@ -158,7 +197,7 @@ class RunWriter:
         out on the next flush, so a disk that frees up loses nothing.
         """
         errors: list[OSError] = []
-        for handle in (self._geotags, self._frames, self._mot, self._events, self._commands):
+        for handle in self._append_files:
             try:
                 handle.flush()
             except OSError as exc:
@@ -185,7 +224,7 @@ class RunWriter:
             return
         self._closed = True
         errors: list[OSError] = []
-        steps = [self.flush, *(h.close for h in (self._geotags, self._frames, self._mot, self._events, self._commands))]
+        steps = [self.flush, *(h.close for h in self._append_files)]
         steps.append(lambda: self._write_manifest(ended=datetime.now(timezone.utc)))
         for step in steps:
             try:
