@@ -450,7 +450,7 @@ class App:
         for change in changes:
             await self._status_text(change.statustext, "critical" if change.active else "info")
         mission = self.mission
-        self.writer.write_vehicle(now, state, mission.phase.value)
+        self._submit(self.writer.write_vehicle, now, state, mission.phase.value)
         if status.return_home:
             event = mission.abort(now, "battery below reserve")
             if event is not None:

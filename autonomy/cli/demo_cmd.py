@@ -237,9 +237,13 @@ def register(commands: argparse._SubParsersAction) -> None:
                         "(default: detector.model, sim-gt when that file is missing)")
     parser.add_argument("--world", type=Path, default=DEMO_WORLD, help="world scenario YAML")
     parser.add_argument("--profile", type=Path, default=DEMO_PROFILE, help="mission profile YAML")
-    parser.add_argument("--keep-video", action="store_true",
-                        help="also write what the camera saw to video.mp4 (frame k is frame k of world/gt.txt), "
-                        "to track or replay offline")
+    parser.add_argument("--keep-video", action="store_true", default=True,
+                        help="write what the camera saw to video.mp4 (frame k is frame k of world/gt.txt), to "
+                        "track or replay offline and for the report's annotated.mp4 (the default)")
+    parser.add_argument("--no-video", dest="keep_video", action="store_false",
+                        help="keep no video: the report then has no annotated.mp4")
+    parser.add_argument("--no-report", dest="report", action="store_false",
+                        help="write no report.html, map.png or annotated.mp4 after the flight")
     parser.set_defaults(func=run)
 
 
@@ -257,7 +261,22 @@ def run(args: argparse.Namespace) -> int:
     summary = ClosedLoop(out, args.world, profile, config=config, model=model, keep_video=args.keep_video).run()
     print(format_table(summary))
     print(f"summary: {out / 'summary.json'}")
+    if args.report:
+        _report(out)
     if summary["stop_reason"].startswith("signal"):
         print(f"stopped early by {summary['stop_reason']}: outputs are flushed and valid")
         return 0
     return 0 if passes(summary) else 1
+
+
+def _report(out: Path) -> None:
+    """The post-flight report; a failure to draw it is logged, not the flight's verdict."""
+    from autonomy.report import ReportError, write_report
+
+    started = time.perf_counter()
+    try:
+        files = write_report(out)
+    except (ReportError, OSError) as exc:
+        log.warning("no report: %s", exc)
+        return
+    print(f"report: {files.html} ({time.perf_counter() - started:.1f} s)")

@@ -12,6 +12,7 @@ from autonomy.report.page import animals_table, image_tag, page, summary_table
 from autonomy.report.plan_map import MAP_DPI, draw_map
 from autonomy.report.run_record import RunFolderError, RunRecord, read_run
 from autonomy.report.time_plots import PANELS
+from autonomy.report.video import kept_video, write_annotated
 
 REPORT_HTML = "report.html"
 MAP_PNG = "map.png"
@@ -24,11 +25,20 @@ SECTION_ANIMALS = "Confirmed animals"
 class ReportFiles:
     html: Path
     map_png: Path
+    video: Path | None
 
 
-def write_report(run_dir: Path | str, html_path: Path | str | None = None) -> ReportFiles:
-    """Build ``report.html`` (default in the run folder) and ``map.png`` for the run folder ``run_dir``."""
+def write_report(run_dir: Path | str, html_path: Path | str | None = None, video: bool | None = None,
+                 progress=None) -> ReportFiles:
+    """Build ``report.html`` (default in the run folder) and ``map.png`` for the run folder ``run_dir``.
+
+    ``video``: True writes ``annotated.mp4`` (an error where the run kept no video), False does not, None (the
+    default) does where the run kept its video. ``progress(frame)`` is called once per annotated frame.
+    """
     record = read_run(run_dir)
+    annotated = None
+    if video or (video is None and kept_video(record.folder) is not None):
+        annotated = write_annotated(record.folder, progress)
     html_path = Path(html_path) if html_path is not None else record.folder / REPORT_HTML
     map_path = record.folder / MAP_PNG
     map_png = png_bytes(draw_map(record))
@@ -42,7 +52,7 @@ def write_report(run_dir: Path | str, html_path: Path | str | None = None) -> Re
     sections.append((SECTION_ANIMALS, animals_table(confirmed_animals(record))))
     html_path.parent.mkdir(parents=True, exist_ok=True)
     atomic_write_text(html_path, page(f"Run {record.folder.name}", sections, record.notes))
-    return ReportFiles(html_path, map_path)
+    return ReportFiles(html_path, map_path, annotated)
 
 
 __all__ = ["MAP_DPI", "ReportError", "ReportFiles", "RunFolderError", "RunRecord", "read_run", "write_report"]

@@ -108,7 +108,7 @@ def _marks(ax, record: RunRecord) -> None:
         where = [p for p in (vehicle.at(m.time_s) for m in marks) if p is not None]
         if where:
             north, east = np.array(where).T
-            ax.plot(east, north, ls="none", label=f"{label} ({len(where)})", zorder=5, **style)
+            ax.plot(east, north, ls="none", label=f"{label} ({len(where)})", zorder=3.5 if marks is record.interventions else 5, **style)
 
 
 def _frame_view(ax, record: RunRecord) -> None:
