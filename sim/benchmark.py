@@ -13,7 +13,7 @@ import sys
 from pathlib import Path
 from typing import TextIO
 
-from sim.gt_detector import SimGtConfig, SimGtDetector
+from sim.gt_detector import SceneTruth, SimGtConfig, SimGtDetector
 from sim.scenario import load_scenario
 from sim.world.recording import render_sequence, resolve_scenario
 
@@ -48,4 +48,4 @@ def cached_scene(
 
 def sim_gt_detector(scene_dir: Path | str, config: SimGtConfig | None = None) -> SimGtDetector:
     """The simulated detector for a rendered scene; default noise: 10% misses, 2% false positives, 3 px jitter."""
-    return SimGtDetector(scene_dir, config or SimGtConfig())
+    return SimGtDetector(SceneTruth(scene_dir), config or SimGtConfig())

@@ -5,8 +5,8 @@
   ``read()`` returns ``(index, capture_time_s, image)`` as the app's frame
   sources do; the world's animals advance by the vehicle's simulated time
   between frames, so both share one timeline.
-* :class:`LiveGtDetector` is the ``sim-gt`` detector answering from the id map
-  of the frame just rendered instead of a scene folder on disk.
+* :class:`LiveGtDetector` is the ``sim-gt`` detector over :class:`CameraTruth`,
+  the id maps of the frames just rendered, instead of a scene folder on disk.
 * :class:`TruthRecorder` writes ``world/vehicle.jsonl`` at ``rate_hz``; the
   camera writes ``world/animals.csv`` (every animal at every rendered frame)
   and ``world/gt.txt`` (MOT ground-truth boxes, frames numbered as the camera
@@ -24,11 +24,10 @@ from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
-from scipy import ndimage
 
 from perception.camera import CameraConfig
 from perception.frames import VideoWriter
-from sim.gt_detector import PREFIX, SimGtConfig, SimGtDetector
+from sim.gt_detector import ZEBRA, SimGtConfig, SimGtDetector
 from sim.vehicle import SimVehicle, VehicleTruth
 from sim.world import CameraPose, World
 
@@ -181,36 +180,27 @@ class ClosedLoopCamera:
                 self._video.close()
 
 
-class LiveGtDetector(SimGtDetector):
-    """``sim-gt`` on the live closed loop: the same noise model, with id maps from the camera.
+class CameraTruth:
+    """The closed loop's truth for ``sim-gt``: the id maps the camera rendered beside its frames."""
 
-    Select the frame with ``set_frame(index)`` (the app's perception worker
-    does this) before querying it.
-    """
+    name = "closed-loop"
+
+    def __init__(self, camera: ClosedLoopCamera) -> None:
+        self.camera = camera
+        self.classes = camera.coco_classes()
+
+    def id_map(self, index: int) -> np.ndarray:
+        return self.camera.id_map(index)
+
+    def class_id(self, index: int, animal_id: int) -> int:
+        return self.classes.get(animal_id, ZEBRA)
+
+
+class LiveGtDetector(SimGtDetector):
+    """``sim-gt`` on the live closed loop: the same noise model over the camera's truth."""
 
     def __init__(self, camera: ClosedLoopCamera, config: SimGtConfig | None = None) -> None:
-        # The scene-folder constructor is bypassed: the truth is in memory, not on disk.
-        self.scene_dir = camera.world_dir
-        self.config = config or SimGtConfig()
-        self.masks_dir = camera.world_dir
-        self.classes = {(0, animal_id): coco for animal_id, coco in camera.coco_classes().items()}
-        self.frame_index = 1
-        self._cached = None
-        self._camera = camera
-
-    @property
-    def model(self) -> str:
-        return f"{PREFIX}closed-loop"
-
-    def _frame_truth(self, frame: np.ndarray):
-        index = self.frame_index
-        if self._cached is None or self._cached[0] != index:
-            ids = self._camera.id_map(index)
-            self._cached = (index, ids, ndimage.find_objects(ids.astype(np.int32)))
-        _, ids, slices = self._cached
-        if ids.shape != frame.shape[:2]:
-            raise ValueError(f"id map {ids.shape} does not match frame {frame.shape[:2]}")
-        return ids, slices
+        super().__init__(CameraTruth(camera), config)
 
 
 class TruthRecorder:

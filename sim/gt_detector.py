@@ -1,23 +1,27 @@
-"""``sim-gt:SCENE_DIR``: a simulated detector that answers window queries from a rendered scene's truth.
+"""``sim-gt:SCENE_DIR``: a simulated detector that answers window queries from a scene's truth.
 
 COCO models do not see synthetic sprites, so tracker runs on synthetic scenes
-use this instead. It reads the scene's per-frame id maps (``masks/NNNNNN.png``,
-uint16, 0 = background) and class ids (``gt/gt.txt``), and answers
-``detect_windows`` / ``detect_sliced`` like ``perception.detector.Detector``:
+use this instead. Two parts: a truth source (``TruthSource``: the id map of a
+frame, uint16, 0 = background, and each animal's class) and the noise model
+(``SimGtDetector``, configured by ``SimGtConfig``), which answers
+``detect_windows`` / ``detect_sliced`` as a perception.detector.Detector does:
 every animal whose visible mask meets a window is reported, clipped to it and
 flagged ``at_window_edge`` when clipped. Noise (misses, false positives, box
 jitter, scores, mask erosion) is drawn from generators seeded by
 (seed, frame, animal) or (seed, frame, window), so answers do not depend on
 the order of the queries. It is a test instrument: outputs must say it was used.
 
-The frame being queried is set with ``set_frame(index)`` (1-based), since the
-image alone does not say which frame of the scene it is.
+``SceneTruth`` reads a rendered scene folder (``masks/NNNNNN.png``,
+``gt/gt.txt``); sim.closed_loop.CameraTruth is the live camera of the closed
+loop. The frame asked about is the call's FrameContext index (1-based), since
+the image alone does not say which frame of the scene it is.
 """
 
 from __future__ import annotations
 
 import math
 from pathlib import Path
+from typing import Protocol
 from urllib.parse import parse_qsl
 
 import cv2
@@ -26,10 +30,12 @@ from pydantic import Field
 from scipy import ndimage
 
 from perception.configuration import ConfigError, StrictModel, validate_mapping
+from perception.detector import FrameContext
 from perception.types import Detection, Window
 
 PREFIX = "sim-gt:"
 CLASS_NAMES = {20: "elephant", 22: "zebra", 23: "giraffe"}
+ZEBRA = 22  # the class of an animal the truth has no row for
 
 
 class SimGtConfig(StrictModel):
@@ -63,12 +69,26 @@ def parse_spec(model: str) -> tuple[Path, SimGtConfig]:
     return Path(path), config
 
 
-class SimGtDetector:
-    """Answers detection queries from a rendered scene's ground-truth masks."""
+class TruthSource(Protocol):
+    """Where the simulated detector's truth comes from."""
 
-    def __init__(self, scene_dir: Path | str, config: SimGtConfig | None = None) -> None:
+    name: str
+
+    def id_map(self, index: int) -> np.ndarray:
+        """Frame ``index``'s (1-based) uint16 id map: each pixel the id of the animal seen there, 0 for none."""
+        ...
+
+    def class_id(self, index: int, animal_id: int) -> int:
+        """The COCO class of animal ``animal_id`` on frame ``index``."""
+        ...
+
+
+class SceneTruth:
+    """The truth of a rendered scene folder: ``masks/NNNNNN.png`` and ``gt/gt.txt``."""
+
+    def __init__(self, scene_dir: Path | str) -> None:
         self.scene_dir = Path(scene_dir)
-        self.config = config or SimGtConfig()
+        self.name = str(self.scene_dir)
         self.masks_dir = self.scene_dir / "masks"
         gt_path = self.scene_dir / "gt" / "gt.txt"
         if not self.masks_dir.is_dir():
@@ -76,47 +96,54 @@ class SimGtDetector:
         if not gt_path.is_file():
             raise ConfigError(f"{self.scene_dir}: not a rendered scene (no gt/gt.txt)")
         self.classes = _read_classes(gt_path)
-        self.frame_index = 1
+
+    def id_map(self, index: int) -> np.ndarray:
+        path = self.masks_dir / f"{index:06d}.png"
+        ids = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
+        if ids is None:
+            raise ConfigError(f"{path}: missing or unreadable id map")
+        if ids.ndim != 2:
+            raise ConfigError(f"{path}: expected a single-channel uint16 id map, got shape {ids.shape}")
+        return ids
+
+    def class_id(self, index: int, animal_id: int) -> int:
+        return self.classes.get((index, animal_id), self.classes.get((0, animal_id), ZEBRA))
+
+
+class SimGtDetector:
+    """Answers detection queries from ``truth``'s id maps, with ``config``'s noise."""
+
+    def __init__(self, truth: TruthSource, config: SimGtConfig | None = None) -> None:
+        self.truth = truth
+        self.config = config or SimGtConfig()
         self._cached: tuple[int, np.ndarray, list] | None = None
 
     @property
     def model(self) -> str:
-        return f"{PREFIX}{self.scene_dir}"
+        return f"{PREFIX}{self.truth.name}"
 
-    def set_frame(self, index: int) -> None:
-        """Select the scene frame (1-based) that the next queries refer to."""
-        if index < 1:
-            raise ValueError(f"frame index must be >= 1, got {index}")
-        self.frame_index = int(index)
-
-    def detect_sliced(self, frame: np.ndarray) -> list[Detection]:
+    def detect_sliced(self, frame: np.ndarray, context: FrameContext) -> list[Detection]:
         height, width = frame.shape[:2]
-        return self._query(frame, Window(0, 0, width, height))
+        return self._query(frame, Window(0, 0, width, height), context.index)
 
-    def detect_windows(self, frame: np.ndarray, windows: list[Window]) -> list[list[Detection]]:
-        return [self._query(frame, window) for window in windows]
+    def detect_windows(self, frame: np.ndarray, windows: list[Window], context: FrameContext) -> list[list[Detection]]:
+        return [self._query(frame, window, context.index) for window in windows]
 
-    def _frame_truth(self, frame: np.ndarray) -> tuple[np.ndarray, list]:
-        index = self.frame_index
+    def _frame_truth(self, frame: np.ndarray, index: int) -> tuple[np.ndarray, list]:
         if self._cached is None or self._cached[0] != index:
-            path = self.masks_dir / f"{index:06d}.png"
-            ids = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
-            if ids is None:
-                raise ConfigError(f"{path}: missing or unreadable id map")
-            if ids.ndim != 2:
-                raise ConfigError(f"{path}: expected a single-channel uint16 id map, got shape {ids.shape}")
+            ids = self.truth.id_map(index)
             self._cached = (index, ids, ndimage.find_objects(ids.astype(np.int32)))
         _, ids, slices = self._cached
         if ids.shape != frame.shape[:2]:
             raise ConfigError(
-                f"{self.masks_dir}: id maps are {ids.shape[1]}x{ids.shape[0]} but the frame is "
+                f"{self.truth.name}: id maps are {ids.shape[1]}x{ids.shape[0]} but the frame is "
                 f"{frame.shape[1]}x{frame.shape[0]}; render and track at the same resolution"
             )
         return ids, slices
 
-    def _query(self, frame: np.ndarray, window: Window) -> list[Detection]:
+    def _query(self, frame: np.ndarray, window: Window, index: int) -> list[Detection]:
         cfg = self.config
-        ids, slices = self._frame_truth(frame)
+        ids, slices = self._frame_truth(frame, index)
         wx1, wy1 = window.x, window.y
         wx2, wy2 = min(window.x + window.width, ids.shape[1]), min(window.y + window.height, ids.shape[0])
         out: list[Detection] = []
@@ -127,7 +154,7 @@ class SimGtDetector:
             ys, xs = sl
             if xs.stop <= wx1 or xs.start >= wx2 or ys.stop <= wy1 or ys.start >= wy2:
                 continue
-            rng = np.random.default_rng([cfg.seed, self.frame_index, label])
+            rng = np.random.default_rng([cfg.seed, index, label])
             missed = rng.random() < cfg.miss_rate
             jitter = rng.normal(0.0, cfg.box_jitter_px, 4) if cfg.box_jitter_px > 0 else np.zeros(4)
             score = float(np.clip(rng.normal(cfg.score_mean, cfg.score_std), 0.0, 1.0))
@@ -148,7 +175,7 @@ class SimGtDetector:
             if box is None:
                 continue
             clipped = xs.start < wx1 or ys.start < wy1 or xs.stop > wx2 or ys.stop > wy2
-            class_id = self.classes.get((self.frame_index, label), self.classes.get((0, label), 22))
+            class_id = self.truth.class_id(index, label)
             out.append(
                 Detection(
                     box=box,
@@ -160,12 +187,12 @@ class SimGtDetector:
                     at_window_edge=bool(clipped),
                 )
             )
-        out.extend(self._false_positives(window, wx2, wy2, true_boxes))
+        out.extend(self._false_positives(window, wx2, wy2, true_boxes, index))
         return out
 
-    def _false_positives(self, window: Window, wx2: int, wy2: int, true_sizes: list) -> list[Detection]:
+    def _false_positives(self, window: Window, wx2: int, wy2: int, true_sizes: list, index: int) -> list[Detection]:
         cfg = self.config
-        rng = np.random.default_rng([cfg.seed, self.frame_index, 1 << 20, window.x, window.y, window.width, window.height])
+        rng = np.random.default_rng([cfg.seed, index, 1 << 20, window.x, window.y, window.width, window.height])
         count = rng.poisson(cfg.false_positive_rate * max(len(true_sizes), 1))
         out = []
         for _ in range(int(count)):
@@ -233,4 +260,4 @@ def _read_classes(path: Path) -> dict[tuple[int, int], int]:
 def load_sim_gt(model: str) -> SimGtDetector:
     """The detector for a ``sim-gt:SCENE_DIR[?key=value&...]`` model spec."""
     scene_dir, config = parse_spec(model)
-    return SimGtDetector(scene_dir, config)
+    return SimGtDetector(SceneTruth(scene_dir), config)

@@ -34,7 +34,6 @@ import numpy as np
 
 from autonomy.app.perception_worker import (
     CapturedFrame,
-    Detector,
     LatestFrame,
     PerceptionFailure,
     PerceptionResult,
@@ -42,6 +41,7 @@ from autonomy.app.perception_worker import (
     lower_thread_priority,
 )
 from autonomy.app.sources import AppFrameSource
+from perception.detector import Detector
 from autonomy.failsafe import FailsafeChange, FailsafeMonitor
 from autonomy.app.vehicle import Telemetry, VehicleOpener, VehicleSession, mavlink_vehicle
 from autonomy.gcs import GcsPublisher, confirmed_counts
@@ -85,7 +85,6 @@ class App:
         source: the camera (see ``autonomy.app.sources``); closed at the end.
         detector: answers ``detect_windows`` / ``detect_sliced``.
         run_dir: the run folder.
-        select_frame: told each frame index before detection (simulated detectors).
         clock: the app clock; frames, telemetry and outputs share it. Its zero is the run's time zero.
         model: what the detector is, for the summary and manifest.
         preflight_forced: failed preflight checks (name -> reason) the operator overrode with ``--force``;
@@ -108,7 +107,6 @@ class App:
         source: AppFrameSource,
         detector: Detector,
         run_dir: Path | str,
-        select_frame: Callable[[int], None] | None = None,
         clock: Callable[[], float] = time.monotonic,
         model: str = "",
         preflight_forced: Mapping[str, str] | None = None,
@@ -121,7 +119,6 @@ class App:
         self.source = source
         self.detector = detector
         self.run_dir = Path(run_dir)
-        self.select_frame = select_frame
         self.clock = clock
         self.model = model
         self.preflight_forced = dict(preflight_forced or {})
@@ -310,7 +307,7 @@ class App:
             self._loop.call_soon_threadsafe(self._accept_result, item)
 
         self._worker = PerceptionWorker(
-            self.slot, self.detector, self.config.tracker, deliver, self.select_frame, self.clock,
+            self.slot, self.detector, self.config.tracker, deliver, self.clock,
             nice=self.config.app.worker_nice, pipeline_config=self.config.pipeline,
         ).start()
 

@@ -26,15 +26,15 @@ import threading
 import time
 from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
-from typing import Protocol
 
 import numpy as np
 
+from perception.detector import Detector
 from perception.frames import FrameSource, PlanarFrame
 from perception.pipeline.config import PipelineConfig
 from perception.pipeline.pipeline import TrackingPipeline
 from perception.tracker import TrackerConfig
-from perception.types import Detection, Track, Window
+from perception.types import Track
 
 log = logging.getLogger(__name__)
 
@@ -60,12 +60,6 @@ class PerceptionResult:
 class PerceptionFailure:
     frame_index: int
     error: str
-
-
-class Detector(Protocol):
-    def detect_windows(self, frame: np.ndarray, windows: list[Window]) -> list[list[Detection]]: ...
-
-    def detect_sliced(self, frame: np.ndarray) -> list[Detection]: ...
 
 
 def lower_thread_priority(nice: int) -> None:
@@ -114,12 +108,11 @@ class LatestFrame:
 
 
 class _SlotFrames(FrameSource):
-    """The frames taken from ``slot`` as a FrameSource, numbered 1, 2, ... in the order taken.
+    """The frames taken from ``slot`` as a FrameSource, under their camera indices.
 
-    The tracker plans by its own 1-based frame count, so the pipeline sees these
-    numbers rather than camera indices (which skip where the slot dropped a frame,
-    and do not start at 1 for a restarted worker); ``captured`` and
-    ``camera_index`` map them back.
+    Camera indices skip where the slot dropped a frame and do not start at 1 for a
+    restarted worker; the tracker plans by its own count of the frames it saw, and
+    the detector is told the camera index. ``captured`` maps an index back to its frame.
     """
 
     def __init__(self, slot: LatestFrame, stop: threading.Event) -> None:
@@ -130,31 +123,26 @@ class _SlotFrames(FrameSource):
         self.slot = slot
         self.stop = stop
         self.captured: dict[int, CapturedFrame] = {}
-        self.camera_index: dict[int, int] = {}
         self.current: CapturedFrame | None = None
 
     def planar(self) -> Iterator[tuple[int, float, PlanarFrame]]:
-        number = 0
         while not self.stop.is_set():
             frame = self.slot.take(timeout_s=0.2)
             if frame is None:
                 if self.slot.closed:
                     return
                 continue
-            number += 1
             self.current = frame
-            self.captured[number] = frame
-            self.camera_index[number] = frame.index
-            yield number, frame.capture_time_s, PlanarFrame.from_bgr(frame.image)
+            self.captured[frame.index] = frame
+            yield frame.index, frame.capture_time_s, PlanarFrame.from_bgr(frame.image)
 
 
 class PerceptionWorker:
     """Runs the tracking pipeline (detector + WildLive tracker) on frames from ``slot`` until stopped or it fails.
 
-    ``select_frame``, when given, is told each frame's camera index before
-    detection on it (a simulator's ground-truth detector answers for a given
-    frame); in the threaded pipeline it is called from the detection thread.
-    A worker that raises, or whose detector raises, reports a
+    The detector is told each frame's camera index with the call (a simulator's
+    ground-truth detector answers for a given frame); in the threaded pipeline it
+    is called from the detection thread. A worker that raises, or whose detector raises, reports a
     :class:`PerceptionFailure` and ends; the app starts a new one, which begins
     a fresh tracker. ``pipeline_config`` chooses threaded or synchronous
     detection and how late detections are timed (AppConfig.pipeline).
@@ -166,7 +154,6 @@ class PerceptionWorker:
         detector: Detector,
         tracker_config: TrackerConfig,
         deliver: Callable[[PerceptionResult | PerceptionFailure], None],
-        select_frame: Callable[[int], None] | None = None,
         clock: Callable[[], float] = time.monotonic,
         nice: int = 0,
         pipeline_config: PipelineConfig | None = None,
@@ -176,7 +163,6 @@ class PerceptionWorker:
         self.tracker_config = tracker_config
         self.pipeline_config = pipeline_config or PipelineConfig()
         self.deliver = deliver
-        self.select_frame = select_frame
         self.clock = clock
         self.nice = nice
         self.processed = 0
@@ -203,22 +189,11 @@ class PerceptionWorker:
         # pipeline's detection (and decode) threads, started from this one, are lowered too.
         lower_thread_priority(self.nice)
         source = _SlotFrames(self.slot, self._stop)
-        # A detection job is applied (or waited for) at most this many frames after its
-        # frame, so older camera indices are no longer asked for by the detection thread.
-        keep = self.tracker_config.max_detection_lag_frames + 1
-        select = None
-        if self.select_frame is not None:
-            select_frame = self.select_frame
-
-            def select(number: int) -> None:
-                select_frame(source.camera_index[number])
-
         try:
-            pipeline = TrackingPipeline(self.detector, self.tracker_config, self.pipeline_config, select_frame=select)
+            pipeline = TrackingPipeline(self.detector, self.tracker_config, self.pipeline_config)
             with contextlib.closing(pipeline.run(source)) as results:
                 for result in results:
                     frame = source.captured.pop(result.index)
-                    source.camera_index.pop(result.index - keep, None)
                     self.processed += 1
                     self.deliver(PerceptionResult(frame, tuple(result.tracks), self.clock() - frame.capture_time_s,
                                                  result.spurious_ids))

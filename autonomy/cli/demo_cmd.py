@@ -32,7 +32,7 @@ from sim.vehicle import SimVehicle
 from sim.world import World
 
 from autonomy.app import App
-from autonomy.app.perception_worker import Detector
+from perception.detector import Detector
 from autonomy.cli.demo_score import score_run
 from autonomy.cli.detector_choice import configured_model
 from autonomy.cli.errors import CliError
@@ -135,14 +135,14 @@ class ClosedLoop:
                 detector = load_detector(self.config.detector, model=model)
             except (DetectorError, OSError) as exc:
                 raise CliError(f"{model}: {exc}") from None
-            select_frame, model_name = None, model
+            model_name = model
         else:
             detector = LiveGtDetector(self.camera)
-            select_frame, model_name = detector.set_frame, detector.model
+            model_name = detector.model
         if wrap_detector is not None:
             detector = wrap_detector(detector)
         self.recorder = TruthRecorder(self.vehicle, out / "world" / "vehicle.jsonl", rate_hz=20.0, clock=self.clock)
-        self.app = App(self.config, self.profile, self.camera, detector, out, select_frame=select_frame,
+        self.app = App(self.config, self.profile, self.camera, detector, out,
                        clock=self.clock, model=model_name)
 
     def run(self, time_limit_s: float = 240.0,

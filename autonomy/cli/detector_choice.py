@@ -3,16 +3,14 @@
 from __future__ import annotations
 
 import logging
-from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from autonomy.app.perception_worker import Detector
 from autonomy.cli.errors import CliError
 
 if TYPE_CHECKING:
-    from perception.detector import DetectorConfig
+    from perception.detector import Detector, DetectorConfig
 
 log = logging.getLogger(__name__)
 
@@ -24,7 +22,6 @@ class ChosenDetector:
     detector: Detector
     name: str
     sim_gt: bool
-    select_frame: Callable[[int], None] | None  # told each frame's 1-based index (sim-gt answers per frame)
 
 
 def open_detector(model: str, config: DetectorConfig) -> ChosenDetector:
@@ -34,11 +31,11 @@ def open_detector(model: str, config: DetectorConfig) -> ChosenDetector:
     if is_sim_gt(model):
         log.warning("detections come from the simulated ground-truth detector (%s), not a model", model)
         detector = load_sim_gt(model)
-        return ChosenDetector(detector, model, True, detector.set_frame)
+        return ChosenDetector(detector, model, True)
     from perception.detector import DetectorError, load_detector
 
     try:
-        return ChosenDetector(load_detector(config, model=model), model, False, None)
+        return ChosenDetector(load_detector(config, model=model), model, False)
     except (DetectorError, OSError) as exc:
         raise CliError(f"{model}: {exc}") from None
 

@@ -159,7 +159,7 @@ def _replay_dry(args, config: AppConfig, profile, source, detector, out: Path, t
     else:
         loop = SimulatedTimeLoop()
         clock, hold = loop.time, loop.hold
-    app = App(config, profile, source, detector.detector, out, select_frame=detector.select_frame, clock=clock,
+    app = App(config, profile, source, detector.detector, out, clock=clock,
               model=detector.name, vehicle=dry_vehicle(telemetry.source, args.offset), lockstep=True,
               hold_clock=hold)
     with asyncio.Runner(loop_factory=lambda: loop) as runner:

@@ -94,7 +94,7 @@ def replay_on_sim_vehicle(config: AppConfig, profile: MissionProfile, source: Re
         return time.monotonic() - origin_s
 
     try:
-        app = App(config, profile, source, detector.detector, out, select_frame=detector.select_frame, clock=clock,
+        app = App(config, profile, source, detector.detector, out, clock=clock,
                   model=detector.name, lockstep=True)
         try:
             summary = asyncio.run(_replay(app, clock))

@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from perception.baselines.base import BaselineTracker
+from perception.motio import mot_rows, stack_rows
 
 _FRAME, _BOX, _SCORE = 0, slice(2, 6), 6
 
@@ -45,16 +46,6 @@ def run_on_detection_rows(tracker: BaselineTracker, rows: np.ndarray, last_frame
     The score column is the track's score for ByteTrack and 1 for SORT and OC-SORT, as the
     reference implementations write it.
     """
-    out = []
-    for frame, dets in detections_by_frame(rows, last_frame):
-        tracks = tracker.update_scored(dets)
-        block = np.full((len(tracks), 10), -1.0)
-        block[:, 0] = frame
-        block[:, 1] = tracks[:, 4]
-        block[:, 2:4] = tracks[:, 0:2]
-        block[:, 4:6] = tracks[:, 2:4] - tracks[:, 0:2]
-        block[:, 6] = tracks[:, 5]
-        out.append(block)
-    if not out:
-        return np.zeros((0, 10))
-    return np.concatenate(out)
+    return stack_rows(
+        [mot_rows(frame, tracker.update_scored(dets)) for frame, dets in detections_by_frame(rows, last_frame)]
+    )

@@ -11,18 +11,21 @@ with a dynamic batch axis all windows in one call.
 """
 
 from perception.detector.config import DetectorConfig, ModelFamily
-from perception.detector.detector import Detector, load_detector
+from perception.detector.detector import OnnxDetector, load_detector
 from perception.detector.errors import DetectorError, ImageError, ModelError
 from perception.detector.images import read_image
+from perception.detector.protocol import Detector, FrameContext
 from perception.detector.slicing import merge_detections, sliced_windows
 
 __all__ = [
     "Detector",
     "DetectorConfig",
     "DetectorError",
+    "FrameContext",
     "ImageError",
     "ModelError",
     "ModelFamily",
+    "OnnxDetector",
     "load_detector",
     "merge_detections",
     "read_image",

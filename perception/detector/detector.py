@@ -18,6 +18,7 @@ from perception.detector.images import check_frame
 from perception.detector.letterbox import Letterbox, letterbox
 from perception.detector.masks import box_mask, mask_logits
 from perception.detector.nms import nms
+from perception.detector.protocol import FrameContext
 from perception.detector.runtime import ModelInfo, model_info, open_session
 from perception.detector.slicing import merge_detections, sliced_windows
 from perception.types import Detection, Window, WindowKind
@@ -55,7 +56,7 @@ class _Region:
         )
 
 
-class Detector:
+class OnnxDetector:
     """A YOLO-family ONNX model run over frame windows.
 
     Build one with :func:`load_detector`. Frames are BGR uint8 arrays as
@@ -100,8 +101,12 @@ class Detector:
     def path(self) -> Path:
         return Path(self.config.model)
 
-    def detect_windows(self, frame: np.ndarray, windows: list[Window]) -> list[list[Detection]]:
+    def detect_windows(
+        self, frame: np.ndarray, windows: list[Window], context: FrameContext | None = None
+    ) -> list[list[Detection]]:
         """Detections for each window, in frame pixels, one list per window in order.
+
+        ``context`` is not needed: the pixels say everything a model sees.
 
         Windows reaching past the frame are clipped to it. A window larger or
         smaller than the model input is letterboxed into it (shrunk, never
@@ -123,7 +128,7 @@ class Detector:
             for out, placement, region in zip(outputs, placements, regions)
         ]
 
-    def detect_sliced(self, frame: np.ndarray) -> list[Detection]:
+    def detect_sliced(self, frame: np.ndarray, context: FrameContext | None = None) -> list[Detection]:
         """Sliced full-frame detection, one detection per animal across the overlapping slices."""
         frame = check_frame(frame)
         height, width = frame.shape[:2]
@@ -218,8 +223,8 @@ def _input_hw(info: ModelInfo, path: Path) -> tuple[int, int]:
     return size
 
 
-def load_detector(config: DetectorConfig | Path | str, **overrides: object) -> Detector:
-    """A Detector for ``config`` (or a model path), with any DetectorConfig fields overridden.
+def load_detector(config: DetectorConfig | Path | str, **overrides: object) -> OnnxDetector:
+    """An OnnxDetector for ``config`` (or a model path), with any DetectorConfig fields overridden.
 
     Logs one line naming the model, its family and the execution provider in use.
     """
@@ -239,4 +244,4 @@ def load_detector(config: DetectorConfig | Path | str, **overrides: object) -> D
         "detector %s: %s %dx%d on %s, %d thread(s)",
         path.name, adapter.family.value, width, height, provider, config.threads,
     )  # fmt: skip
-    return Detector(session, info, adapter, config, provider, height, width, names)
+    return OnnxDetector(session, info, adapter, config, provider, height, width, names)

@@ -1,5 +1,12 @@
 """Decode -> detect -> track, in one loop or in three threads.
 
+``TrackingPipeline.track`` is the one way to run a tracker over a source: it
+writes each frame's confident tracks as MOT rows, counts frames and tracks,
+and calls back once per frame (progress, rendering); ``stats`` holds the
+timing. WildLive and the baselines (SORT, ByteTrack, OC-SORT through
+perception.baselines.baseline_factory) alike run in it; a baseline runs the
+synchronous loop, with sliced detection of the whole frame on every frame.
+
 Synchronous (``threaded=False``): each frame is decoded, its planned windows
 detected and the tracker updated, one after the other (the reference).
 
@@ -49,17 +56,21 @@ import threading
 import time
 from collections import defaultdict, deque
 from collections.abc import Callable, Iterator
+from contextlib import closing
 from dataclasses import dataclass, field
+from pathlib import Path
+from typing import TextIO
 
 import numpy as np
 
-from pathlib import Path
-
+from perception.detector.protocol import Detector, FrameContext
 from perception.frames import FrameSource, PlanarFrame, open_source
+from perception.motio import stack_rows, track_rows, write_mot
 from perception.pipeline.canvas import CanvasPool, paint
 from perception.pipeline.config import PipelineConfig
 from perception.tracker import TrackerConfig, WildLiveTracker, run_detector
-from perception.types import Detection, Track, Window
+from perception.tracking import LateDetectionTracker, Tracker, TrackerFactory
+from perception.types import Detection, Track, Window, WindowKind
 
 # Per-frame statistics kept (about an hour at 30 fps): a pipeline on a long flight must not grow without bound.
 STATS_HISTORY = 100_000
@@ -125,9 +136,50 @@ class PipelineStats:
 
 
 @dataclass
+class TrackingRun:
+    """What TrackingPipeline.track has done so far; still readable when the run ends in an error.
+
+    ``mot``, when given, gets each frame's confident tracks as MOT rows as soon as the frame is done;
+    with ``keep_rows`` they are also kept, for ``rows``. ``on_frame`` sees every FrameResult (a progress
+    bar, a video writer). ``windows`` counts planned re-detection windows, ``full_scans`` sliced
+    full-frame detections.
+    """
+
+    mot: TextIO | None = None
+    keep_rows: bool = False
+    on_frame: Callable[[FrameResult], None] | None = None
+    frames: int = 0
+    confirmed: set[int] = field(default_factory=set)
+    windows: int = 0
+    full_scans: int = 0
+    interrupted: bool = False
+    _blocks: list[np.ndarray] = field(default_factory=list, repr=False)
+
+    @property
+    def rows(self) -> np.ndarray:
+        """The MOT rows kept (``keep_rows``): ``frame, id, x, y, w, h, score, -1, -1, -1``."""
+        return stack_rows(self._blocks)
+
+    def add(self, result: FrameResult) -> None:
+        confident = [t for t in result.tracks if t.confident]
+        rows = track_rows(result.index, confident)
+        if self.mot is not None:
+            write_mot(self.mot, rows)
+        if self.keep_rows:
+            self._blocks.append(rows)
+        self.confirmed.update(t.track_id for t in confident)
+        full = sum(w.kind is WindowKind.FULL for w in result.windows)
+        self.windows += len(result.windows) - full
+        self.full_scans += full
+        self.frames += 1
+        if self.on_frame is not None:
+            self.on_frame(result)
+
+
+@dataclass
 class _Job:
     number: int
-    index: int
+    context: FrameContext
     windows: list[Window]
     canvas: np.ndarray
     full: bool
@@ -139,20 +191,20 @@ _END = object()
 
 
 class TrackingPipeline:
-    """Runs a WildLiveTracker over a frame source with a detector, as configured.
+    """Runs a tracker over a frame source with a detector, as configured.
 
-    ``detector`` has ``detect_windows(frame, windows)`` and ``detect_sliced(frame)``
-    (perception.detector.Detector or a stand-in); ``select_frame(index)``, when
-    given, is called with a frame's source index just before detection on it
-    (a detector answering from ground truth needs to know which frame it sees).
+    The tracker is a WildLiveTracker with ``tracker_config`` unless ``make_tracker`` makes another
+    (perception.baselines.baseline_factory); the threaded pipeline needs one that takes late
+    detections (perception.tracking.LateDetectionTracker). The detector is told each frame's
+    context with the call (perception.detector.FrameContext).
     """
 
     def __init__(
         self,
-        detector,
+        detector: Detector,
         tracker_config: TrackerConfig | None = None,
         config: PipelineConfig | None = None,
-        select_frame: Callable[[int], None] | None = None,
+        make_tracker: TrackerFactory | None = None,
     ) -> None:
         self.detector = detector
         self.tracker_config = tracker_config or TrackerConfig()
@@ -161,8 +213,8 @@ class TrackingPipeline:
             lag, limit = self.config.detection_lag_frames, self.tracker_config.max_detection_lag_frames
             if lag > limit:
                 raise ValueError(f"detection_lag_frames ({lag}) exceeds the tracker's max_detection_lag_frames ({limit})")
-        self.select_frame = select_frame
-        self.tracker: WildLiveTracker | None = None
+        self.make_tracker = make_tracker or (lambda frame_size: WildLiveTracker(frame_size, self.tracker_config))
+        self.tracker: Tracker | None = None
         self.stats = PipelineStats()
         self._pool: CanvasPool | None = None
         self._started_at: float | None = None
@@ -172,8 +224,26 @@ class TrackingPipeline:
         """``source`` opened as perception.frames.open_source does, with the configured decoder threads."""
         return open_pipeline_source(source, self.config)
 
+    def track(self, source: FrameSource, run: TrackingRun | None = None, max_frames: int | None = None) -> TrackingRun:
+        """Track ``source`` (its first ``max_frames``) into ``run``; Ctrl-C ends it early, marked ``interrupted``."""
+        if max_frames is not None and max_frames < 1:
+            raise ValueError(f"max_frames must be >= 1, got {max_frames}")
+        run = run or TrackingRun()
+        try:
+            # closing() ends the generator, and with it the pipeline's threads, when the loop stops early.
+            with closing(self.run(source)) as results:
+                for result in results:
+                    run.add(result)
+                    if max_frames is not None and run.frames >= max_frames:
+                        break
+        except KeyboardInterrupt:
+            run.interrupted = True
+        return run
+
     def run(self, source: FrameSource) -> Iterator[FrameResult]:
-        """Track every frame of ``source``; yields one FrameResult per frame, in order."""
+        """Track every frame of ``source`` from a fresh tracker; yields one FrameResult per frame, in order."""
+        if self.tracker is not None:
+            self.tracker.reset()
         self.stats = PipelineStats()
         self._started_at = None
         self._last_submitted = -(10**9)
@@ -189,24 +259,23 @@ class TrackingPipeline:
             if self._started_at is not None:
                 self.stats.steady_s = ended - self._started_at
 
-    def _setup(self, frame: PlanarFrame) -> WildLiveTracker:
-        if self.tracker is None or (self.tracker.width, self.tracker.height) != (frame.width, frame.height):
-            self.tracker = WildLiveTracker((frame.width, frame.height), self.tracker_config)
+    def _setup(self, frame: PlanarFrame) -> Tracker:
+        if self._pool is None or (self._pool.width, self._pool.height) != (frame.width, frame.height):
+            self.tracker = self.make_tracker((frame.width, frame.height))
+            if self.config.threaded and not isinstance(self.tracker, LateDetectionTracker):
+                raise ValueError(f"{type(self.tracker).__name__} takes no late detections: run it with threaded=False")
             self._pool = CanvasPool(frame.width, frame.height)
         return self.tracker
 
-    def _detect(self, index: int, canvas: np.ndarray, windows: list[Window]) -> list[tuple[Window, list[Detection]]]:
-        if self.select_frame is not None:
-            self.select_frame(index)
-        return run_detector(self.detector, canvas, windows)
+    def _detect(self, job: _Job) -> list[tuple[Window, list[Detection]]]:
+        return run_detector(self.detector, job.canvas, job.windows, job.context)
 
     def _timed(self, stage: str, since: float) -> float:
         now = time.perf_counter()
         self.stats.stage_s[stage] += now - since
         return now
 
-    def _finish(self, index, seconds, frame, windows, ready: float) -> FrameResult:
-        tracks = self.tracker.tracks()
+    def _finish(self, index, seconds, frame, windows, tracks: list[Track], ready: float) -> FrameResult:
         self.stats.frames += 1
         latency = time.perf_counter() - ready
         steady = self._started_at is not None and ready >= self._started_at
@@ -229,22 +298,20 @@ class TrackingPipeline:
             ready = t = self._timed("decode", t)
             tracker = self._setup(frame)
             # The tracker plans by its own frame count: source indices skip where a frame failed to decode.
-            full = tracker.needs_full_scan(tracker.frame_number + 1)
-            windows = tracker.plan_windows(tracker.frame_number + 1)
-            canvas = paint(frame, windows, self._pool.take())
+            number = tracker.frame_number + 1
+            windows = tracker.plan_windows(number)
+            job = _Job(number, FrameContext(index, seconds), windows, paint(frame, windows, self._pool.take()), _full(windows))
             t = self._timed("convert", t)
-            pairs = self._detect(index, canvas, windows)
-            self._pool.give(canvas)
+            pairs = self._detect(job)
+            self._pool.give(job.canvas)
             self.stats.detection_jobs += 1
             self.stats.windows_detected += len(windows)
             t = self._timed("detect", t)
-            number = tracker.advance(frame.gray)
-            t = self._timed("track", t)
-            tracker.apply_detections(number, pairs)
-            self._applied(full)
+            tracks = tracker.update(frame.gray, pairs)
+            self._applied(job.full)
             _record(self.stats.applied_lags, 0)
-            self._timed("associate", t)
-            yield self._finish(index, seconds, frame, windows, ready)
+            self._timed("track", t)
+            yield self._finish(index, seconds, frame, windows, tracks, ready)
 
     def _threaded(self, source: FrameSource) -> Iterator[FrameResult]:
         if not self.config.decode_thread:
@@ -317,10 +384,8 @@ class TrackingPipeline:
         windows: list[Window] = []
         if submit:
             t = time.perf_counter()
-            full = tracker.needs_full_scan(number)
             windows = tracker.plan_windows(number)
-            canvas = paint(frame, windows, self._pool.take())
-            job = _Job(number, index, windows, canvas, full)
+            job = _Job(number, FrameContext(index, seconds), windows, paint(frame, windows, self._pool.take()), _full(windows))
             self._timed("convert", t)
             jobs.put(job)
             pending.append(job)
@@ -337,7 +402,7 @@ class TrackingPipeline:
                 self._apply_next(pending, done)
         else:
             self._apply_ready(pending, done)
-        return self._finish(index, seconds, frame, windows, ready)
+        return self._finish(index, seconds, frame, windows, tracker.tracks(), ready)
 
     def _apply_ready(self, pending: deque, done: queue.Queue) -> None:
         """Apply, in order, the jobs at the head of ``pending`` whose detections are back."""
@@ -382,7 +447,7 @@ class TrackingPipeline:
                 return
             t = time.perf_counter()
             try:
-                job.pairs = self._detect(job.index, job.canvas, job.windows)
+                job.pairs = self._detect(job)
             except BaseException as exc:  # handed to the main thread, which raises it
                 job.error = exc
             self._timed("detect", t)
@@ -392,6 +457,11 @@ class TrackingPipeline:
 def open_pipeline_source(source: str | Path, config: PipelineConfig) -> FrameSource:
     """``source`` opened as perception.frames.open_source does, with ``config``'s decoder threads (0 = PyAV's)."""
     return open_source(source, config.decoder_threads or None)
+
+
+def _full(windows: list[Window]) -> bool:
+    """Whether the tracker asked for a sliced full-frame scan."""
+    return any(w.kind is WindowKind.FULL for w in windows)
 
 
 def _record(values: list, value) -> None:

@@ -53,12 +53,12 @@ points by LK over the stored frames.
 
 from __future__ import annotations
 
-from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
 
 import cv2
 import numpy as np
 
+from perception.detector.protocol import Detector, FrameContext
 from perception.tracker.association import Candidate, association, intersection_over_smaller, overlap_pairs
 from perception.tracker.camera_motion import STILL, CameraMotion, CameraMotionEstimator
 from perception.tracker.config import TrackerConfig
@@ -67,9 +67,8 @@ from perception.tracker.flow import match_motion, pyramid_levels, track_points, 
 from perception.tracker.points import detection_mask, select_points, to_gray
 from perception.tracker.shape import OrientedShape, moved_box, oriented_shape
 from perception.tracker.windows import WindowScheduler, coverage, full_window, track_window
+from perception.tracking import DetectionsByWindow, detection_pairs
 from perception.types import Box, Detection, Track, Window, WindowKind
-
-DetectionsByWindow = Mapping[Window, list[Detection]] | Iterable[tuple[Window, list[Detection]]]
 
 
 @dataclass
@@ -243,11 +242,11 @@ class WildLiveTracker:
 
     def update(self, frame: np.ndarray, detections_by_window: DetectionsByWindow) -> list[Track]:
         """Advance to ``frame`` using the detections found in the planned windows; returns live tracks."""
-        pairs = _pairs(detections_by_window)
-        number = self.advance(frame)
-        if number in self._grays:
-            self._apply(number, pairs)
-        return self.tracks()
+        return self.apply_detections(self.advance(frame), detections_by_window)
+
+    def reset(self) -> None:
+        """Forget every track and frame: the next frame starts afresh with a full scan."""
+        self.__init__((self.width, self.height), self.config)
 
     def advance(self, frame: np.ndarray) -> int:
         """Move the tracks to ``frame`` by LK alone; returns its frame number for apply_detections().
@@ -289,7 +288,7 @@ class WildLiveTracker:
         """
         if frame_number < 1 or frame_number > self._frame:
             raise ValueError(f"frame_number must be in 1..{self._frame} (frames seen), got {frame_number}")
-        pairs = _pairs(detections_by_window)
+        pairs = detection_pairs(detections_by_window)
         if frame_number not in self._grays:
             self.dropped_detections += 1
             return self.tracks()
@@ -682,11 +681,6 @@ class WildLiveTracker:
             prev = gray
 
 
-def _pairs(detections_by_window: DetectionsByWindow) -> list[tuple[Window, list[Detection]]]:
-    items = detections_by_window.items() if isinstance(detections_by_window, Mapping) else detections_by_window
-    return [(window, list(dets)) for window, dets in items]
-
-
 def _covered(box: Box, others: list[Box]) -> float:
     """Fraction of ``box``'s area inside the union of ``others``."""
     parts = [(max(o[0], box[0]), max(o[1], box[1]), min(o[2], box[2]), min(o[3], box[3])) for o in others]
@@ -721,13 +715,15 @@ def _centre(box) -> np.ndarray:
     return np.array([(box[0] + box[2]) / 2.0, (box[1] + box[3]) / 2.0])
 
 
-def run_detector(detector, frame: np.ndarray, windows: list[Window]) -> list[tuple[Window, list[Detection]]]:
-    """Run ``detector`` on the planned windows: sliced detection for FULL, windowed for the rest."""
+def run_detector(
+    detector: Detector, frame: np.ndarray, windows: list[Window], context: FrameContext
+) -> list[tuple[Window, list[Detection]]]:
+    """Run ``detector`` on the planned windows of the frame ``context`` names: sliced for FULL, windowed for the rest."""
     out: list[tuple[Window, list[Detection]]] = []
     grid = [w for w in windows if w.kind is not WindowKind.FULL]
     for window in windows:
         if window.kind is WindowKind.FULL:
-            out.append((window, list(detector.detect_sliced(frame))))
+            out.append((window, list(detector.detect_sliced(frame, context))))
     if grid:
-        out.extend(zip(grid, (list(d) for d in detector.detect_windows(frame, grid))))
+        out.extend(zip(grid, (list(d) for d in detector.detect_windows(frame, grid, context))))
     return out
