@@ -17,8 +17,9 @@ slows all of them alike, so read the ratios):
   included is reported beside. Per-stage ms, steady-state frame-to-tracks
   latency p50/p99 (the frames waiting for the full scan are reported apart
   as start-up), the detection cadence reached;
-- the baseline: PyAV decode to BGR, sliced full-frame detection (SAHI-style
-  640 px tiles, 20% overlap) every frame + ByteTrack, with the same model,
+- the baseline in the same synchronous pipeline: decode, the whole frame to
+  BGR, sliced full-frame detection (SAHI-style 640 px tiles, 20% overlap)
+  every frame + ByteTrack, with the same model,
   given the faster of two onnxruntime set-ups for both cores (intra-op
   threads, or two single-thread runs at once);
 - MOTA / IDF1 at IoU 0.5 on the synthetic herd_crossing scene at 4K and HD,
@@ -61,18 +62,17 @@ import av
 import cv2
 import numpy as np
 
-REPO = Path(__file__).resolve().parent.parent
-sys.path.insert(0, str(REPO))
+from autonomy.config import load_config
+from perception.benchmark import TrackerSpec, run_pipeline
+from perception.detector import load_detector
+from perception.evaluation import evaluate_arrays
+from perception.frames import VideoFileSource
+from perception.motio import read_mot
+from perception.pipeline import PipelineConfig, TrackingPipeline, TrackingRun
+from perception.tracker import TrackerConfig
+from sim.benchmark import cached_scene, sim_gt_detector
 
-from autonomy.config import load_config  # noqa: E402
-from perception.baselines import make_baseline  # noqa: E402
-from perception.detector import load_detector  # noqa: E402
-from perception.evaluation import evaluate_arrays  # noqa: E402
-from perception.frames import VideoFileSource  # noqa: E402
-from perception.motio import read_mot  # noqa: E402
-from perception.pipeline import PipelineConfig, TrackingPipeline  # noqa: E402
-from perception.tracker import TrackerConfig  # noqa: E402
-from sim.benchmark import cached_scene, sim_gt_detector  # noqa: E402
+REPO = Path(__file__).resolve().parent.parent
 
 SHARED = REPO.parent / "shared"
 REAL_FRAMES = SHARED / "data" / "wildlive-dji0117" / "frames"
@@ -233,9 +233,7 @@ def _decode_only(video: Path) -> dict:
 def _wildlive_speed(detector, video: Path, config: PipelineConfig) -> dict:
     pipeline = TrackingPipeline(detector, TrackerConfig(), config)
     with pipeline.open(video) as source:
-        confirmed = set()
-        for result in pipeline.run(source):
-            confirmed.update(t.track_id for t in result.tracks if t.confident)
+        confirmed = pipeline.track(source).confirmed
     stats = pipeline.stats
     lags = stats.applied_lags[1:] or [0]
     return {
@@ -255,32 +253,12 @@ def _wildlive_speed(detector, video: Path, config: PipelineConfig) -> dict:
 
 
 def _baseline_speed(detector, video: Path, frames: int) -> dict:
-    """Decode to BGR, sliced detection on the full frame, ByteTrack; timed per stage."""
-    tracker = make_baseline("bytetrack")
-    times = {"decode": 0.0, "detect": 0.0, "track": 0.0}
-    count = 0
+    """Decode, sliced detection on the full frame (BGR conversion included), ByteTrack; timed per stage."""
     with VideoFileSource(video) as source:
-        iterator = iter(source)
-        started = t = time.perf_counter()
-        for _, _, frame in iterator:
-            times["decode"] += time.perf_counter() - t
-            t = time.perf_counter()
-            detections = detector.detect_sliced(frame)
-            times["detect"] += time.perf_counter() - t
-            t = time.perf_counter()
-            tracker.update_scored(_boxes(detections))
-            count += 1
-            times["track"] += time.perf_counter() - t
-            if count >= frames:
-                break
-            t = time.perf_counter()
-        wall = time.perf_counter() - started
-    return {"fps": round(count / wall, 3), "frames": count,
-            "stage_ms": {k: round(1000 * v / count, 1) for k, v in times.items()}}  # fmt: skip
-
-
-def _boxes(detections) -> np.ndarray:
-    return np.array([[*d.box, d.score] for d in detections], dtype=np.float64).reshape(-1, 5)
+        run = run_pipeline(source, detector, TrackerSpec("bytetrack"), max_frames=frames)
+    stages = {"decode": run.decode_s, "detect": run.detect_s, "track": run.track_s}
+    return {"fps": round(run.fps, 3), "frames": run.frames,
+            "stage_ms": {k: round(1000 * v / run.frames, 1) for k, v in stages.items()}}  # fmt: skip
 
 
 def _over_seeds(seeds, scenes: list[Path], score, *args) -> dict:
@@ -296,37 +274,19 @@ def _over_seeds(seeds, scenes: list[Path], score, *args) -> dict:
 
 def _wildlive_accuracy(scene: Path, config: PipelineConfig, detector=None) -> dict:
     """MOTA / IDF1 of WildLive on ``scene``: with ``detector`` (a real model), or the sim-gt detector."""
-    if detector is None:
-        truth = sim_gt_detector(scene)
-        pipeline = TrackingPipeline(truth, TrackerConfig(), config, select_frame=truth.set_frame)
-    else:
-        pipeline = TrackingPipeline(detector, TrackerConfig(), config)
-    rows = []
+    pipeline = TrackingPipeline(detector or sim_gt_detector(scene), TrackerConfig(), config)
     with VideoFileSource(scene / "video.mp4") as source:
-        for result in pipeline.run(source):
-            rows.extend(_mot(result.index, t.track_id, t.box, t.score) for t in result.tracks if t.confident)
-    return _scores(scene, rows)
+        run = pipeline.track(source, TrackingRun(keep_rows=True))
+    return _scores(scene, run.rows)
 
 
 def _baseline_accuracy(scene: Path) -> dict:
-    detector = sim_gt_detector(scene)
-    tracker = make_baseline("bytetrack")
-    rows = []
     with VideoFileSource(scene / "video.mp4") as source:
-        for index, _, frame in source:
-            detector.set_frame(index)
-            for x1, y1, x2, y2, track_id, score in tracker.update_scored(_boxes(detector.detect_sliced(frame))):
-                rows.append(_mot(index, int(track_id), (x1, y1, x2, y2), score))
-    return _scores(scene, rows)
+        return _scores(scene, run_pipeline(source, sim_gt_detector(scene), TrackerSpec("bytetrack")).rows)
 
 
-def _mot(frame: int, track_id: int, box, score: float) -> list[float]:
-    x1, y1, x2, y2 = box
-    return [frame, track_id, x1, y1, x2 - x1, y2 - y1, score, -1, -1, -1]
-
-
-def _scores(scene: Path, rows: list) -> dict:
-    metrics = evaluate_arrays(read_mot(scene / "gt" / "gt.txt"), np.array(rows, dtype=np.float64).reshape(-1, 10))
+def _scores(scene: Path, rows: np.ndarray) -> dict:
+    metrics = evaluate_arrays(read_mot(scene / "gt" / "gt.txt"), rows)
     return {"mota": round(float(metrics.mota), 4), "idf1": round(float(metrics.idf1), 4)}
 
 

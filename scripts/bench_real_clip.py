@@ -29,18 +29,17 @@ from pathlib import Path
 import numpy as np
 from scipy.optimize import linear_sum_assignment
 
-REPO = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(REPO))
+from autonomy.cli import main as wildlive
+from perception.detector import load_detector, read_image
+from perception.detector.config import DetectorConfig
+from perception.detector.slicing import merge_detections, sliced_windows
+from perception.evaluation import evaluate_arrays
+from perception.evaluation.frames import box_iou
+from perception.motio import read_mot
+from perception.tracker.association import intersection_over_smaller
+from perception.types import Detection, Window
 
-from autonomy.cli import main as wildlive  # noqa: E402
-from perception.detector import load_detector, read_image  # noqa: E402
-from perception.detector.config import DetectorConfig  # noqa: E402
-from perception.detector.slicing import merge_detections, sliced_windows  # noqa: E402
-from perception.evaluation import evaluate_arrays  # noqa: E402
-from perception.evaluation.frames import box_iou  # noqa: E402
-from perception.motio import read_mot  # noqa: E402
-from perception.tracker.association import intersection_over_smaller  # noqa: E402
-from perception.types import Detection, Window  # noqa: E402
+REPO = Path(__file__).resolve().parents[1]
 
 SHARED = REPO.parent / "shared"
 FRAMES = SHARED / "data" / "wildlive-dji0117" / "frames"

@@ -38,11 +38,9 @@ from pathlib import Path
 
 import numpy as np
 
-REPO = Path(__file__).resolve().parent.parent
-sys.path.insert(0, str(REPO))
-
-from perception.baselines import BASELINES  # noqa: E402
-from perception.benchmark import (  # noqa: E402
+from autonomy.cli.progress import bar
+from perception.baselines import BASELINES
+from perception.benchmark import (
     BenchRow,
     PipelineRun,
     TrackerSpec,
@@ -50,14 +48,16 @@ from perception.benchmark import (  # noqa: E402
     markdown_table,
     run_pipeline,
 )
-from perception.benchmark.report import detail_table, summarise  # noqa: E402
-from perception.detector import load_detector  # noqa: E402
-from perception.evaluation import evaluate_arrays  # noqa: E402
-from perception.frames import open_source  # noqa: E402
-from perception.motio import read_mot  # noqa: E402
-from perception.types import Window  # noqa: E402
-from sim.benchmark import cached_scene, sim_gt_detector  # noqa: E402
-from sim.gt_detector import SimGtConfig  # noqa: E402
+from perception.benchmark.report import detail_table, summarise
+from perception.detector import load_detector
+from perception.evaluation import evaluate_arrays
+from perception.frames import open_source
+from perception.motio import read_mot, write_mot
+from perception.types import Window
+from sim.benchmark import cached_scene, sim_gt_detector
+from sim.gt_detector import SimGtConfig
+
+REPO = Path(__file__).resolve().parent.parent
 
 SHARED = REPO.parent / "shared"
 SCENARIOS = REPO / "configs" / "scenarios"
@@ -167,11 +167,11 @@ def _run_suite(suite: list[Sequence], models: list[str], specs: list[TrackerSpec
     total = sum(len(specs) * len(_models_for(s, models)) for s in suite)
     for sequence in suite:
         for model in _models_for(sequence, models):
-            detector, before_frame = _detector(model, sequence)
+            detector = _detector(model, sequence)
             for spec in specs:
                 _say(f"[{len(rows) + 1}/{total}] {sequence.name} {sequence.resolution} {_model_name(model)} {spec.label}")
                 with open_source(sequence.source) as source:
-                    run = _run(source, detector, spec, frames_for(model), before_frame)
+                    run = _run(source, detector, spec, frames_for(model))
                 row = _score(sequence, _model_name(model), run)
                 _write_tracks(out / "tracks" / f"{sequence.name}-{sequence.resolution}-{row.model}-{row.tracker}.txt",
                               run.rows)  # fmt: skip
@@ -287,23 +287,19 @@ def _model_name(model: str) -> str:
 
 
 def _detector(model: str, sequence: Sequence):
-    """The detector and the per-frame hook it needs; ONNX sessions are warmed up outside the timing."""
+    """The detector; ONNX sessions are warmed up outside the timing."""
     if model == SIM_GT:
-        detector = sim_gt_detector(sequence.scene_dir)
-        return detector, detector.set_frame
+        return sim_gt_detector(sequence.scene_dir)
     detector = load_detector(model)
     warmup = np.zeros((640, 640, 3), np.uint8)
     for _ in range(2):
         detector.detect_windows(warmup, [Window(0, 0, 640, 640)])
-    return detector, None
+    return detector
 
 
-def _run(source, detector, spec: TrackerSpec, frames: int, before_frame) -> PipelineRun:
-    bar = _Bar(min(frames, source.frame_count or frames))
-    try:
-        return run_pipeline(source, detector, spec, max_frames=frames, before_frame=before_frame, progress=bar.show)
-    finally:
-        bar.close()
+def _run(source, detector, spec: TrackerSpec, frames: int) -> PipelineRun:
+    with bar(min(frames, source.frame_count or frames), f"    {spec.label}") as progress:
+        return run_pipeline(source, detector, spec, max_frames=frames, on_frame=lambda _: progress.update())
 
 
 def _score(sequence: Sequence, model: str, run: PipelineRun) -> BenchRow:
@@ -419,29 +415,11 @@ def _scores_text(row: BenchRow) -> str:
 
 def _write_tracks(path: Path, rows: np.ndarray) -> None:
     with path.open("w") as handle:
-        for r in rows:
-            handle.write(f"{int(r[0])},{int(r[1])},{r[2]:.2f},{r[3]:.2f},{r[4]:.2f},{r[5]:.2f},{r[6]:.4f},-1,-1,-1\n")
+        write_mot(handle, rows)
 
 
 def _say(message: str) -> None:
     print(message, file=sys.stderr, flush=True)
-
-
-class _Bar:
-    """Per-frame progress on stderr when it is a terminal."""
-
-    def __init__(self, total: int) -> None:
-        self.total = total
-        self.enabled = sys.stderr.isatty()
-
-    def show(self, done: int) -> None:
-        if self.enabled:
-            sys.stderr.write(f"\r    frame {done}/{self.total}")
-            sys.stderr.flush()
-
-    def close(self) -> None:
-        if self.enabled:
-            sys.stderr.write("\r")
 
 
 if __name__ == "__main__":

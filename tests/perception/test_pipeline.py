@@ -5,14 +5,16 @@ import cv2
 import numpy as np
 import pytest
 
+from perception.baselines import baseline_factory, make_baseline
+from perception.detector import FrameContext
 from perception.evaluation import evaluate_arrays
 from perception.frames import FolderSource, VideoFileSource
 from perception.motio import read_mot
-from perception.pipeline import PipelineConfig, TrackingPipeline
+from perception.pipeline import PipelineConfig, TrackingPipeline, TrackingRun
 from perception.pipeline import pipeline as pipeline_module
 from perception.tracker import TrackerConfig
 from perception.types import WindowKind
-from sim.gt_detector import SimGtConfig, SimGtDetector
+from sim.gt_detector import SceneTruth, SimGtConfig, SimGtDetector
 from tests.perception.tracker_scenes import Scene, write_scene
 
 # Fast animals (up to 10 px a frame), so that a detection applied where the tracks are now instead of on its
@@ -32,18 +34,17 @@ def scene_dir(tmp_path_factory) -> Path:
     return root
 
 
-def track(scene_dir: Path, config: PipelineConfig, tracker: TrackerConfig | None = None):
-    detector = SimGtDetector(scene_dir, NOISE)
-    pipeline = TrackingPipeline(detector, tracker, config, select_frame=detector.set_frame)
-    rows, indices = [], []
+def sim_gt(scene_dir: Path) -> SimGtDetector:
+    return SimGtDetector(SceneTruth(scene_dir), NOISE)
+
+
+def track(scene_dir: Path, config: PipelineConfig, tracker: TrackerConfig | None = None, make_tracker=None):
+    pipeline = TrackingPipeline(sim_gt(scene_dir), tracker, config, make_tracker=make_tracker)
+    indices = []
     with pipeline.open(scene_dir / "video.mp4") as source:
-        for result in pipeline.run(source):
-            indices.append(result.index)
-            for t in result.tracks:
-                if t.confident:
-                    x1, y1, x2, y2 = t.box
-                    rows.append([result.index, t.track_id, x1, y1, x2 - x1, y2 - y1, t.score, -1, -1, -1])
-    return np.array(rows, dtype=np.float64).reshape(-1, 10), indices, pipeline
+        run = pipeline.track(source, TrackingRun(keep_rows=True, on_frame=lambda result: indices.append(result.index)))
+    assert run.frames == len(indices) and not run.interrupted
+    return run.rows, indices, pipeline
 
 
 def scores(scene_dir: Path, rows: np.ndarray) -> tuple[float, float]:
@@ -105,8 +106,7 @@ def test_free_running_pipeline_yields_every_frame_and_never_drops_a_detection(sc
 
 
 def test_free_running_detection_jobs_keep_their_minimum_spacing(scene_dir):
-    detector = SimGtDetector(scene_dir, NOISE)
-    pipeline = TrackingPipeline(detector, None, PipelineConfig(min_frames_per_detection=3), select_frame=detector.set_frame)
+    pipeline = TrackingPipeline(sim_gt(scene_dir), None, PipelineConfig(min_frames_per_detection=3))
     with pipeline.open(scene_dir / "video.mp4") as source:
         submitted = [result.index for result in pipeline.run(source) if result.windows]
     assert submitted[0] == 1 and len(submitted) == pipeline.stats.detection_jobs
@@ -121,23 +121,23 @@ def test_steady_state_counts_only_the_frames_after_the_first_full_scan(scene_dir
 
 
 class FailingDetector:
-    def detect_windows(self, frame, windows):
+    def detect_windows(self, frame, windows, context):
         raise RuntimeError("detector exploded")
 
-    def detect_sliced(self, frame):
+    def detect_sliced(self, frame, context):
         raise RuntimeError("detector exploded")
 
 
 class SlowDetector(SimGtDetector):
-    def detect_windows(self, frame, windows):
+    def detect_windows(self, frame, windows, context):
         time.sleep(0.05)
-        return super().detect_windows(frame, windows)
+        return super().detect_windows(frame, windows, context)
 
 
 def test_a_slow_detector_is_waited_for_so_detections_do_not_thin_out(scene_dir):
-    detector = SlowDetector(scene_dir, NOISE)
+    detector = SlowDetector(SceneTruth(scene_dir), NOISE)
     config = PipelineConfig(max_frames_per_detection=3)
-    pipeline = TrackingPipeline(detector, None, config, select_frame=detector.set_frame)
+    pipeline = TrackingPipeline(detector, None, config)
     with pipeline.open(scene_dir / "video.mp4") as source:
         assert len(list(pipeline.run(source))) == FRAMES
     # The job of frame n is waited for at frame n + 3, before that frame is tracked: 2 tracked frames late.
@@ -153,8 +153,7 @@ def test_a_detector_error_reaches_the_caller(scene_dir, config):
 
 
 def test_stopping_early_ends_the_threads(scene_dir):
-    detector = SimGtDetector(scene_dir, NOISE)
-    pipeline = TrackingPipeline(detector, None, PipelineConfig(), select_frame=detector.set_frame)
+    pipeline = TrackingPipeline(sim_gt(scene_dir), None, PipelineConfig())
     with VideoFileSource(scene_dir / "video.mp4") as source:
         results = pipeline.run(source)
         for result in results:
@@ -185,9 +184,8 @@ def test_full_scans_follow_the_frames_tracked_not_the_source_indices(scene_dir, 
     with VideoFileSource(scene_dir / "video.mp4") as source:
         for index, _, frame in source:
             cv2.imwrite(str(folder / f"{index:06d}.png"), frame)
-    detector = SimGtDetector(scene_dir, NOISE)
     config = PipelineConfig(threaded=threaded, deterministic=True, detection_lag_frames=0)
-    pipeline = TrackingPipeline(detector, TrackerConfig(reinit_interval=4), config, select_frame=detector.set_frame)
+    pipeline = TrackingPipeline(sim_gt(scene_dir), TrackerConfig(reinit_interval=4), config)
     full = [
         n
         for n, result in enumerate(pipeline.run(EveryOtherFrame(folder)), start=1)
@@ -202,3 +200,61 @@ def test_per_frame_statistics_stay_bounded_on_a_long_run(scene_dir, monkeypatch)
     stats = pipeline.stats
     assert stats.frames == FRAMES
     assert 10 <= len(stats.latencies_s) < 20 and 10 <= len(stats.applied_lags) < 20
+
+
+class Recording:
+    """A detector passing another's answers on, noting the frame context of every call."""
+
+    def __init__(self, detector) -> None:
+        self.detector = detector
+        self.contexts: list[FrameContext] = []
+
+    def detect_windows(self, frame, windows, context):
+        self.contexts.append(context)
+        return self.detector.detect_windows(frame, windows, context)
+
+    def detect_sliced(self, frame, context):
+        self.contexts.append(context)
+        return self.detector.detect_sliced(frame, context)
+
+
+@pytest.mark.parametrize("config", [PipelineConfig(threaded=False), PipelineConfig()], ids=["sync", "threaded"])
+def test_the_detector_is_told_each_frames_index_and_time_with_the_call(scene_dir, config):
+    detector = Recording(sim_gt(scene_dir))
+    pipeline = TrackingPipeline(detector, None, config)
+    with VideoFileSource(scene_dir / "video.mp4") as source:
+        times = {result.index: result.seconds for result in pipeline.run(source) if result.windows}
+    assert [c.index for c in detector.contexts] == sorted(times) and detector.contexts[0].index == 1
+    assert all(c.seconds == times[c.index] for c in detector.contexts)
+
+
+def test_a_baseline_in_the_pipeline_tracks_what_it_would_track_on_the_whole_frames_detections(scene_dir):
+    """The adapter hands the baseline the sliced detections of every whole frame, and reports its boxes."""
+    rows, indices, pipeline = track(scene_dir, PipelineConfig(threaded=False), make_tracker=baseline_factory("bytetrack"))
+    assert indices == list(range(1, FRAMES + 1)) and pipeline.stats.detection_jobs == FRAMES
+    detector, baseline, direct = sim_gt(scene_dir), make_baseline("bytetrack"), []
+    with VideoFileSource(scene_dir / "video.mp4") as source:
+        for index, seconds, frame in source:
+            found = detector.detect_sliced(frame, FrameContext(index, seconds))
+            boxes = np.array([[*d.box, d.score] for d in found]).reshape(-1, 5)
+            direct += [[index, i, x1, y1, x2 - x1, y2 - y1, s] for x1, y1, x2, y2, i, s in baseline.update_scored(boxes)]
+    assert len(rows) == len(direct) > 0
+    np.testing.assert_allclose(rows[:, :7], np.array(direct), rtol=0, atol=1e-9)
+    assert scores(scene_dir, rows)[0] >= 0.5
+
+
+def test_a_baseline_cannot_run_threaded(scene_dir):
+    pipeline = TrackingPipeline(sim_gt(scene_dir), None, PipelineConfig(), make_tracker=baseline_factory("sort"))
+    with VideoFileSource(scene_dir / "video.mp4") as source, pytest.raises(ValueError, match="threaded=False"):
+        list(pipeline.run(source))
+
+
+@pytest.mark.parametrize("make_tracker", [None, baseline_factory("ocsort")], ids=["wildlive", "ocsort"])
+def test_a_second_run_starts_from_a_fresh_tracker(scene_dir, make_tracker):
+    pipeline = TrackingPipeline(sim_gt(scene_dir), None, PipelineConfig(threaded=False), make_tracker=make_tracker)
+    runs = []
+    for _ in range(2):
+        with VideoFileSource(scene_dir / "video.mp4") as source:
+            runs.append(pipeline.track(source, TrackingRun(keep_rows=True), max_frames=20))
+    assert runs[0].frames == runs[1].frames == 20 and len(runs[0].rows)
+    np.testing.assert_array_equal(runs[0].rows, runs[1].rows)

@@ -3,8 +3,9 @@ import numpy as np
 import pytest
 
 from perception.configuration import ConfigError
+from perception.detector import FrameContext
 from perception.types import Window, WindowKind
-from sim.gt_detector import SimGtConfig, SimGtDetector, is_sim_gt, load_sim_gt, parse_spec
+from sim.gt_detector import SceneTruth, SimGtConfig, SimGtDetector, is_sim_gt, load_sim_gt, parse_spec
 
 NOISELESS = SimGtConfig(miss_rate=0.0, false_positive_rate=0.0, box_jitter_px=0.0, score_std=0.0)
 
@@ -29,10 +30,13 @@ def frame(size=(400, 300)):
     return np.zeros((size[1], size[0], 3), np.uint8)
 
 
+def on(index: int) -> FrameContext:
+    return FrameContext(index, index / 30.0)
+
+
 def test_full_frame_query_returns_exact_boxes_masks_and_classes(tmp_path):
-    det = SimGtDetector(make_scene(tmp_path), NOISELESS)
-    det.set_frame(2)
-    found = sorted(det.detect_sliced(frame()), key=lambda d: d.box)
+    det = SimGtDetector(SceneTruth(make_scene(tmp_path)), NOISELESS)
+    found = sorted(det.detect_sliced(frame(), on(2)), key=lambda d: d.box)
     assert [d.box for d in found] == [(60.0, 100.0, 100.0, 120.0), (300.0, 200.0, 330.0, 230.0)]
     assert [d.class_name for d in found] == ["zebra", "giraffe"]
     assert [d.class_id for d in found] == [22, 23]
@@ -42,11 +46,10 @@ def test_full_frame_query_returns_exact_boxes_masks_and_classes(tmp_path):
 
 
 def test_window_query_clips_and_flags_animals_cut_by_the_window(tmp_path):
-    det = SimGtDetector(make_scene(tmp_path), NOISELESS)
-    det.set_frame(1)
+    det = SimGtDetector(SceneTruth(make_scene(tmp_path)), NOISELESS)
     inside, cut, empty = det.detect_windows(
         frame(), [Window(0, 0, 200, 200, WindowKind.BORDER), Window(70, 50, 100, 100, WindowKind.TRACK),
-                  Window(150, 150, 100, 50, WindowKind.INTERIOR)]
+                  Window(150, 150, 100, 50, WindowKind.INTERIOR)], on(1)
     )  # fmt: skip
     assert [(d.box, d.at_window_edge) for d in inside] == [((50.0, 100.0, 90.0, 120.0), False)]
     assert [(d.box, d.at_window_edge) for d in cut] == [((70.0, 100.0, 90.0, 120.0), True)]
@@ -55,32 +58,29 @@ def test_window_query_clips_and_flags_animals_cut_by_the_window(tmp_path):
 
 
 def test_noise_is_seeded_and_independent_of_query_order(tmp_path):
-    scene = make_scene(tmp_path, frames=3)
+    scene = SceneTruth(make_scene(tmp_path, frames=3))
     noisy = SimGtConfig(miss_rate=0.3, false_positive_rate=0.5, box_jitter_px=3.0, seed=7)
     windows = [Window(0, 0, 400, 300, WindowKind.FULL), Window(0, 0, 200, 200, WindowKind.BORDER)]
     a, b = SimGtDetector(scene, noisy), SimGtDetector(scene, noisy)
     for index in (1, 2, 3):
-        a.set_frame(index)
-        b.set_frame(index)
-        forward = a.detect_windows(frame(), windows)
-        backward = b.detect_windows(frame(), windows[::-1])[::-1]
+        forward = a.detect_windows(frame(), windows, on(index))
+        backward = b.detect_windows(frame(), windows[::-1], on(index))[::-1]
         assert [[d.box for d in ds] for ds in forward] == [[d.box for d in ds] for ds in backward]
     other = SimGtDetector(scene, noisy.model_copy(update={"seed": 8}))
-    boxes = lambda det: [d.box for i in (1, 2, 3) for d in (det.set_frame(i), det.detect_sliced(frame()))[1]]
+    boxes = lambda det: [d.box for i in (1, 2, 3) for d in det.detect_sliced(frame(), on(i))]
     assert boxes(SimGtDetector(scene, noisy)) != boxes(other)
 
 
 def test_miss_rate_false_positives_and_jitter_match_their_settings(tmp_path):
-    scene = make_scene(tmp_path, frames=200)
+    scene = SceneTruth(make_scene(tmp_path, frames=200))
     det = SimGtDetector(scene, SimGtConfig(miss_rate=0.25, false_positive_rate=0.5, box_jitter_px=2.0, seed=1))
     true_hits, false_hits, errors = 0, 0, []
     for index in range(1, 201):
-        det.set_frame(index)
         x = 50 + 10 * (index - 1)
         if x >= 400:
             break
         truth = [(x, 100, min(x + 40, 400), 120), (300, 200, 330, 230)]
-        for d in det.detect_sliced(frame()):
+        for d in det.detect_sliced(frame(), on(index)):
             dists = [np.abs(np.subtract(d.box, t)).max() for t in truth]
             if min(dists) < 10:
                 true_hits += 1
@@ -94,9 +94,8 @@ def test_miss_rate_false_positives_and_jitter_match_their_settings(tmp_path):
 
 
 def test_mask_erosion_shrinks_masks(tmp_path):
-    det = SimGtDetector(make_scene(tmp_path), NOISELESS.model_copy(update={"mask_erosion_px": 2}))
-    det.set_frame(1)
-    zebra = min(det.detect_sliced(frame()), key=lambda d: d.box)
+    det = SimGtDetector(SceneTruth(make_scene(tmp_path)), NOISELESS.model_copy(update={"mask_erosion_px": 2}))
+    zebra = min(det.detect_sliced(frame(), on(1)), key=lambda d: d.box)
     assert zebra.mask.shape == (16, 36) and zebra.box == (52.0, 102.0, 88.0, 118.0)
 
 
@@ -111,4 +110,36 @@ def test_spec_parsing_and_errors(tmp_path):
         load_sim_gt(f"sim-gt:{tmp_path / 'absent'}")
     det = load_sim_gt(f"sim-gt:{scene}")
     with pytest.raises(ConfigError, match="400x300 but the frame is 200x100"):
-        det.detect_sliced(frame((200, 100)))
+        det.detect_sliced(frame((200, 100)), on(1))
+
+
+def test_the_frame_is_the_calls_context_not_the_previous_call(tmp_path):
+    """Two detectors asked about the same frames in different orders answer alike: nothing carries over."""
+    scene = SceneTruth(make_scene(tmp_path, frames=3))
+    noisy = SimGtConfig(miss_rate=0.3, false_positive_rate=0.5, box_jitter_px=3.0, seed=7)
+    a, b = SimGtDetector(scene, noisy), SimGtDetector(scene, noisy)
+    ahead = {i: [d.box for d in a.detect_sliced(frame(), on(i))] for i in (1, 2, 3)}
+    behind = {i: [d.box for d in b.detect_sliced(frame(), on(i))] for i in (3, 1, 2)}
+    assert ahead == behind
+    assert ahead[1] != ahead[3], "the zebra moves 20 px between frames 1 and 3"
+
+
+def test_a_truth_source_of_ones_own_feeds_the_same_noise_model(tmp_path):
+    """The noise model asks its truth source only for a frame's id map and an animal's class."""
+    scene = SceneTruth(make_scene(tmp_path, frames=2))
+
+    class InMemory:
+        name = "memory"
+
+        def id_map(self, index):
+            return scene.id_map(index)
+
+        def class_id(self, index, animal_id):
+            return 20
+
+    det = SimGtDetector(InMemory(), NOISELESS)
+    assert det.model == "sim-gt:memory"
+    found = sorted(det.detect_sliced(frame(), on(2)), key=lambda d: d.box)
+    reference = sorted(SimGtDetector(scene, NOISELESS).detect_sliced(frame(), on(2)), key=lambda d: d.box)
+    assert [d.box for d in found] == [d.box for d in reference] and len(found) == 2
+    assert {d.class_name for d in found} == {"elephant"}
