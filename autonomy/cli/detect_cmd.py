@@ -13,7 +13,7 @@ import numpy as np
 from pydantic import ValidationError
 
 from perception.configuration import format_validation_error
-from perception.detector import Detector, DetectorError, load_detector, read_image
+from perception.detector import DetectorError, OnnxDetector, load_detector, read_image
 from perception.detector.images import IMAGE_SUFFIXES
 from perception.types import Detection
 
@@ -92,7 +92,7 @@ def _annotate(image: np.ndarray, detections: list[Detection], outlines: list[lis
     return canvas
 
 
-def _detect_one(detector: Detector, path: Path, out: Path, settings: dict) -> int:
+def _detect_one(detector: OnnxDetector, path: Path, out: Path, settings: dict) -> int:
     image = read_image(path)
     started = time.perf_counter()
     detections = detector.detect_sliced(image)

@@ -55,7 +55,7 @@ import av
 import cv2
 import numpy as np
 
-from perception.detector import Detector, load_detector
+from perception.detector import OnnxDetector, load_detector
 from perception.types import Detection, Window
 from sim.world.appearance import CUTOUT_SPECIES, FORMAT_VERSION, STILL_GAIT, save_library
 from sim.world.species import SPECIES
@@ -215,7 +215,7 @@ def _add_cycle(metas: list[dict], images: dict[str, np.ndarray], track: _Track, 
     })
 
 
-def _detect_whole(detector: Detector, image: np.ndarray, scale: float = 1.0) -> list[Detection]:
+def _detect_whole(detector: OnnxDetector, image: np.ndarray, scale: float = 1.0) -> list[Detection]:
     """Animals found anywhere in ``image`` (in its pixels), searched at ``scale`` by sliced detection."""
     scaled = _resize(image, scale) if scale != 1.0 else image
     return _distinct([_rescaled(d, 1.0 / scale) for d in detector.detect_sliced(scaled) if d.score >= _FIND_SCORE])
@@ -278,7 +278,7 @@ def _at_edge(box: np.ndarray, image: np.ndarray, margin: float = 3.0) -> bool:
     return bool(box[0] < margin or box[1] < margin or box[2] > width - margin or box[3] > height - margin)
 
 
-def _cut(detector: Detector, image: np.ndarray, box: np.ndarray, class_id: int) -> tuple[_Cut | None, list[np.ndarray]]:
+def _cut(detector: OnnxDetector, image: np.ndarray, box: np.ndarray, class_id: int) -> tuple[_Cut | None, list[np.ndarray]]:
     """Segment the animal in ``box`` from a crop around it scaled to the model input.
 
     Returns the cut-out (None if the model does not find it there) and the
@@ -369,7 +369,7 @@ def _ground_motion(previous: np.ndarray, current: np.ndarray, exclude: list[np.n
     return np.median((moved - corners).reshape(-1, 2)[good], axis=0) / scale
 
 
-def _follow(detector: Detector, frames: list[np.ndarray], start: Detection, ground: list[np.ndarray]) -> _Track:
+def _follow(detector: OnnxDetector, frames: list[np.ndarray], start: Detection, ground: list[np.ndarray]) -> _Track:
     """Cut the animal of ``start`` out of each frame, following it; ``ground[i]`` is the ground's motion into frame i.
 
     Frames where it stands at the image edge or overlaps another animal are left out.
@@ -394,7 +394,7 @@ def _ground_motions(frames: list[np.ndarray], animals: list[np.ndarray], scale: 
     return [np.zeros(2)] + [_ground_motion(a, b, animals, scale) for a, b in zip(frames, frames[1:])]
 
 
-def _dji_tracks(detector: Detector, folder: Path):
+def _dji_tracks(detector: OnnxDetector, folder: Path):
     frames = [cv2.imread(str(p), cv2.IMREAD_COLOR) for p in sorted(folder.glob("*.jpg"))[::_DJI_STEP]]
     first = [d for d in _detect_whole(detector, frames[0]) if d.class_id in _CLASSES]
     # The herd walks slowly: its first-frame boxes, grown, keep the animals out of the ground's motion.
@@ -408,7 +408,7 @@ def _grown(box: np.ndarray, fraction: float) -> np.ndarray:
     return box + pad
 
 
-def _still_tracks(detector: Detector, path: Path):
+def _still_tracks(detector: OnnxDetector, path: Path):
     image = cv2.imread(str(path), cv2.IMREAD_COLOR)
     detections = [d for d in _detect_whole(detector, image, _STILL_UPSCALE) if d.class_id in _CLASSES]
     found = [_box(d) for d in detections]
@@ -425,7 +425,7 @@ def _still_tracks(detector: Detector, path: Path):
     return tracks, STILLS[str(path.relative_to(path.parents[1]))], STILL_GAIT, 1.0
 
 
-def _miniscene_tracks(detector: Detector, path: Path):
+def _miniscene_tracks(detector: OnnxDetector, path: Path):
     with av.open(str(path)) as container:
         stream = container.streams.video[0]
         fps = float(stream.average_rate or 10) / _MINISCENE_STEP

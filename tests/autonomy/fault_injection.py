@@ -20,10 +20,10 @@ class FailsOnCall:
         if self.calls == self.fail_on_call:
             raise RuntimeError("injected detector fault")
 
-    def detect_windows(self, frame, windows):
+    def detect_windows(self, frame, windows, context):
         self._count()
-        return self.detector.detect_windows(frame, windows)
+        return self.detector.detect_windows(frame, windows, context)
 
-    def detect_sliced(self, frame):
+    def detect_sliced(self, frame, context):
         self._count()
-        return self.detector.detect_sliced(frame)
+        return self.detector.detect_sliced(frame, context)

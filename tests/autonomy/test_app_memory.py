@@ -33,12 +33,12 @@ class Blindable:
     def blind(self) -> None:
         self.blinded = True
 
-    def detect_windows(self, frame, windows):
-        found = self.detector.detect_windows(frame, windows)
+    def detect_windows(self, frame, windows, context):
+        found = self.detector.detect_windows(frame, windows, context)
         return [[] for _ in found] if self.blinded else found
 
-    def detect_sliced(self, frame):
-        found = self.detector.detect_sliced(frame)
+    def detect_sliced(self, frame, context):
+        found = self.detector.detect_sliced(frame, context)
         return [] if self.blinded else found
 
 

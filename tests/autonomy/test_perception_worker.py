@@ -20,7 +20,7 @@ from perception.motio import read_mot
 from perception.pipeline import PipelineConfig, TrackingPipeline
 from perception.tracker import TrackerConfig
 from perception.types import WindowKind
-from sim.gt_detector import SimGtConfig, SimGtDetector
+from sim.gt_detector import SceneTruth, SimGtConfig, SimGtDetector
 from tests.autonomy.fault_injection import FailsOnCall
 from tests.perception.tracker_scenes import Scene, write_scene
 
@@ -62,7 +62,6 @@ class Worker:
         self.delivered: queue.Queue = queue.Queue()
         self.worker = PerceptionWorker(
             self.slot, wrap(detector) if wrap else detector, tracker_config or TrackerConfig(), self.delivered.put,
-            detector.set_frame,
             pipeline_config=pipeline_config,
         ).start()
 
@@ -91,7 +90,7 @@ def wait_until_ended(worker: PerceptionWorker, timeout_s: float = 5.0) -> None:
 
 
 def test_threaded_worker_tracks_every_frame_in_order_and_stop_ends_its_threads(scene_dir, frames):
-    run = Worker(SimGtDetector(scene_dir, NOISE))
+    run = Worker(SimGtDetector(SceneTruth(scene_dir), NOISE))
     results = run.lockstep(frames)
     assert "detect" in pipeline_threads(run.threads_before), "the default pipeline detects in a thread of its own"
     run.worker.stop(timeout_s=5.0)
@@ -110,7 +109,7 @@ def test_threaded_worker_tracks_every_frame_in_order_and_stop_ends_its_threads(s
 
 
 def test_frames_put_faster_than_tracked_are_dropped_and_results_stay_in_order(scene_dir, frames):
-    run = Worker(SimGtDetector(scene_dir, NOISE))
+    run = Worker(SimGtDetector(SceneTruth(scene_dir), NOISE))
     for frame in frames:
         run.slot.put(frame)
     run.slot.close()
@@ -128,7 +127,7 @@ def test_frames_put_faster_than_tracked_are_dropped_and_results_stay_in_order(sc
 
 @pytest.mark.parametrize("fail_on_call", [1, 5], ids=["full-scan", "detection-thread"])
 def test_a_detector_error_is_reported_and_the_worker_ends_without_threads(scene_dir, frames, fail_on_call):
-    run = Worker(SimGtDetector(scene_dir, NOISE), wrap=lambda detector: FailsOnCall(detector, fail_on_call))
+    run = Worker(SimGtDetector(SceneTruth(scene_dir), NOISE), wrap=lambda detector: FailsOnCall(detector, fail_on_call))
     results = run.lockstep(frames)
     failure = results[-1]
     assert isinstance(failure, PerceptionFailure), results
@@ -141,7 +140,7 @@ def test_a_detector_error_is_reported_and_the_worker_ends_without_threads(scene_
 
 
 class Frames(FrameSource):
-    """Captured frames as a FrameSource numbered 1, 2, ... (as a tracker counts them)."""
+    """Captured frames as a FrameSource under their camera indices."""
 
     def __init__(self, frames: list[CapturedFrame]) -> None:
         super().__init__()
@@ -149,8 +148,8 @@ class Frames(FrameSource):
         self.frames = frames
 
     def __iter__(self):
-        for number, frame in enumerate(self.frames, start=1):
-            yield number, frame.capture_time_s, frame.image
+        for frame in self.frames:
+            yield frame.index, frame.capture_time_s, frame.image
 
 
 @pytest.mark.parametrize("step", [1, 2], ids=["every-frame", "every-other-frame"])
@@ -160,15 +159,13 @@ def test_synchronous_worker_matches_the_synchronous_pipeline(scene_dir, frames, 
     taken = frames[::step]
     config = PipelineConfig(threaded=False)
     tracker = TrackerConfig(reinit_interval=4)
-    run = Worker(SimGtDetector(scene_dir, NOISE), config, tracker)
+    run = Worker(SimGtDetector(SceneTruth(scene_dir), NOISE), config, tracker)
     results = run.lockstep(taken)
     run.worker.stop(timeout_s=5.0)
     assert not run.worker.alive
 
-    detector = SimGtDetector(scene_dir, NOISE)
-    pipeline = TrackingPipeline(
-        detector, tracker, config, select_frame=lambda number: detector.set_frame(taken[number - 1].index)
-    )
+    detector = SimGtDetector(SceneTruth(scene_dir), NOISE)
+    pipeline = TrackingPipeline(detector, tracker, config)
     direct = list(pipeline.run(Frames(taken)))
 
     def summary(tracks):

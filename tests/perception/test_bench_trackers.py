@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 
 from perception.benchmark import BenchRow, TrackerSpec, draw_fps_idf1_plot, markdown_table, parse_tracker_spec, run_pipeline
+from perception.detector import FrameContext
 from perception.frames import FolderSource
 from perception.types import Detection, Window
 from tests.helpers import REPO, shared_file
@@ -47,26 +48,22 @@ class _SquareDetector:
     """Reports the square wherever a query covers it; records what it was asked."""
 
     def __init__(self) -> None:
-        self.frame = 1
         self.sliced_calls: list[int] = []
         self.window_calls: list[tuple[int, int]] = []
 
-    def set_frame(self, index: int) -> None:
-        self.frame = index
-
-    def _found(self, window: Window) -> list[Detection]:
-        x1, y1, x2, y2 = _square_box(self.frame)
+    def _found(self, window: Window, index: int) -> list[Detection]:
+        x1, y1, x2, y2 = _square_box(index)
         wx1, wy1, wx2, wy2 = window.box
         inside = x1 >= wx1 and y1 >= wy1 and x2 <= wx2 and y2 <= wy2
         return [Detection((x1, y1, x2, y2), 0.9, 22, "zebra")] if inside else []
 
-    def detect_sliced(self, frame: np.ndarray) -> list[Detection]:
-        self.sliced_calls.append(self.frame)
-        return self._found(Window(0, 0, frame.shape[1], frame.shape[0]))
+    def detect_sliced(self, frame: np.ndarray, context: FrameContext) -> list[Detection]:
+        self.sliced_calls.append(context.index)
+        return self._found(Window(0, 0, frame.shape[1], frame.shape[0]), context.index)
 
-    def detect_windows(self, frame: np.ndarray, windows: list[Window]) -> list[list[Detection]]:
-        self.window_calls.append((self.frame, len(windows)))
-        return [self._found(w) for w in windows]
+    def detect_windows(self, frame: np.ndarray, windows: list[Window], context: FrameContext) -> list[list[Detection]]:
+        self.window_calls.append((context.index, len(windows)))
+        return [self._found(w, context.index) for w in windows]
 
 
 def _iou(a, b) -> float:
@@ -86,12 +83,8 @@ def _last_frame_box(rows: np.ndarray) -> tuple[float, float, float, float]:
 def test_wildlive_detects_only_in_its_planned_windows_after_the_first_full_scan(moving_square):
     detector = _SquareDetector()
     seen: list[int] = []
-
-    def before(index: int) -> None:
-        seen.append(index)
-        detector.set_frame(index)
-
-    run = run_pipeline(FolderSource(moving_square), detector, TrackerSpec("wildlive", 1), before_frame=before)
+    run = run_pipeline(FolderSource(moving_square), detector, TrackerSpec("wildlive", 1),
+                       on_frame=lambda result: seen.append(result.index))  # fmt: skip
     assert seen == list(range(1, FRAMES + 1))
     assert detector.sliced_calls == [1]
     assert detector.window_calls == [(i, 1) for i in range(2, FRAMES + 1)]
@@ -104,7 +97,7 @@ def test_wildlive_detects_only_in_its_planned_windows_after_the_first_full_scan(
 
 def test_baselines_get_sliced_full_frame_detections_every_frame(moving_square):
     detector = _SquareDetector()
-    run = run_pipeline(FolderSource(moving_square), detector, TrackerSpec("sort"), before_frame=detector.set_frame)
+    run = run_pipeline(FolderSource(moving_square), detector, TrackerSpec("sort"))
     assert detector.sliced_calls == list(range(1, FRAMES + 1))
     assert detector.window_calls == []
     assert run.full_scans == FRAMES and run.windows_per_frame == 0
@@ -113,8 +106,7 @@ def test_baselines_get_sliced_full_frame_detections_every_frame(moving_square):
 
 def test_max_frames_stops_the_run(moving_square):
     detector = _SquareDetector()
-    run = run_pipeline(FolderSource(moving_square), detector, TrackerSpec("ocsort"), max_frames=3,
-                       before_frame=detector.set_frame)  # fmt: skip
+    run = run_pipeline(FolderSource(moving_square), detector, TrackerSpec("ocsort"), max_frames=3)
     assert run.frames == 3 and detector.sliced_calls == [1, 2, 3]
     assert run.rows[:, 0].max(initial=0) <= 3
 

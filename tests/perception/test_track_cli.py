@@ -20,7 +20,8 @@ from sim.gt_detector import load_sim_gt
 from tests.perception.tracker_scenes import Scene, write_scene
 
 ANIMALS = [(120, 100, 30, 14, 3, 1), (400, 300, 26, 16, -2, 1), (300, 180, 34, 15, 2, -1), (520, 90, 28, 14, -3, 2)]
-SUMMARY_KEYS = {"frames", "seconds", "fps", "tracks_confirmed", "windows_per_frame", "model", "tracker", "decode_errors", "sim_gt"}
+SUMMARY_KEYS = {"status", "frames", "seconds", "fps", "tracks_confirmed", "windows_per_frame", "model", "tracker",
+                "decode_errors", "sim_gt"}
 PIPELINE_KEYS = {"pipeline", "steady_fps", "detection_jobs", "latency_p99_ms", "coverage_period_frames", "blank_frames"}
 NOISE = "miss_rate=0.1&false_positive_rate=0.02&box_jitter_px=3"
 
@@ -42,6 +43,7 @@ def test_sim_gt_run_writes_mot_rows_and_a_summary_that_says_sim_gt(scene_dir, tm
     summary = json.loads((tmp_path / "summary.json").read_text())
     assert SUMMARY_KEYS <= set(summary)
     assert summary["sim_gt"] is True and summary["frames"] == 40 and summary["tracker"] == "wildlive"
+    assert summary["status"] == "ok" and "error" not in summary
     assert summary["windows_per_frame"] == 1 and summary["tracks_confirmed"] >= 4 and summary["decode_errors"] == 0
     lines = (tmp_path / "tracks.txt").read_text().splitlines()
     assert all(len(line.split(",")) == 10 and line.endswith(",-1,-1,-1") for line in lines)
@@ -57,9 +59,43 @@ def test_render_writes_an_annotated_video(scene_dir, tmp_path):
     assert np.abs(frames[0][2].astype(int) - first_input).max() > 100, "annotations must be drawn"
 
 
-def test_unopenable_source_names_it(tmp_path, capsys):
+def test_unopenable_source_names_it_and_the_summary_says_the_run_failed(tmp_path, capsys):
     assert track([tmp_path / "nowhere.mp4", "--model", "x.onnx", "--out", tmp_path]) == 2
     assert "nowhere.mp4" in capsys.readouterr().err
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert summary["status"] == "failed" and "nowhere.mp4" in summary["error"] and "\n" not in summary["error"]
+    assert SUMMARY_KEYS <= set(summary) and summary["frames"] == 0
+
+
+def test_a_source_with_no_decodable_frame_is_a_failed_run(tmp_path, scene_dir, capsys):
+    frames = tmp_path / "frames"
+    frames.mkdir()
+    for name in ("000001.png", "000002.png"):
+        (frames / name).write_bytes(b"not an image")
+    out = tmp_path / "out"
+    assert track([frames, "--model", f"sim-gt:{scene_dir}", "--out", out]) == 2
+    assert "no frame could be decoded" in capsys.readouterr().err
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["status"] == "failed" and "no frame could be decoded" in summary["error"]
+    assert summary["decode_errors"] == 2 and summary["frames"] == 0
+
+
+def test_a_detector_failing_mid_run_is_a_failed_run_with_the_frames_done(tmp_path, scene_dir, capsys):
+    """The scene's truth stops at frame 12: the simulated detector fails on frame 13 with one line."""
+    scene = tmp_path / "scene"
+    (scene / "masks").mkdir(parents=True)
+    (scene / "gt").mkdir()
+    (scene / "gt" / "gt.txt").write_text((scene_dir / "gt" / "gt.txt").read_text())
+    for index in range(1, 13):
+        name = f"{index:06d}.png"
+        (scene / "masks" / name).write_bytes((scene_dir / "masks" / name).read_bytes())
+    out = tmp_path / "out"
+    assert track([scene_dir / "frames", "--model", f"sim-gt:{scene}", "--sync", "--out", out]) == 2
+    err = capsys.readouterr().err
+    assert "000013.png" in err and "Traceback" not in err
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["status"] == "failed" and "000013.png" in summary["error"] and summary["frames"] == 12
+    assert read_mot(out / "tracks.txt")[:, 0].max() == 12
 
 
 def test_bad_model_and_bad_windows_are_one_line_errors(scene_dir, tmp_path, capsys):
@@ -118,15 +154,14 @@ def test_sigint_writes_valid_outputs_for_the_frames_done(tmp_path):
     proc.communicate(timeout=60)
     assert proc.returncode == 130
     summary = json.loads((out / "summary.json").read_text())
-    assert summary["interrupted"] is True and 0 < summary["frames"] < 600
+    assert summary["interrupted"] is True and summary["status"] == "interrupted" and 0 < summary["frames"] < 600
     rows = read_mot(out / "tracks.txt")
     assert len(rows) and rows[:, 0].max() <= summary["frames"]
 
 
 def direct_sync_rows(scene_dir: Path, model: str) -> np.ndarray:
     """Confident tracks of a synchronous TrackingPipeline driven here, as MOT rows (x, y, w, h)."""
-    detector = load_sim_gt(model)
-    pipeline = TrackingPipeline(detector, TrackerConfig(), PipelineConfig(threaded=False), select_frame=detector.set_frame)
+    pipeline = TrackingPipeline(load_sim_gt(model), TrackerConfig(), PipelineConfig(threaded=False))
     rows = []
     with open_source(scene_dir / "frames") as source:
         for result in pipeline.run(source):
