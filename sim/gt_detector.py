@@ -30,7 +30,7 @@ from pydantic import Field
 from scipy import ndimage
 
 from perception.configuration import ConfigError, StrictModel, validate_mapping
-from perception.detector import FrameContext
+from perception.detection import FrameContext
 from perception.types import Detection, Window
 
 PREFIX = "sim-gt:"

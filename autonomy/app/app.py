@@ -41,7 +41,7 @@ from autonomy.app.perception_worker import (
     lower_thread_priority,
 )
 from autonomy.app.sources import AppFrameSource
-from perception.detector import Detector
+from perception.detection import Detector
 from autonomy.failsafe import FailsafeChange, FailsafeMonitor
 from autonomy.app.vehicle import Telemetry, VehicleOpener, VehicleSession, mavlink_vehicle
 from autonomy.gcs import GcsPublisher, confirmed_counts

@@ -29,7 +29,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from perception.detector import Detector
+from perception.detection import Detector
 from perception.frames import FrameSource, PlanarFrame
 from perception.pipeline.config import PipelineConfig
 from perception.pipeline.pipeline import TrackingPipeline

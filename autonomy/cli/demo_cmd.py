@@ -32,7 +32,7 @@ from sim.vehicle import SimVehicle
 from sim.world import World
 
 from autonomy.app import App
-from perception.detector import Detector
+from perception.detection import Detector
 from autonomy.cli.demo_score import score_run
 from autonomy.cli.detector_choice import configured_model
 from autonomy.cli.errors import CliError

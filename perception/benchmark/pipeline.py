@@ -17,7 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from perception.baselines import BASELINES, baseline_factory
-from perception.detector import Detector
+from perception.detection import Detector
 from perception.frames import FrameSource
 from perception.pipeline import FrameResult, PipelineConfig, TrackingPipeline, TrackingRun
 from perception.tracker import TrackerConfig

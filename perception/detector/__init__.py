@@ -14,7 +14,7 @@ from perception.detector.config import DetectorConfig, ModelFamily
 from perception.detector.detector import OnnxDetector, load_detector
 from perception.detector.errors import DetectorError, ImageError, ModelError
 from perception.detector.images import read_image
-from perception.detector.protocol import Detector, FrameContext
+from perception.detection import Detector, FrameContext
 from perception.detector.slicing import merge_detections, sliced_windows
 
 __all__ = [

@@ -18,7 +18,7 @@ from perception.detector.images import check_frame
 from perception.detector.letterbox import Letterbox, letterbox
 from perception.detector.masks import box_mask, mask_logits
 from perception.detector.nms import nms
-from perception.detector.protocol import FrameContext
+from perception.detection import FrameContext
 from perception.detector.runtime import ModelInfo, model_info, open_session
 from perception.detector.slicing import merge_detections, sliced_windows
 from perception.types import Detection, Window, WindowKind

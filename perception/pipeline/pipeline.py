@@ -63,7 +63,7 @@ from typing import TextIO
 
 import numpy as np
 
-from perception.detector.protocol import Detector, FrameContext
+from perception.detection import Detector, FrameContext
 from perception.frames import FrameSource, PlanarFrame, open_source
 from perception.motio import stack_rows, track_rows, write_mot
 from perception.pipeline.canvas import CanvasPool, paint

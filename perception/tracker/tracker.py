@@ -58,7 +58,7 @@ from dataclasses import dataclass, field
 import cv2
 import numpy as np
 
-from perception.detector.protocol import Detector, FrameContext
+from perception.detection import Detector, FrameContext
 from perception.tracker.association import Candidate, association, intersection_over_smaller, overlap_pairs
 from perception.tracker.camera_motion import STILL, CameraMotion, CameraMotionEstimator
 from perception.tracker.config import TrackerConfig

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from perception.benchmark import BenchRow, TrackerSpec, draw_fps_idf1_plot, markdown_table, parse_tracker_spec, run_pipeline
-from perception.detector import FrameContext
+from perception.detection import FrameContext
 from perception.frames import FolderSource
 from perception.types import Detection, Window
 from tests.helpers import REPO, shared_file

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from perception.baselines import baseline_factory, make_baseline
-from perception.detector import FrameContext
+from perception.detection import FrameContext
 from perception.evaluation import evaluate_arrays
 from perception.frames import FolderSource, VideoFileSource
 from perception.motio import read_mot

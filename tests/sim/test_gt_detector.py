@@ -3,7 +3,7 @@ import numpy as np
 import pytest
 
 from perception.configuration import ConfigError
-from perception.detector import FrameContext
+from perception.detection import FrameContext
 from perception.types import Window, WindowKind
 from sim.gt_detector import SceneTruth, SimGtConfig, SimGtDetector, is_sim_gt, load_sim_gt, parse_spec
 

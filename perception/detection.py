@@ -3,6 +3,8 @@
 The frame's context travels with each call, so a detector that answers from
 something other than the pixels (the simulator's ground truth, recorded
 detections) knows which frame it is asked about without being told beforehand.
+perception.detector exports both names; they live outside that package so
+that the tracker and the pipeline do not load onnxruntime to name them.
 """
 
 from __future__ import annotations
