@@ -99,6 +99,8 @@ class PipelineStats:
     """What a run cost: per-stage seconds (summed over threads), latencies, detection jobs.
 
     The per-frame lists keep the newest STATS_HISTORY entries at least (older ones are dropped in bulk).
+    The synchronous loop times the tracker's one ``update`` as ``track``, association included; the
+    threaded one times LK (``track``) and applying detections (``associate``) apart.
     """
 
     frames: int = 0
