@@ -18,7 +18,7 @@ from pathlib import Path, PurePath
 
 import numpy as np
 
-from perception.motio import format_mot_row
+from perception.motio import write_mot
 
 _BOX_SHAPES = {"polygon", "rectangle", "circle", "mask"}
 _SKIPPED_SHAPES = {"point", "points", "line", "linestrip"}
@@ -87,8 +87,7 @@ def write_mot_gt(sequence: LabelmeSequence, path: Path | str) -> None:
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     with path.open("w") as handle:
-        for frame, track_id, x, y, w, h, *_ in sequence.rows:
-            handle.write(format_mot_row(int(frame), int(track_id), (x, y, x + w, y + h), 1.0) + "\n")
+        write_mot(handle, sequence.rows)
 
 
 def _load(path: Path) -> dict:
