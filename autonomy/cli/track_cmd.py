@@ -19,7 +19,6 @@ import logging
 import time
 from pathlib import Path
 
-import numpy as np
 from pydantic import ValidationError
 
 from perception.baselines import baseline_factory, make_baseline, run_on_detection_rows
@@ -30,7 +29,6 @@ from perception.motio import MotFormatError, read_mot, write_mot
 from perception.pipeline import FrameResult, PipelineConfig, TrackingPipeline, TrackingRun, open_pipeline_source
 from perception.tracker import TrackerConfig, WildLiveTracker
 from perception.tracker.annotate import annotate
-from perception.types import Track, Window
 
 from autonomy.cli.detector_choice import model_or_default, open_detector
 from autonomy.cli.errors import CliError, os_error_line
@@ -163,7 +161,7 @@ class _Run:
 
             def on_frame(result: FrameResult) -> None:
                 if self.args.render:
-                    self._render(result.frame.bgr(), result.tracks, result.windows, source.fps)
+                    self._render(result, source.fps)
                 progress.set_postfix(confirmed=len(run.confirmed), refresh=False)
                 progress.update()
 
@@ -202,11 +200,12 @@ class _Run:
             self.extra["coverage_period_frames"] = pipeline.tracker.coverage_period
             self.extra["blank_frames"] = pipeline.tracker.blank_frames
 
-    def _render(self, frame: np.ndarray, tracks: list[Track], windows: list[Window], fps: float) -> None:
+    def _render(self, result: FrameResult, fps: float) -> None:
         if self.writer is None:
             self.writer = VideoWriter(self.out / "annotated.mp4", fps)
+        frame = result.frame.bgr()
         scale = min(1.0, RENDER_MAX_WIDTH / frame.shape[1])
-        self.writer.write(annotate(frame, tracks, windows, scale))
+        self.writer.write(annotate(frame, result.tracks, result.windows, scale, result.index, result.seconds))
 
     def finish(self) -> None:
         self.tracks_file.close()
