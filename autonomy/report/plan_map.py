@@ -74,7 +74,7 @@ def _flown(ax, record: RunRecord) -> None:
         stop = min(end + 1, len(labels))
         ax.plot(vehicle.east_m[start:stop], vehicle.north_m[start:stop], lw=2.2,
                 color=PHASE_COLOURS.get(phase, "black"), label=f"flown: {phase}" if phase not in seen else None,
-                zorder=4)
+                zorder=7)
         seen.add(phase)
         start = end
 

@@ -15,7 +15,7 @@ from autonomy.cli import main
 from autonomy.cli.demo_cmd import ClosedLoop
 from autonomy.mission import MissionProfile
 from configs import shipped
-from tests.autonomy.test_app_closed_loop import FAST_CLIMB, events, fast_config, fast_profile
+from tests.autonomy.test_app_closed_loop import FAST_CLIMB, events, fast_config
 
 SUMMARY_KEYS = ("animals_in_view", "animals_confirmed", "geotag_error_rel_median", "min_animal_distance_m",
                 "min_agl_m", "standoff_violations", "setpoint_max_gap_s", "frames_dropped", "fps")
@@ -34,10 +34,8 @@ def assert_limits(summary: dict) -> None:
     assert summary["frames"] > 0 and summary["fps"] > 0 and summary["frames_dropped"] >= 0
 
 
-def test_short_closed_loop_demo_meets_the_summary_limits(tmp_path):
-    loop = ClosedLoop(tmp_path, profile=fast_profile(follow_s=12.0), config=fast_config(1920, 1080),
-                      vehicle_params=FAST_CLIMB)
-    summary = loop.run(time_limit_s=120.0)
+def test_short_closed_loop_demo_meets_the_summary_limits(short_demo_run):
+    tmp_path, summary = short_demo_run
     assert_limits(summary)
     assert summary["stop_reason"] == "mission complete" and summary["mission_phase"] == "LAND"
     on_disk = json.loads((tmp_path / "summary.json").read_text())
