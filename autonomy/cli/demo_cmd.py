@@ -38,6 +38,7 @@ from autonomy.cli.demo_score import score_run
 from autonomy.cli.detector_choice import configured_model
 from autonomy.cli.errors import CliError
 from autonomy.cli.output_folder import output_folder
+from autonomy.cli.report_cmd import report_after_run
 from autonomy.config import AppConfig, load_config
 from autonomy.mission import MissionProfile, load_profile
 from autonomy.outputs.atomic import atomic_write_json
@@ -262,21 +263,9 @@ def run(args: argparse.Namespace) -> int:
     print(format_table(summary))
     print(f"summary: {out / 'summary.json'}")
     if args.report:
-        _report(out)
+        report_after_run(out)
     if summary["stop_reason"].startswith("signal"):
         print(f"stopped early by {summary['stop_reason']}: outputs are flushed and valid")
         return 0
     return 0 if passes(summary) else 1
 
-
-def _report(out: Path) -> None:
-    """The post-flight report; a failure to draw it is logged, not the flight's verdict."""
-    from autonomy.report import ReportError, write_report
-
-    started = time.perf_counter()
-    try:
-        files = write_report(out)
-    except (ReportError, OSError) as exc:
-        log.warning("no report: %s", exc)
-        return
-    print(f"report: {files.html} ({time.perf_counter() - started:.1f} s)")

@@ -29,6 +29,7 @@ from autonomy.app import App
 from autonomy.cli.detector_choice import open_detector
 from autonomy.cli.errors import CliError
 from autonomy.cli.output_folder import output_folder
+from autonomy.cli.report_cmd import report_after_run
 from autonomy.cli.replay_score import score_scene_replay
 from autonomy.config import AppConfig, load_config
 from autonomy.mission import load_profile
@@ -66,6 +67,8 @@ def register(commands: argparse._SubParsersAction) -> None:
     parser.add_argument("--realtime", action="store_true", help="pace the frames at their recorded rate on the wall clock")
     parser.add_argument("--truth", type=Path, metavar="SCENE_DIR",
                         help="score against this rendered scene's truth (default: the telemetry's, when it is a scene)")
+    parser.add_argument("--no-report", dest="report", action="store_false",
+                        help="write no report.html, map.png or annotated.mp4 after the replay")
     parser.set_defaults(func=run)
 
 
@@ -93,6 +96,8 @@ def run(args: argparse.Namespace) -> int:
     print(f"replayed {summary['frames_processed']} of {summary['frames']} frames ({summary['telemetry']} telemetry): "
           f"{summary['animals_confirmed']} animals confirmed, {summary['geotags']} geotags, "
           f"{summary['commands']} commands; summary in {out / SUMMARY_JSON}")
+    if args.report:
+        report_after_run(out)
     return 0
 
 
@@ -136,7 +141,8 @@ def _replay(args, config: AppConfig, telemetry: ReplayTelemetry, source, out: Pa
     else:
         summary = _replay_dry(args, config, profile, source, detector, out, telemetry)
     summary.update({"replay": True, "telemetry": telemetry.kind, "vehicle": args.vehicle,
-                    "telemetry_offset_s": args.offset, "sim_gt": detector.sim_gt})
+                    "telemetry_offset_s": args.offset, "sim_gt": detector.sim_gt,
+                    "recording": str(Path(args.source).resolve())})
     summary.setdefault("animals_confirmed", summary["tracks_confirmed"])
     truth = args.truth or telemetry.scene_dir
     if truth is not None:

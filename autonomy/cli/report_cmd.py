@@ -4,10 +4,13 @@ from __future__ import annotations
 
 import argparse
 import json
+import logging
 import time
 from pathlib import Path
 
 from autonomy.cli.errors import CliError
+
+log = logging.getLogger(__name__)
 
 
 def register(commands: argparse._SubParsersAction) -> None:
@@ -41,3 +44,17 @@ def _run(args: argparse.Namespace) -> int:
     else:
         print(f"report: {files.html} ({seconds:.1f} s)")
     return 0
+
+
+def report_after_run(out: Path) -> None:
+    """The post-flight report that demo and replay write by default; a failure to draw it is logged, not the
+    run's verdict."""
+    from autonomy.report import ReportError, RunFolderError, write_report
+
+    started = time.perf_counter()
+    try:
+        files = write_report(out)
+    except (ReportError, RunFolderError, OSError) as exc:
+        log.warning("no report: %s", exc)
+        return
+    print(f"report: {files.html} ({time.perf_counter() - started:.1f} s)")

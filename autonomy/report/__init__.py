@@ -37,8 +37,8 @@ def write_report(run_dir: Path | str, html_path: Path | str | None = None, video
     """
     record = read_run(run_dir)
     annotated = None
-    if video or (video is None and kept_video(record.folder) is not None):
-        annotated = write_annotated(record.folder, progress)
+    if video or (video is None and kept_video(record.folder, record.summary) is not None):
+        annotated = write_annotated(record.folder, record.summary, progress)
     html_path = Path(html_path) if html_path is not None else record.folder / REPORT_HTML
     map_path = record.folder / MAP_PNG
     map_png = png_bytes(draw_map(record))

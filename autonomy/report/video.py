@@ -26,14 +26,18 @@ ANNOTATED_MP4 = "annotated.mp4"
 MAX_WIDTH = 1920
 
 
-def kept_video(run_dir: Path) -> Path | None:
+def kept_video(run_dir: Path, summary: dict[str, object]) -> Path | None:
+    """The run's frames: the demo's ``video.mp4``, or the recording a replay read (``summary["recording"]``)."""
     path = run_dir / KEPT_VIDEO
-    return path if path.is_file() else None
+    if path.is_file():
+        return path
+    recording = summary.get("recording")
+    return Path(recording) if isinstance(recording, str) and Path(recording).exists() else None
 
 
-def write_annotated(run_dir: Path, progress=None) -> Path:
-    """Draw the run's tracks on its kept video; ReportError where the run kept no video."""
-    source_path = kept_video(run_dir)
+def write_annotated(run_dir: Path, summary: dict[str, object], progress=None) -> Path:
+    """Draw the run's tracks on its kept frames; ReportError where the run kept none."""
+    source_path = kept_video(run_dir, summary)
     if source_path is None:
         raise ReportError(f"{run_dir}: the run kept no {KEPT_VIDEO} to annotate (wildlive demo --keep-video)")
     tracks = _tracks_by_frame(run_dir / layout.FRAME_TRACKS_TXT)
