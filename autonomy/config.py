@@ -2,12 +2,14 @@
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from pathlib import Path
+from typing import TypeVar
 
-from pydantic import Field, model_validator
+from pydantic import BaseModel, Field, model_validator
 
 from perception.camera import CameraConfig
-from perception.configuration import StrictModel, load_yaml
+from perception.configuration import ConfigError, StrictModel, load_yaml, validate_mapping
 from perception.detector.config import DetectorConfig
 from perception.pipeline.config import PipelineConfig
 from perception.tracker.config import TrackerConfig
@@ -22,6 +24,8 @@ from autonomy.outputs.config import OutputsConfig
 from autonomy.geotag import GeotagConfig
 from autonomy.gimbal import GimbalConfig
 from autonomy.standoff import StandoffConfig
+
+M = TypeVar("M", bound=BaseModel)
 
 DEFAULT_CONFIG_PATH = Path(__file__).resolve().parent.parent / "configs" / "default.yaml"
 
@@ -60,3 +64,23 @@ def load_config(path: Path | str | None = None) -> AppConfig:
     if path is None:
         return AppConfig()
     return load_yaml(path, AppConfig)
+
+
+
+def override(config: M, updates: Mapping[str, object], source: str = "command line") -> M:
+    """``config`` with ``updates`` applied, validated as a configuration file's values are.
+
+    Keys are dotted paths (``"app.control_rate_hz"``). ``model_copy(update=...)``
+    would skip validation, so an out-of-range override would reach the app; here
+    it is a ConfigError naming the key, as the same value in the YAML file is.
+    """
+    data = config.model_dump()
+    for key, value in updates.items():
+        *parents, leaf = key.split(".")
+        section = data
+        for part in parents:
+            section = section.get(part) if isinstance(section, dict) else None
+        if not isinstance(section, dict) or leaf not in section:
+            raise ConfigError(f"{source}: {key}: unknown key")
+        section[leaf] = value
+    return validate_mapping(data, type(config), source)

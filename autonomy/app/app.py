@@ -50,7 +50,7 @@ from autonomy.gimbal import GimbalController
 from autonomy.mission import MissionEvent, MissionPhase, MissionProfile, MissionStateMachine
 from autonomy.mission.patterns import KeepOut
 from autonomy.outputs.commands import CommandRecord
-from autonomy.outputs.events import EventKind
+from autonomy.outputs.events import EventKind, describe_event
 from autonomy.outputs.writer import RunWriter
 from autonomy.standoff import GovernorVerdict, SafetyGovernor
 from autonomy.types import GeoTrack, Setpoint, SetpointKind, VehicleState
@@ -68,7 +68,6 @@ _MODE_REPORT_S = 2.0  # the heartbeat (1 Hz) that reports a failsafe's mode may 
 _WATCH_PERIOD_S = 0.2
 _TURN_WINDOW_S = 0.2  # the camera's turn rate is measured over this much telemetry before each frame
 _FLUSH_POLL_S = 0.25
-PREFLIGHT_FORCED = "preflight_forced"  # events.jsonl kind: armed although preflight failed
 _MEASUREMENTS = re.compile(r"\s*\([^)]*\)")  # "(45.3 m AGL)": changes every tick, not a new verdict
 
 
@@ -207,7 +206,7 @@ class App:
                         model=self.model, home=[home.lat_deg, home.lon_deg, home.alt_amsl_m],
                         signed=vehicle.signed)
             if self.preflight_forced:
-                self._event(PREFLIGHT_FORCED, checks=sorted(self.preflight_forced), reasons=dict(self.preflight_forced),
+                self._event(EventKind.PREFLIGHT_FORCED, checks=sorted(self.preflight_forced), reasons=dict(self.preflight_forced),
                             action="flying despite failed preflight checks (--force)")
             await link.take_gimbal()
             if cfg.auto_arm:
@@ -283,7 +282,7 @@ class App:
             with self._hold_clock():
                 frame = await loop.run_in_executor(executor, self.source.read)
             if frame is None:
-                self._event("camera_ended", detail="the frame source has no more frames")
+                self._event(EventKind.CAMERA_ENDED, detail="the frame source has no more frames")
                 self.camera_ended.set()
                 return
             index, capture_time_s, image = frame
@@ -335,7 +334,7 @@ class App:
                 await asyncio.sleep(self.config.app.perception_restart_s)
                 self._start_worker()
                 self.stats.perception_restarts += 1
-                self._event("perception_restarted", restarts=self.stats.perception_restarts)
+                self._event(EventKind.PERCEPTION_RESTARTED, restarts=self.stats.perception_restarts)
                 continue
             self._last_result_s = now
             self.stats.processed += 1
@@ -614,13 +613,12 @@ class App:
 
         self._io.submit(function, *args, **kwargs).add_done_callback(check)
 
-    def _event(self, kind: EventKind | str, **fields: object) -> None:
+    def _event(self, kind: EventKind, **fields: object) -> None:
         if self.writer is not None:
             self._submit(self.writer.log_event, self.clock(), kind, **fields)
-        name = kind.value if isinstance(kind, EventKind) else kind
         # Governor interventions come at the control rate; events.jsonl keeps each, the console does not.
-        level = logging.DEBUG if kind == EventKind.GOVERNOR_INTERVENTION else logging.INFO
-        log.log(level, "event %s", name, extra={"event": fields})
+        level = logging.DEBUG if kind is EventKind.GOVERNOR_INTERVENTION else logging.INFO
+        log.log(level, "%s", describe_event(kind, fields), extra={"event": fields})
 
     def _report_failsafe(self, changes: list[FailsafeChange]) -> None:
         for change in changes:

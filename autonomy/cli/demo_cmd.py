@@ -1,17 +1,18 @@
-"""``wildlive demo``: the closed-loop mission on one machine.
+"""wildlive demo: the closed-loop mission on one machine.
 
-A simulated PX4 multicopter (``sim.vehicle``), the synthetic world rendered
-live at its pose and gimbal angles (``sim.closed_loop``), and the autonomy app
-connected to the vehicle through real MAVSDK over UDP on localhost. The
-``follow_herd`` profile takes off, finds the herd and follows it for about a
-minute, then returns. Perception is the ONNX model of ``detector.model`` (the
-shared COCO model beside the project, a relative path being taken from the
-project root) or the one ``--model`` names; the ``sim-gt`` detector on the
-live truth only with ``--model sim-gt`` or when that model file is missing.
-The run folder keeps the simulator's truth in ``world/`` and the summary
-scores the run against it, identities included. With
-``security.signing`` in the configuration the simulated autopilot signs with
-the same key and the app flies it through its signing relay.
+A simulated PX4 multicopter, the synthetic world rendered live at its pose
+and gimbal angles, and the onboard app connected to the vehicle through real
+MAVSDK over UDP on localhost. The follow_herd profile takes off, finds the
+herd and follows it for about a minute, then returns; one line per mission
+phase shows how far it got. Perception is the ONNX model of detector.model
+(the shared COCO model beside the project, a relative path being taken from
+the project root) or the one --model names; the simulated detector (sim-gt)
+answers from the live truth only with --model sim-gt or when that model file
+is missing. The run folder keeps the simulator's truth in world/ and the
+summary scores the run against it, identities included; exit status 1 when a
+score misses its limit. With security.signing in the configuration the
+simulated autopilot signs with the same key and the app flies it through its
+signing relay.
 """
 
 from __future__ import annotations
@@ -26,10 +27,6 @@ from collections.abc import Awaitable, Callable
 from pathlib import Path
 
 from perception.configuration import ConfigError
-from sim.closed_loop import ClosedLoopCamera, LiveGtDetector, TruthRecorder
-from sim.scenario import load_scenario
-from sim.vehicle import SimVehicle
-from sim.world import World
 
 from autonomy.app import App
 from autonomy.app.perception_worker import Detector
@@ -37,7 +34,7 @@ from autonomy.cli.demo_score import score_run
 from autonomy.cli.detector_choice import configured_model
 from autonomy.cli.errors import CliError
 from autonomy.cli.output_folder import output_folder
-from autonomy.config import AppConfig, load_config
+from autonomy.config import AppConfig, load_config, override
 from autonomy.mission import MissionProfile, load_profile
 from autonomy.outputs.atomic import atomic_write_json
 from autonomy.outputs.layout import create_run_folder
@@ -108,14 +105,19 @@ class ClosedLoop:
         wrap_detector: Callable[[Detector], Detector] | None = None,
         keep_video: bool = False,
     ) -> None:
+        # The simulator is imported here, not at the top: `wildlive run` loads this module's parser only.
+        from sim.closed_loop import ClosedLoopCamera, LiveGtDetector, TruthRecorder
+        from sim.scenario import load_scenario
+        from sim.vehicle import SimVehicle
+        from sim.world import World
+
         config = config or load_config(DEMO_CONFIG)
         self.profile = profile or load_profile(DEMO_PROFILE)
         self.out = out
         self.world = World.from_scenario(load_scenario(world_path))
         origin = self.world.frame
         port = free_udp_port()
-        app_settings = config.app.model_copy(update={"mavlink_url": f"udpin://127.0.0.1:{port}"})
-        self.config = config.model_copy(update={"app": app_settings})
+        self.config = override(config, {"app.mavlink_url": f"udpin://127.0.0.1:{port}"})
         self.vehicle = SimVehicle(flavour="px4", target=f"udp://127.0.0.1:{port}",
                                   home=(origin.lat_deg, origin.lon_deg, origin.ground_alt_amsl_m), gimbal=True,
                                   camera=self.config.camera, signing_key=autopilot_signing_key(self.config))
@@ -244,6 +246,8 @@ def register(commands: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from sim.scenario import load_scenario
+
     try:
         profile = load_profile(args.profile)
         load_scenario(args.world)

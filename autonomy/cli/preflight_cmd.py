@@ -6,7 +6,7 @@ import argparse
 import json
 from pathlib import Path
 
-from autonomy.cli.errors import CliError
+from autonomy.cli.errors import CliError, ExitCode
 from autonomy.preflight.runner import run_preflight
 
 
@@ -27,4 +27,4 @@ def run(args: argparse.Namespace) -> int:
     print(report.table(), flush=True)
     if args.json:
         Path(args.json).write_text(json.dumps(report.as_dict(), indent=2) + "\n")
-    return 0 if report.ok else 1
+    return ExitCode.OK if report.ok else ExitCode.CHECK_FAILED

@@ -1,17 +1,17 @@
-"""``wildlive replay``: re-fly a recorded flight offline through the whole app.
+"""wildlive replay: re-fly a recorded flight offline through the whole app.
 
-The recorded frames (a video, or a folder of images timed at ``camera.fps``) go
-through the same perception, geotagging, mission, SafetyGovernor, failsafes and
-writers as ``wildlive run``; only where telemetry and frames come from and
-where commands go differ. Telemetry (``--telemetry SPEC``) is
-``synthetic:lat=..,lon=..,alt=..,heading=..,pitch=..[,yaw=..,speed=..,course=..,hfov=..]``,
-a ``.tlog``, a ``.ulg``, or a rendered scene's ``telemetry.jsonl`` (or its folder);
-the recording's time is the frames' time plus ``--offset``. Every frame is
-processed, on simulated time unless ``--realtime``. ``--vehicle dry`` (the
-default) records the commands and sends none; ``--vehicle sim`` flies the
-simulated vehicle along the recorded path and talks to it through MAVSDK.
-The run folder gets ``commands.jsonl`` (every command, as proposed and as
-governed) beside the usual outputs.
+The recorded frames (a video, or a folder of images timed at camera.fps) go
+through the same perception, geotagging, mission, safety governor, failsafes
+and writers as wildlive run; only where telemetry and frames come from and
+where commands go differ. Telemetry (--telemetry SPEC) is
+synthetic:lat=..,lon=..,alt=..,heading=..,pitch=..[,yaw=..,speed=..,course=..,hfov=..],
+a .tlog, a .ulg, or a rendered scene's telemetry.jsonl (or its folder); the
+recording's time is the frames' time plus --offset. Every frame is
+processed, on simulated time unless --realtime. --vehicle dry (the default)
+records the commands and sends none; --vehicle sim flies the simulated
+vehicle along the recorded path and talks to it through MAVSDK. The run
+folder gets commands.jsonl (every command, as proposed and as governed)
+beside the usual outputs.
 """
 
 from __future__ import annotations
@@ -30,7 +30,7 @@ from autonomy.cli.detector_choice import open_detector
 from autonomy.cli.errors import CliError
 from autonomy.cli.output_folder import output_folder
 from autonomy.cli.replay_score import score_scene_replay
-from autonomy.config import AppConfig, load_config
+from autonomy.config import AppConfig, load_config, override
 from autonomy.mission import load_profile
 from autonomy.outputs.atomic import atomic_write_json
 from autonomy.outputs.layout import MANIFEST_JSON, SUMMARY_JSON, create_run_folder
@@ -108,22 +108,18 @@ def _resolved(args: argparse.Namespace, config: AppConfig, telemetry: ReplayTele
               size: tuple[int, int]) -> AppConfig:
     camera = config.camera
     if telemetry.kind == "synthetic":
-        camera = camera.model_copy(update={"mount": CameraMount.GIMBAL})  # the spec gives the gimbal's angles
+        camera = override(camera, {"mount": CameraMount.GIMBAL})  # the spec gives the gimbal's angles
     if telemetry.hfov_deg is not None:
-        camera = camera.model_copy(update={"hfov_deg": telemetry.hfov_deg})
+        camera = override(camera, {"hfov_deg": telemetry.hfov_deg}, "--telemetry")
     try:
         camera = camera_for_frames(camera, *size)
     except ValueError as exc:
         raise CliError(f"{args.source}: {exc}") from None
-    app = {"profile": args.profile} if args.profile else {}
-    detector = {"model": args.model} if args.model else {}
-    pipeline = {"threaded": False} if args.sync else {}
-    return config.model_copy(update={
-        "camera": camera,
-        "app": config.app.model_copy(update=app),
-        "detector": config.detector.model_copy(update=detector),
-        "pipeline": config.pipeline.model_copy(update=pipeline),
-    })
+    flags = {"app.profile": args.profile, "detector.model": args.model}
+    updates = {"camera": camera, **{key: value for key, value in flags.items() if value}}
+    if args.sync:
+        updates["pipeline.threaded"] = False
+    return override(config, updates)
 
 
 def _replay(args, config: AppConfig, telemetry: ReplayTelemetry, source, out: Path) -> dict:

@@ -47,7 +47,7 @@ from autonomy.cli.detector_choice import ChosenDetector
 from autonomy.cli.errors import CliError
 from autonomy.cli.replay_cmd import until_frames_end
 from autonomy.cli.sim_vehicle import playback_from_states
-from autonomy.config import AppConfig
+from autonomy.config import AppConfig, override
 from autonomy.mission import MissionProfile
 from autonomy.outputs.jsonable import to_jsonable
 from autonomy.replay import RecordedSource
@@ -79,8 +79,7 @@ def replay_on_sim_vehicle(config: AppConfig, profile: MissionProfile, source: Re
     except ValueError as exc:
         raise CliError(f"telemetry ({telemetry.kind}) from {offset_s - LEAD_S:g} s: {exc}") from None
     port = free_udp_port()
-    app_settings = config.app.model_copy(update={"mavlink_url": f"udpin://127.0.0.1:{port}"})
-    config = config.model_copy(update={"app": app_settings})
+    config = override(config, {"app.mavlink_url": f"udpin://127.0.0.1:{port}"})
     vehicle = SimVehicle(flavour="px4", target=f"udp://127.0.0.1:{port}",
                          gimbal=config.camera.mount is CameraMount.GIMBAL, camera=config.camera,
                          signing_key=autopilot_signing_key(config), playback=playback,

@@ -1,18 +1,19 @@
-"""``wildlive run``: the onboard service on a companion computer.
+"""wildlive run: the onboard service on a companion computer.
 
 Reads the camera (device index, video file, image folder or RTSP URL), runs
 the detector and tracker, talks MAVLink to the autopilot through MAVSDK and
-flies the mission profile through the SafetyGovernor. Before anything arms,
-the preflight checks run (the table goes to stderr): any FAIL refuses the
-run unless ``--force`` is given, which is logged and recorded as a
-``preflight_forced`` event naming the failed checks. Where the config does not set
-``camera.width``/``height`` they are taken from the camera's frames; a size it sets that the frames
-contradict is an error, ``--force`` or not, as every geotag would be wrong. With
-``security.signing`` the link to the autopilot is MAVLink 2 signed. Every run gets its own
-folder under ``app.run_dir`` with tracks, geotags, events, a JSON-lines log
-and a summary. SIGINT or SIGTERM stops offboard, holds, flushes the outputs
-and exits 0. After the mission returns home the service waits for the
-vehicle to land (disarm) and exits.
+flies the mission profile, every setpoint checked by the safety governor
+first. Before anything arms, the preflight checks run (the table goes to
+stderr): any FAIL refuses the run with exit status 1 unless --force is given,
+which is logged and recorded as a preflight_forced event naming the failed
+checks. Where the config does not set camera.width and camera.height they are
+taken from the camera's frames; a size it sets that the frames contradict is
+an error, --force or not, as every geotag would be wrong. With
+security.signing the link to the autopilot is MAVLink 2 signed. Every run
+gets its own folder under app.run_dir with tracks, geotags, events, a
+JSON-lines log and a summary. SIGINT or SIGTERM stops offboard, holds,
+flushes the outputs and exits 0. After the mission returns home the service
+waits for the vehicle to land (disarm) and exits.
 """
 
 from __future__ import annotations
@@ -30,9 +31,9 @@ from perception.configuration import ConfigError
 from perception.frames import SourceError, open_source
 
 from autonomy.app import App, StampedSource
-from autonomy.cli.errors import CliError
+from autonomy.cli.errors import CheckFailed, CliError, ExitCode
 from autonomy.cli.output_folder import output_folder
-from autonomy.config import AppConfig, load_config
+from autonomy.config import AppConfig, load_config, override
 from autonomy.mission import load_profile
 from autonomy.outputs.layout import create_run_folder
 from autonomy.outputs.logs import attach_json_log
@@ -61,12 +62,9 @@ def register(commands: argparse._SubParsersAction) -> None:
 
 def _resolved(args: argparse.Namespace) -> AppConfig:
     config = load_config(args.config)
-    app = {k: v for k, v in (("source", args.source), ("mavlink_url", args.mavlink), ("profile", args.profile)) if v}
-    detector = {"model": args.model} if args.model else {}
-    return config.model_copy(update={
-        "app": config.app.model_copy(update=app),
-        "detector": config.detector.model_copy(update=detector),
-    })
+    flags = (("app.source", args.source), ("app.mavlink_url", args.mavlink), ("app.profile", args.profile),
+             ("detector.model", args.model))
+    return override(config, {key: value for key, value in flags if value})
 
 
 def run(args: argparse.Namespace) -> int:
@@ -83,7 +81,7 @@ def run(args: argparse.Namespace) -> int:
 
 
 def preflight_gate(args: argparse.Namespace, config: AppConfig) -> dict[str, str]:
-    """Run preflight; refuse (CliError) on a FAIL unless ``--force``; the failed checks overridden (name -> reason).
+    """Run preflight; refuse (CheckFailed, exit 1) on a FAIL unless ``--force``; the failed checks overridden (name -> reason).
 
     It runs before the app's event loop: the vehicle checks bind the MAVLink endpoint while they run.
     """
@@ -91,7 +89,7 @@ def preflight_gate(args: argparse.Namespace, config: AppConfig) -> dict[str, str
     print(report.table(), file=sys.stderr, flush=True)
     if not arming_allowed(report, force=args.force):
         names = ", ".join(r.name for r in report.failures)
-        raise CliError(f"preflight failed: {names}; fix it or pass --force")
+        raise CheckFailed(f"preflight failed: {names}; fix it or pass --force")
     return {r.name: r.reason for r in report.failures}
 
 
@@ -123,7 +121,7 @@ def _fly(args: argparse.Namespace, config: AppConfig, out: Path) -> int:
         raise CliError(str(exc)) from None
     print(f"stopped ({summary['stop_reason']}): {summary['frames_processed']} frames, "
           f"{summary['tracks_geotagged']} tracks geotagged; summary in {out / 'summary.json'}")
-    return 0
+    return ExitCode.OK
 
 
 def _open_camera(config: AppConfig, clock: Callable[[], float]) -> tuple[AppConfig, StampedSource]:
@@ -140,7 +138,7 @@ def _open_camera(config: AppConfig, clock: Callable[[], float]) -> tuple[AppConf
     except ConfigError as exc:
         source.close()
         raise CliError(f"{config.app.source}: {exc}") from None
-    return config.model_copy(update={"camera": camera}), source
+    return override(config, {"camera": camera}), source
 
 
 async def _serve(app: App) -> dict:

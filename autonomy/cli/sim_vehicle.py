@@ -5,13 +5,16 @@ from __future__ import annotations
 import argparse
 import time
 from collections.abc import Iterable
+from typing import TYPE_CHECKING
 
 from perception.configuration import ConfigError
 
 from autonomy.cli.errors import CliError
 from autonomy.telemetry import open_telemetry
 from autonomy.types import GimbalFrame, VehicleState
-from sim.vehicle import DEFAULT_TARGET, Playback, PlaybackSample, SimVehicle
+
+if TYPE_CHECKING:
+    from sim.vehicle import Playback
 
 _STATUS_EVERY_S = 5.0
 
@@ -27,6 +30,8 @@ def _home(text: str) -> tuple[float, float, float]:
 
 def playback_from_states(states: Iterable[VehicleState]) -> Playback:
     """A recording's states with a valid position and attitude, the last one at each time, as a vehicle playback."""
+    from sim.vehicle import Playback, PlaybackSample
+
     samples: dict[float, PlaybackSample] = {}
     for state in states:
         if state.position_valid and state.attitude_valid:
@@ -69,7 +74,8 @@ def register(commands: argparse._SubParsersAction) -> None:
         "connect MAVSDK with udpin://HOST:PORT or QGroundControl on that port.",
     )
     parser.add_argument("--autopilot", choices=["px4", "ardupilot"], default="px4", help="autopilot flavour")
-    parser.add_argument("--target", default=DEFAULT_TARGET, help="where the client listens (udp://HOST:PORT)")
+    parser.add_argument("--target", help="where the client listens (udp://HOST:PORT; default udp://127.0.0.1:14540, "
+                        "where PX4 SITL sends)")
     parser.add_argument(
         "--home", type=_home, default=None, metavar="LAT,LON,ALT",
         help="home position, degrees and metres AMSL; write --home=LAT,... when LAT is negative "
@@ -87,6 +93,10 @@ def register(commands: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    # The simulator is imported only when this command runs, not for `wildlive run`.
+    from sim.vehicle import DEFAULT_TARGET, SimVehicle
+
+    target = args.target or DEFAULT_TARGET
     if args.duration < 0:
         raise CliError(f"--duration must be >= 0, got {args.duration}")
     if args.playback is not None and args.home is not None:
@@ -94,14 +104,14 @@ def run(args: argparse.Namespace) -> int:
     playback = _playback(args.playback) if args.playback is not None else None
     try:
         vehicle = SimVehicle(
-            flavour=args.autopilot, target=args.target, home=args.home,
+            flavour=args.autopilot, target=target, home=args.home,
             gimbal=args.gimbal, speedup=args.speedup, playback=playback,
         )
     except ValueError as exc:
         raise CliError(str(exc)) from None
     lat, lon, alt = vehicle.home
     print(
-        f"sim vehicle: {args.autopilot} at {lat:.6f}, {lon:.6f}, {alt:.1f} m AMSL, sending to {args.target} "
+        f"sim vehicle: {args.autopilot} at {lat:.6f}, {lon:.6f}, {alt:.1f} m AMSL, sending to {target} "
         f"from UDP port {vehicle.local_port}" + (" with gimbal and camera" if args.gimbal else "")
         + (f", flying {len(playback)} recorded poses ({playback.end_s - playback.start_s:.1f} s)" if playback else ""),
         flush=True,

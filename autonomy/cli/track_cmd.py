@@ -1,12 +1,12 @@
-"""``wildlive track``: run a tracker over a video, a folder of frames, a camera or a detection file.
+"""wildlive track: run a tracker over a video, a folder of frames, a camera or a detection file.
 
-Outputs in ``--out``: ``tracks.txt`` (MOT rows of confident tracks),
-``summary.json`` and, with ``--render``, ``annotated.mp4``. Ctrl-C stops
-early and still writes valid outputs for the frames done so far.
+Outputs in --out: tracks.txt (MOT rows of confident tracks), summary.json
+and, with --render, annotated.mp4. Ctrl-C stops early and still writes valid
+outputs for the frames done so far.
 
-The WildLive tracker runs in perception.pipeline.TrackingPipeline, as on the
-aircraft: threaded and free-running as the ``pipeline`` config section says,
-or with ``--sync`` one reproducible loop with detection inline.
+The WildLive tracker runs in the same pipeline as on the aircraft: threaded
+and free-running as the pipeline config section says, or with --sync one
+reproducible loop with detection inline.
 """
 
 from __future__ import annotations

@@ -24,7 +24,10 @@ class EventKind(str, Enum):
     LINK_LOST = "link_lost"
     LINK_RESTORED = "link_restored"
     PERCEPTION_ERROR = "perception_error"
+    PERCEPTION_RESTARTED = "perception_restarted"
+    CAMERA_ENDED = "camera_ended"
     FORCED = "forced"
+    PREFLIGHT_FORCED = "preflight_forced"  # armed although preflight failed (--force)
     SHUTDOWN = "shutdown"
 
 
@@ -58,3 +61,16 @@ class RunEvent:
     def to_json_line(self) -> str:
         record = {"time_s": self.time_s, "kind": self.kind_name, **to_jsonable(dict(self.fields))}
         return json.dumps(record, allow_nan=False, separators=(",", ":"))
+
+
+def describe_event(kind: EventKind | str, fields: Mapping[str, object]) -> str:
+    """An event as one line for people: its kind, then each field as key=value (quoted when it has spaces)."""
+    name = kind.value if isinstance(kind, EventKind) else str(kind)
+    return " ".join([name, *(f"{key}={_plain(value)}" for key, value in fields.items() if value is not None)])
+
+
+def _plain(value: object) -> str:
+    value = to_jsonable(value)
+    if isinstance(value, str) and value and not any(c.isspace() or c in '="' for c in value):
+        return value
+    return json.dumps(value, ensure_ascii=False, separators=(",", ":"))

@@ -14,13 +14,13 @@ from __future__ import annotations
 
 import json
 import queue
-import sys
 import threading
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 from fractions import Fraction
 from pathlib import Path
-from typing import Literal, TextIO
+from typing import Literal
 
 import av
 import cv2
@@ -176,23 +176,6 @@ def telemetry_record(frame_number: int, time_s: float, sample: TrajectorySample,
     }
 
 
-class _Progress:
-    def __init__(self, total: int, stream: TextIO | None):
-        self._total, self._stream = total, stream
-        self._start = self._last = time.perf_counter()
-
-    def update(self, done: int) -> None:
-        now = time.perf_counter()
-        if self._stream is None or (now - self._last < 0.5 and done < self._total):
-            return
-        self._last = now
-        rate = done / max(now - self._start, 1e-9)
-        eta = (self._total - done) / rate if rate > 0 else 0.0
-        end = "\n" if done >= self._total else ""
-        print(f"\rsim render: frame {done}/{self._total}  {rate:5.1f} fps  eta {eta:4.0f} s", end=end,
-              file=self._stream, flush=True)
-
-
 def _remove_previous_media(out: Path) -> None:
     """Delete what an earlier render into ``out`` left, so no stale frame outlives this one."""
     stale = [out / "video.mp4", *(out / "masks").glob("[0-9]" * 6 + ".png"), *(out / "frames").glob("[0-9]" * 6 + ".png")]
@@ -201,8 +184,11 @@ def _remove_previous_media(out: Path) -> None:
 
 
 def render_sequence(scenario: Scenario, out_dir: Path | str, fmt: Literal["video", "frames"] = "video",
-                    progress: TextIO | None = sys.stderr) -> RenderSummary:
-    """Render the (resolved) ``scenario`` into ``out_dir``; see the module docstring for the layout."""
+                    progress: Callable[[int], None] | None = None) -> RenderSummary:
+    """Render the (resolved) ``scenario`` into ``out_dir``; see the module docstring for the layout.
+
+    ``progress``, when given, is called with the number of frames written after each one.
+    """
     if fmt not in ("video", "frames"):
         raise ValueError(f"format must be 'video' or 'frames', got {fmt!r}")
     out = Path(out_dir)
@@ -216,7 +202,6 @@ def render_sequence(scenario: Scenario, out_dir: Path | str, fmt: Literal["video
     total = scenario.frame_count
     dt = 1.0 / camera.fps
     writer = _MediaWriter(out, camera, fmt)
-    bar = _Progress(total, progress)
     gt_rows = 0
     drawn_as = {"cutout": 0, "sprite": 0}
     try:
@@ -242,7 +227,8 @@ def render_sequence(scenario: Scenario, out_dir: Path | str, fmt: Literal["video
                         f"{int(a.animal_id in visible)}\n")
                 telemetry.write(json.dumps(telemetry_record(number, time_s, sample, camera, world.frame)) + "\n")
                 world.step(dt)
-                bar.update(number)
+                if progress is not None:
+                    progress(number)
     finally:
         writer.close()
     files = sorted(str(p.relative_to(out)) for p in out.iterdir())
