@@ -32,8 +32,9 @@ from autonomy.app import App
 from autonomy.app.perception_worker import Detector
 from autonomy.cli.demo_score import score_run
 from autonomy.cli.detector_choice import configured_model
-from autonomy.cli.errors import CliError
+from autonomy.cli.errors import CheckFailed, CliError, ExitCode
 from autonomy.cli.output_folder import output_folder
+from autonomy.cli.progress import bar
 from autonomy.config import AppConfig, load_config, override
 from autonomy.mission import MissionProfile, load_profile
 from autonomy.outputs.atomic import atomic_write_json
@@ -48,6 +49,7 @@ DEMO_CONFIG = ROOT / "configs" / "demo" / "app.yaml"
 DEMO_WORLD = ROOT / "configs" / "demo" / "follow_herd_world.yaml"
 DEMO_PROFILE = ROOT / "configs" / "missions" / "follow_herd.yaml"
 RENDER_HZ = 5.0
+PHASE_POLL_S = 0.5
 SETTLE_AFTER_RTL_S = 2.0
 SIM_GT = "sim-gt"
 LIMITS = {  # summary key -> (test, limit text)
@@ -209,7 +211,30 @@ def format_table(summary: dict) -> str:
 
 
 def passes(summary: dict) -> bool:
-    return all(test(summary) for test, _ in LIMITS.values())
+    return not missed_limits(summary)
+
+
+def missed_limits(summary: dict) -> list[str]:
+    return [key for key, (test, _) in LIMITS.items() if not test(summary)]
+
+
+async def show_phases(loop: ClosedLoop) -> None:
+    """One progress stage per mission phase, counting the frames processed in it, until cancelled."""
+    app, phase, stage, counted = loop.app, None, None, 0
+    try:
+        while True:
+            current = app.mission.phase.value if app.mission is not None else None
+            if current != phase:
+                if stage is not None:
+                    stage.close()
+                phase, stage = current, bar(None, f"demo phase {current}") if current else None
+            if stage is not None:
+                stage.update(app.stats.processed - counted)
+            counted = app.stats.processed
+            await asyncio.sleep(PHASE_POLL_S)
+    finally:
+        if stage is not None:
+            stage.close()
 
 
 def demo_model(requested: str | None, config: AppConfig) -> tuple[str | None, str]:
@@ -258,10 +283,14 @@ def run(args: argparse.Namespace) -> int:
     out = output_folder(args.out) if args.out else create_run_folder("runs", prefix="demo")
     print(perception)
     print(f"flying profile {profile.name} in closed loop; outputs in {out}/")
-    summary = ClosedLoop(out, args.world, profile, config=config, model=model, keep_video=args.keep_video).run()
+    closed_loop = ClosedLoop(out, args.world, profile, config=config, model=model, keep_video=args.keep_video)
+    summary = closed_loop.run(during=show_phases)
     print(format_table(summary))
     print(f"summary: {out / 'summary.json'}")
     if summary["stop_reason"].startswith("signal"):
         print(f"stopped early by {summary['stop_reason']}: outputs are flushed and valid")
-        return 0
-    return 0 if passes(summary) else 1
+        return ExitCode.OK
+    missed = missed_limits(summary)
+    if missed:
+        raise CheckFailed(f"demo missed its limits: {', '.join(missed)}")
+    return ExitCode.OK

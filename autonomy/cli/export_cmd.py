@@ -11,7 +11,7 @@ from pathlib import Path
 
 from perception.configuration import ConfigError, validate_mapping
 
-from autonomy.cli.errors import CliError
+from autonomy.cli.errors import CheckFailed, CliError, ExitCode
 from autonomy.config import AppConfig, load_config
 from autonomy.export.config import EarthRangerConfig
 from autonomy.export.cot import run_cot_events
@@ -110,7 +110,7 @@ def _earthranger(run: RunRecord, config: AppConfig, args: argparse.Namespace) ->
         _emit(json.dumps(observations, indent=2) + "\n", args.out)
     if not settings.url:
         if args.out:
-            return 0
+            return ExitCode.OK
         raise CliError("no EarthRanger URL: pass --url or set export.earthranger.url (or --out FILE to only write the payload)")
     queue = FileQueue(settings.queue_dir)
     try:
@@ -129,9 +129,8 @@ def _earthranger(run: RunRecord, config: AppConfig, args: argparse.Namespace) ->
         file=sys.stderr,
     )
     if report.pending_batches:
-        print(f"wildlive: upload incomplete ({report.last_error}); run the export again when online", file=sys.stderr)
-        return 1
-    return 0
+        raise CheckFailed(f"upload incomplete ({report.last_error}); run the export again when online")
+    return ExitCode.OK
 
 
 def run(args: argparse.Namespace) -> int:
@@ -157,4 +156,4 @@ def run(args: argparse.Namespace) -> int:
     else:
         return _earthranger(record, config, args)
     print(f"{len(record.animals)} confident animals exported from {run_dir}", file=sys.stderr)
-    return 0
+    return ExitCode.OK

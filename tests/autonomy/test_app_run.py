@@ -15,6 +15,7 @@ import pytest
 import yaml
 
 from autonomy.cli import main
+from autonomy.cli.errors import ExitCode
 from perception.frames import VideoWriter
 from sim.vehicle import SimVehicle
 from tests.autonomy.fault_harness import first_event
@@ -123,7 +124,7 @@ def test_run_refuses_to_arm_when_preflight_fails(tmp_path, capsys):
     finally:
         vehicle.stop()
     err = capsys.readouterr().err
-    assert code == 2
+    assert code == ExitCode.CHECK_FAILED
     assert "preflight failed: model; fix it or pass --force" in err
     assert re.search(r"^model\s+FAIL\s+cannot load the model", err, re.MULTILINE), err
     assert re.search(r"^heartbeat\s+PASS", err, re.MULTILINE), "the rest of the table is printed too"

@@ -6,6 +6,7 @@ import pytest
 import yaml
 
 from autonomy.cli import main
+from autonomy.cli.errors import ExitCode
 from autonomy.geo import LocalFrame
 from autonomy.mission.profile import MissionProfile, load_profile
 from autonomy.preflight import CheckStatus
@@ -158,10 +159,10 @@ def test_preflight_and_run_refuse_the_5_km_waypoint_without_force(tmp_path, vehi
     config = write_config(tmp_path, port, app={"profile": write_profile(tmp_path, far_waypoint_profile())})
     report = run_preflight(config)
     assert [r.name for r in report.failures] == ["plan"], report.table()
-    assert main(["preflight", "--config", config]) == 1
+    assert main(["preflight", "--config", config]) == ExitCode.CHECK_FAILED
     out = capsys.readouterr().out
     assert any(line.startswith("plan") and "FAIL" in line and "5000 m N" in line for line in out.splitlines())
-    assert main(["run", "--config", config, "--out", str(tmp_path / "run")]) == 2
+    assert main(["run", "--config", config, "--out", str(tmp_path / "run")]) == ExitCode.CHECK_FAILED
     err = capsys.readouterr().err
     assert "preflight failed: plan; fix it or pass --force" in err
 
