@@ -3,7 +3,7 @@ from pathlib import Path
 import pytest
 
 from autonomy.cli import main
-from autonomy.config import DEFAULT_CONFIG_PATH, AppConfig, load_config
+from autonomy.config import DEFAULT_CONFIG_PATH, AppConfig, load_config, override
 from perception.configuration import ConfigError, defaults_yaml
 
 
@@ -56,3 +56,29 @@ def test_config_show_prints_resolved_values(tmp_path: Path, capsys):
 def test_config_show_reports_missing_file(tmp_path: Path, capsys):
     assert main(["config", "show", str(tmp_path / "absent.yaml")]) == 2
     assert "absent.yaml: file not found" in capsys.readouterr().err
+
+
+def test_an_override_is_applied_and_validated():
+    config = override(AppConfig(), {"app.control_rate_hz": 20, "detector.model": "m.onnx"})
+    assert config.app.control_rate_hz == 20.0 and config.detector.model == "m.onnx"
+    assert config.camera == AppConfig().camera, "the rest is kept"
+
+
+@pytest.mark.parametrize("updates, named", [
+    ({"app.control_rate_hz": -5}, "app.control_rate_hz"),
+    ({"app.control_rate_hz": "fast"}, "app.control_rate_hz"),
+    ({"app.no_such_key": 1}, "app.no_such_key: unknown key"),
+    ({"no_section.key": 1}, "no_section.key: unknown key"),
+    ({"app.control_rate_hz.deeper": 1}, "app.control_rate_hz.deeper: unknown key"),
+    # The whole configuration is validated again, its cross-section rules included.
+    ({"app.max_animal_speed_mps": 40.0}, "app.max_animal_speed_mps"),
+])  # fmt: skip
+def test_a_bad_override_is_refused_naming_the_key(updates, named):
+    with pytest.raises(ConfigError) as refused:
+        override(AppConfig(), updates, source="--flag")
+    assert str(refused.value).startswith("--flag: ") and named in str(refused.value)
+
+
+def test_an_override_takes_a_whole_section():
+    camera = override(AppConfig().camera, {"hfov_deg": 60.0})
+    assert override(AppConfig(), {"camera": camera}).camera.hfov_deg == 60.0
