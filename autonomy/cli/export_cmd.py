@@ -51,7 +51,9 @@ def _settings(run_dir: Path, config_path: str | None) -> AppConfig:
     if recorded.is_file():
         try:
             data = json.loads(recorded.read_text(encoding="utf-8"))
-        except ValueError as exc:  # not UTF-8, or not JSON
+        except UnicodeDecodeError:
+            raise ConfigError(f"{recorded}: not UTF-8 text; the run's config.json is UTF-8 JSON") from None
+        except ValueError as exc:
             raise ConfigError(f"{recorded}: invalid JSON: {exc}") from None
         except OSError as exc:
             raise ConfigError(f"{recorded}: cannot read: {exc.strerror}") from None

@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 from autonomy.cli import main
+from tests.helpers import shared_file
 from tests.perception.tracker_scenes import Scene, write_scene
 
 LOG_LINE = re.compile(r"^(DEBUG|INFO|WARNING|ERROR|CRITICAL) \S+: ")
@@ -152,3 +153,68 @@ def test_demo_out_naming_an_existing_file(tmp_path, capsys):
     code, err = run_cli(capsys, "demo", "--out", taken)
     assert code == 2
     assert f"--out {taken}: exists and is not a folder" in error_line(err)
+
+
+BINARY_INPUTS = ("export recorded config", "export --config", "eval --pred", "detect --model", "replay --config",
+                 "replay --telemetry jsonl", "replay --telemetry tlog", "dataset convert", "sim vehicle --playback",
+                 "demo --world")
+
+
+def binary_input_commands(tmp_path: Path) -> dict[str, tuple[list, Path]]:
+    """Each command with a binary file (no text, no image, no model) where it reads one, and that file."""
+    def binary(name: str) -> Path:
+        path = tmp_path / name
+        path.parent.mkdir(exist_ok=True)
+        path.write_bytes(BAD_TEXT["binary"])
+        return path
+
+    mot = tmp_path / "mot.txt"
+    mot.write_text(ONE_BOX)
+    synthetic = "synthetic:lat=-1.5,lon=35.1,alt=1600,heading=0,pitch=-90"
+    recorded = binary("run/config.json")
+    return {
+        "export recorded config": (["export", recorded.parent, "--to", "geojson"], recorded),
+        "export --config": (["export", recorded.parent, "--to", "geojson", "--config", binary("x.yaml")],
+                            tmp_path / "x.yaml"),
+        "eval --pred": (["eval", "--gt", mot, "--pred", binary("pred.txt")], tmp_path / "pred.txt"),
+        "detect --model": (["detect", mot, "--model", binary("m.onnx"), "--out", tmp_path / "d"], tmp_path / "m.onnx"),
+        "replay --config": (["replay", mot, "--telemetry", synthetic, "--config", binary("r.yaml")], tmp_path / "r.yaml"),
+        "replay --telemetry jsonl": (["replay", mot, "--telemetry", binary("telemetry.jsonl")],
+                                     tmp_path / "telemetry.jsonl"),
+        "replay --telemetry tlog": (["replay", mot, "--telemetry", binary("f.tlog")], tmp_path / "f.tlog"),
+        "dataset convert": (["dataset", "convert", binary("labelme/000001.json").parent, "--out", tmp_path / "gt.txt"],
+                            tmp_path / "labelme" / "000001.json"),
+        "sim vehicle --playback": (["sim", "vehicle", "--playback", binary("f.ulg")], tmp_path / "f.ulg"),
+        "demo --world": (["demo", "--world", binary("w.yaml"), "--out", tmp_path / "demo"], tmp_path / "w.yaml"),
+    }
+
+
+def test_every_binary_input_case_is_run(tmp_path):
+    assert sorted(binary_input_commands(tmp_path)) == sorted(BINARY_INPUTS)
+
+
+@pytest.mark.parametrize("command", BINARY_INPUTS)
+def test_a_binary_input_file_is_one_line_naming_it_and_exit_2(tmp_path, capsys, command):
+    argv, binary = binary_input_commands(tmp_path)[command]
+    code, err = run_cli(capsys, *argv)
+    assert code == 2
+    assert str(binary) in error_line(err)
+
+
+def test_detect_of_a_file_that_is_no_image_is_one_line(tmp_path, capsys):
+    model = shared_file("models/yolox-nano-416.onnx")
+    image = tmp_path / "photo.png"
+    image.write_bytes(BAD_TEXT["binary"])
+    code, err = run_cli(capsys, "detect", image, "--model", model, "--out", tmp_path / "d")
+    assert code == 2
+    assert f"{image}: cannot decode the file as an image" in error_line(err)
+
+
+@pytest.mark.parametrize("encoding", sorted(BAD_TEXT))
+def test_a_run_whose_recorded_config_is_not_utf8_exports_nothing(tmp_path, capsys, encoding):
+    run_dir = tmp_path / "run"
+    run_dir.mkdir()
+    (run_dir / "config.json").write_bytes(BAD_TEXT[encoding])
+    code, err = run_cli(capsys, "export", run_dir, "--to", "geojson")
+    assert code == 2
+    assert f"{run_dir / 'config.json'}: not UTF-8 text" in error_line(err)
