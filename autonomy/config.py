@@ -25,8 +25,6 @@ from autonomy.geotag import GeotagConfig
 from autonomy.gimbal import GimbalConfig
 from autonomy.standoff import StandoffConfig
 
-M = TypeVar("M", bound=BaseModel)
-
 DEFAULT_CONFIG_PATH = Path(__file__).resolve().parent.parent / "configs" / "default.yaml"
 
 
@@ -66,6 +64,8 @@ def load_config(path: Path | str | None = None) -> AppConfig:
     return load_yaml(path, AppConfig)
 
 
+M = TypeVar("M", bound=BaseModel)
+
 
 def override(config: M, updates: Mapping[str, object], source: str = "command line") -> M:
     """``config`` with ``updates`` applied, validated as a configuration file's values are.
@@ -73,14 +73,27 @@ def override(config: M, updates: Mapping[str, object], source: str = "command li
     Keys are dotted paths (``"app.control_rate_hz"``). ``model_copy(update=...)``
     would skip validation, so an out-of-range override would reach the app; here
     it is a ConfigError naming the key, as the same value in the YAML file is.
+    What the file left unset stays unset (the camera size, say, is then taken
+    from the frames).
     """
-    data = config.model_dump()
+    data = config.model_dump(exclude_unset=True)
     for key, value in updates.items():
         *parents, leaf = key.split(".")
+        if not _in_schema(config, [*parents, leaf]):
+            raise ConfigError(f"{source}: {key}: unknown key")
         section = data
         for part in parents:
-            section = section.get(part) if isinstance(section, dict) else None
-        if not isinstance(section, dict) or leaf not in section:
-            raise ConfigError(f"{source}: {key}: unknown key")
+            child = section.get(part)
+            section[part] = child.model_dump(exclude_unset=True) if isinstance(child, BaseModel) else child or {}
+            section = section[part]
         section[leaf] = value
     return validate_mapping(data, type(config), source)
+
+
+def _in_schema(config: BaseModel, path: list[str]) -> bool:
+    node: object = config
+    for part in path:
+        if not isinstance(node, BaseModel) or part not in type(node).model_fields:
+            return False
+        node = getattr(node, part)
+    return True

@@ -24,17 +24,17 @@ DOCUMENTED = {"success": 0, "a check failed": 1, "usage, config or input error":
 ONE_BOX = "1,1,10,10,20,20,1,-1,-1,-1\n2,1,11,10,20,20,1,-1,-1,-1\n"
 
 
-def wildlive(*argv, **kwargs) -> subprocess.CompletedProcess:
+def wildlive(*argv) -> subprocess.CompletedProcess:
     """The command in a fresh interpreter, output captured (so stderr is no terminal)."""
     env = {**os.environ, "PYTHONPATH": str(REPO)}
-    return subprocess.run([sys.executable, "-m", "autonomy.cli", *map(str, argv)], capture_output=True, text=True,
-                          cwd=REPO, env=env, timeout=120, **kwargs)
+    return subprocess.run([sys.executable, "-m", "autonomy.cli", *map(str, argv)], check=False, capture_output=True,
+                          text=True, cwd=REPO, env=env, timeout=120)
 
 
 def fresh_modules(code: str) -> set[str]:
     """The modules a fresh interpreter has loaded after ``code``."""
     script = f"import sys\n{code}\nprint('MODULES', *sys.modules)"
-    done = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, cwd=REPO,
+    done = subprocess.run([sys.executable, "-c", script], check=False, capture_output=True, text=True, cwd=REPO,
                           env={**os.environ, "PYTHONPATH": str(REPO)}, timeout=120)
     listed = [line.split()[1:] for line in done.stdout.splitlines() if line.startswith("MODULES ")]
     assert len(listed) == 1, done.stderr
@@ -123,8 +123,8 @@ def test_a_config_error_exits_2(tmp_path, capsys):
 
 def test_ctrl_c_exits_130():
     env = {**os.environ, "PYTHONPATH": str(REPO)}
-    process = subprocess.Popen([sys.executable, "-m", "autonomy.cli", "sim", "vehicle", "--target", "udp://127.0.0.1:14979"],
-                               stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=REPO, env=env)
+    argv = [sys.executable, "-m", "autonomy.cli", "sim", "vehicle", "--target", "udp://127.0.0.1:14979"]
+    process = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=REPO, env=env)
     try:
         assert process.stdout.readline().startswith("sim vehicle:")
         process.send_signal(signal.SIGINT)

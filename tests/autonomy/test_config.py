@@ -82,3 +82,11 @@ def test_a_bad_override_is_refused_naming_the_key(updates, named):
 def test_an_override_takes_a_whole_section():
     camera = override(AppConfig().camera, {"hfov_deg": 60.0})
     assert override(AppConfig(), {"camera": camera}).camera.hfov_deg == 60.0
+
+
+def test_an_override_leaves_what_the_file_did_not_set_unset(tmp_path: Path):
+    path = tmp_path / "c.yaml"
+    path.write_text("camera:\n  hfov_deg: 70\n")
+    config = override(load_config(path), {"app.control_rate_hz": 20})
+    assert config.camera.model_fields_set == {"hfov_deg"}, "the camera size is still the frames' to give"
+    assert config.app.model_fields_set == {"control_rate_hz"}
