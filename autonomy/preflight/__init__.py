@@ -10,7 +10,7 @@ file (it is not imported here, because autonomy.config imports this package)::
     report = run_preflight("configs/onboard.yaml")
     print(report.table())
     if not arming_allowed(report, force=args.force):
-        raise CliError("preflight failed; fix the FAIL rows or pass --force")
+        raise CheckFailed("preflight failed; fix the FAIL rows or pass --force")  # exit status 1
 
 The vehicle checks open their own MAVSDK connection on ``app.mavlink_url`` and
 close it before returning, so the app can bind the same endpoint afterwards. The
