@@ -139,6 +139,7 @@ class App:
         self.link: CommandLink | None = None
         self.gcs: GcsPublisher | None = None
         self.mission: MissionStateMachine | None = None
+        self.phases_entered: list[MissionPhase] = []  # in order, so a watcher misses none however short
         self.writer: RunWriter | None = None
         self.geotracks: dict[int, GeoTrack] = {}
         self._geotagged_ids: set[int] = set()
@@ -629,6 +630,7 @@ class App:
 
     async def _mission_events(self, events: tuple[MissionEvent, ...] | list[MissionEvent]) -> None:
         for event in events:
+            self.phases_entered.append(event.to_phase)
             self._event(EventKind.MODE_CHANGE, source="mission", mode_from=event.from_phase.value,
                         to=event.to_phase.value, reason=event.reason)
             await self._status_text(event.statustext)

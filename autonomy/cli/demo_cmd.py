@@ -219,15 +219,15 @@ def missed_limits(summary: dict) -> list[str]:
 
 
 async def show_phases(loop: ClosedLoop) -> None:
-    """One progress stage per mission phase, counting the frames processed in it, until cancelled."""
-    app, phase, stage, counted = loop.app, None, None, 0
+    """One progress stage per mission phase entered, counting the frames processed in it, until cancelled."""
+    app, shown, stage, counted = loop.app, 0, None, 0
     try:
         while True:
-            current = app.mission.phase.value if app.mission is not None else None
-            if current != phase:
+            for phase in app.phases_entered[shown:]:
                 if stage is not None:
                     stage.close()
-                phase, stage = current, bar(None, f"demo phase {current}") if current else None
+                stage = bar(None, f"demo phase {phase.value}")
+                shown += 1
             if stage is not None:
                 stage.update(app.stats.processed - counted)
             counted = app.stats.processed

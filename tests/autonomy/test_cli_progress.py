@@ -28,23 +28,25 @@ def test_a_stage_of_unknown_length_counts_in_its_unit(capsys):
     assert re.fullmatch(r"download: 1 file in \d+\.\d s\n", capsys.readouterr().err)
 
 
-def test_the_demo_shows_one_line_per_mission_phase(capsys):
-    app = SimpleNamespace(mission=None, stats=SimpleNamespace(processed=0))
-    phases = [MissionPhase.TAKEOFF, MissionPhase.SEARCH]
+def test_the_demo_shows_one_line_per_mission_phase_however_short(capsys):
+    app = SimpleNamespace(phases_entered=[], stats=SimpleNamespace(processed=0))
 
     async def fly() -> None:
         shown = asyncio.create_task(show_phases(SimpleNamespace(app=app)))
-        await asyncio.sleep(PHASE_POLL_S * 1.5)  # before the mission exists: no phase yet
-        for phase, frames in zip(phases, (4, 10)):
-            app.mission = SimpleNamespace(phase=phase)
-            await asyncio.sleep(PHASE_POLL_S * 0.5)
-            app.stats.processed += frames
-            await asyncio.sleep(PHASE_POLL_S * 2)
+        await asyncio.sleep(PHASE_POLL_S * 1.5)  # no phase entered yet: nothing to show
+        app.phases_entered.append(MissionPhase.TAKEOFF)
+        await asyncio.sleep(PHASE_POLL_S * 0.5)
+        app.stats.processed += 4
+        await asyncio.sleep(PHASE_POLL_S * 2)
+        app.phases_entered += [MissionPhase.TRANSIT, MissionPhase.SEARCH]  # within one look
+        await asyncio.sleep(PHASE_POLL_S * 0.5)
+        app.stats.processed += 10
+        await asyncio.sleep(PHASE_POLL_S * 2)
         shown.cancel()
         await asyncio.gather(shown, return_exceptions=True)
 
     asyncio.run(fly())
     lines = capsys.readouterr().err.splitlines()
     assert [line.split(" in ")[0] for line in lines] == [
-        f"demo phase {phases[0].value}: 4 frames", f"demo phase {phases[1].value}: 10 frames",
+        "demo phase TAKEOFF: 4 frames", "demo phase TRANSIT: 0 frames", "demo phase SEARCH: 10 frames",
     ]
