@@ -46,7 +46,7 @@ def mavsdk_core_log() -> Iterator[None]:
               mavsdk.LogLevel.WARN: logging.WARNING, mavsdk.LogLevel.ERROR: logging.ERROR}
 
     def forward(level: mavsdk.LogLevel, message: str, file: str | None, line: int) -> bool:
-        logger.log(levels[level], "%s", message)
+        logger.log(levels[level], "%s", message, extra={"mavsdk_level": level.name})
         return True  # the core prints nothing itself
 
     mavsdk.log_subscribe(forward)

@@ -42,7 +42,8 @@ def test_the_mavsdk_core_logs_into_the_run_log_and_the_console_only_with_verbose
                           timeout=60)
     assert done.returncode == 0, done.stderr
     records = [json.loads(line) for line in log.read_text().splitlines()]
-    assert any(r["logger"] == MAVSDK_LOGGER and "MAVSDK version" in r["message"] for r in records), records
+    core = [r for r in records if r["logger"] == MAVSDK_LOGGER and "MAVSDK version" in r["message"]]
+    assert core and core[0]["mavsdk_level"] == "INFO", records
     assert "[Info" not in done.stderr + done.stdout, "the core printed nothing itself"
     assert done.stdout == ""
     assert ("MAVSDK version" in done.stderr) is verbose
