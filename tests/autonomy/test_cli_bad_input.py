@@ -219,3 +219,11 @@ def test_a_run_whose_recorded_config_is_not_utf8_exports_nothing(tmp_path, capsy
     code, err = run_cli(capsys, "export", run_dir, "--to", "geojson")
     assert code == 2
     assert f"{run_dir / 'config.json'}: not UTF-8 text" in error_line(err)
+
+
+def test_render_at_an_unknown_resolution_names_the_choices(tmp_path, capsys):
+    scenario = Path(__file__).resolve().parents[2] / "configs" / "scenarios" / "herd_crossing.yaml"
+    code, err = run_cli(capsys, "sim", "render", scenario, "--out", tmp_path / "r", "--resolution", "8k")
+    assert code == 2
+    assert "resolution must be one of 4k, hd, got '8k'" in error_line(err)
+    assert not (tmp_path / "r").exists(), "nothing rendered"
