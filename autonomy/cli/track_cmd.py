@@ -1,14 +1,14 @@
-"""``wildlive track``: run a tracker over a video, a folder of frames, a camera or a detection file.
+"""wildlive track: run a tracker over a video, a folder of frames, a camera or a detection file.
 
-Outputs in ``--out``: ``tracks.txt`` (MOT rows of confident tracks),
-``summary.json`` (``status`` ok, interrupted or failed, with ``error`` when it
-failed) and, with ``--render``, ``annotated.mp4``. Ctrl-C stops early and
-still writes valid outputs for the frames done so far.
+Outputs in --out: tracks.txt (MOT rows of confident tracks), summary.json
+(status ok, interrupted or failed, with error when it failed) and, with
+--render, annotated.mp4. Ctrl-C stops early and still writes valid outputs
+for the frames done so far.
 
-The WildLive tracker runs in perception.pipeline.TrackingPipeline, as on the
-aircraft: threaded and free-running as the ``pipeline`` config section says,
-or with ``--sync`` one reproducible loop with detection inline. The
-baselines run that loop too, detecting the whole frame on every frame.
+The WildLive tracker runs in the same pipeline as on the aircraft: threaded
+and free-running as the pipeline config section says, or with --sync one
+reproducible loop with detection inline. The baselines run that loop too,
+detecting the whole frame on every frame.
 """
 
 from __future__ import annotations
@@ -20,7 +20,6 @@ import time
 from pathlib import Path
 
 import numpy as np
-from pydantic import ValidationError
 
 from perception.baselines import baseline_factory, make_baseline, run_on_detection_rows
 from perception.configuration import ConfigError
@@ -36,7 +35,7 @@ from autonomy.cli.detector_choice import model_or_default, open_detector
 from autonomy.cli.errors import CliError, os_error_line
 from autonomy.cli.output_folder import output_folder
 from autonomy.cli.progress import bar
-from autonomy.config import load_config
+from autonomy.config import load_config, override
 
 log = logging.getLogger(__name__)
 
@@ -76,12 +75,6 @@ def register(commands: argparse._SubParsersAction) -> None:
 
 def _run(args: argparse.Namespace) -> int:
     config = load_config(args.config)
-    tracker_config = config.tracker
-    if args.windows is not None:
-        try:
-            tracker_config = TrackerConfig.model_validate({**tracker_config.model_dump(), "windows_per_frame": args.windows})
-        except ValidationError as exc:
-            raise CliError(f"--windows {args.windows}: {exc.errors()[0]['msg']}") from None
     if args.max_frames is not None and args.max_frames < 1:
         raise CliError(f"--max-frames must be >= 1, got {args.max_frames}")
     if args.detections:
@@ -94,11 +87,14 @@ def _run(args: argparse.Namespace) -> int:
     else:
         args.model = model_or_default(args.model, config.detector)
 
+    updates: dict[str, object] = {} if args.windows is None else {"tracker.windows_per_frame": args.windows}
     # The baselines take no late detections: they always run the synchronous loop.
-    sync = args.sync or args.tracker != "wildlive"
-    pipeline_config = config.pipeline.model_copy(update={"threaded": False}) if sync else config.pipeline
+    if args.sync or args.tracker != "wildlive":
+        updates["pipeline.threaded"] = False
+    config = override(config, updates, source="--windows" if args.windows is not None else "--sync")
+    pipeline_config = config.pipeline
 
-    run = _Run(output_folder(args.out), args, tracker_config)
+    run = _Run(output_folder(args.out), args, config.tracker)
     try:
         if args.detections:
             run.track_detection_file(Path(args.detections))
