@@ -15,9 +15,9 @@ from tqdm import tqdm
 class _Stage(tqdm):
     """A tqdm that, when disabled (stderr is no terminal), still counts and writes one line on close."""
 
-    def __init__(self, total: int | None, desc: str, unit: str, disable: bool) -> None:
+    def __init__(self, total: int | None, desc: str, unit: str, disable: bool, say_empty: bool) -> None:
         super().__init__(total=total, desc=desc, unit=unit, file=sys.stderr, disable=disable, dynamic_ncols=True)
-        self._piped, self._stage, self._unit = disable, desc, unit
+        self._piped, self._stage, self._unit, self._say_empty = disable, desc, unit, say_empty
         self._began = time.perf_counter()
         self._reported = False
 
@@ -27,7 +27,7 @@ class _Stage(tqdm):
         return super().update(n)
 
     def close(self) -> None:
-        if self._piped and not self._reported:
+        if self._piped and not self._reported and (self.n or self._say_empty):
             self._reported = True
             count = int(self.n)
             unit = self._unit if count == 1 else f"{self._unit}s"
@@ -36,6 +36,9 @@ class _Stage(tqdm):
         super().close()
 
 
-def bar(total: int | None, desc: str, unit: str = "frame") -> tqdm:
-    """A progress bar on stderr for ``total`` units (None: unknown), drawn only when stderr is a terminal."""
-    return _Stage(total, desc, unit, disable=not sys.stderr.isatty())
+def bar(total: int | None, desc: str, unit: str = "frame", say_empty: bool = True) -> tqdm:
+    """A progress bar on stderr for ``total`` units (None: unknown), drawn only when stderr is a terminal.
+
+    ``say_empty=False``: a stage that counted nothing writes no line (a failed job's error then stands alone).
+    """
+    return _Stage(total, desc, unit, disable=not sys.stderr.isatty(), say_empty=say_empty)

@@ -87,11 +87,11 @@ def _run(args: argparse.Namespace) -> int:
     else:
         args.model = model_or_default(args.model, config.detector)
 
-    updates: dict[str, object] = {} if args.windows is None else {"tracker.windows_per_frame": args.windows}
+    if args.windows is not None:
+        config = override(config, {"tracker.windows_per_frame": args.windows}, source=f"--windows {args.windows}")
     # The baselines take no late detections: they always run the synchronous loop.
     if args.sync or args.tracker != "wildlive":
-        updates["pipeline.threaded"] = False
-    config = override(config, updates, source="--windows" if args.windows is not None else "--sync")
+        config = override(config, {"pipeline.threaded": False}, source="--sync")
     pipeline_config = config.pipeline
 
     run = _Run(output_folder(args.out), args, config.tracker)
@@ -155,7 +155,7 @@ class _Run:
             source.close()
 
     def _track(self, pipeline: TrackingPipeline, source: FrameSource) -> None:
-        with bar(source.frame_count, "track") as progress:
+        with bar(source.frame_count, "track", say_empty=False) as progress:
 
             def on_frame(result: FrameResult) -> None:
                 if self.args.render:
