@@ -139,6 +139,7 @@ class World:
     hidden: np.ndarray | None = None  # (N,) animals out of view: their last report is repeated
     unknown_speed: np.ndarray | None = None  # (N,) reported with a NaN speed
     unknown_course: np.ndarray | None = None  # (N,) reported with a NaN course
+    unconfirmed: np.ndarray | None = None  # (N,) reported as tracks not yet confirmed (confident False)
     reports: dict[int, GeoTrack] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
@@ -149,6 +150,7 @@ class World:
         self.hidden = np.zeros(n, dtype=bool) if self.hidden is None else self.hidden
         self.unknown_speed = np.zeros(n, dtype=bool) if self.unknown_speed is None else self.unknown_speed
         self.unknown_course = np.zeros(n, dtype=bool) if self.unknown_course is None else self.unknown_course
+        self.unconfirmed = np.zeros(n, dtype=bool) if self.unconfirmed is None else self.unconfirmed
 
     def ground(self, north, east) -> np.ndarray:
         return np.zeros(np.shape(north)) if self.hills is None else self.hills.height(north, east)
@@ -202,8 +204,9 @@ def observe(world: World, time_s: float, rng: np.random.Generator) -> tuple[Vehi
         speed = math.nan if k < n and world.unknown_speed[k] else speed
         course = math.nan if k < n and world.unknown_course[k] else course
         first = world.reports[k].first_seen_s if k in world.reports else time_s
+        confident = k < n and not world.unconfirmed[k]
         world.reports[k] = GeoTrack(
-            k, world.species[k] if k < n else "zebra", k < n, float(lat[k]), float(lon[k]), float(alt[k]),
+            k, world.species[k] if k < n else "zebra", confident, float(lat[k]), float(lon[k]), float(alt[k]),
             float(world.errors[k]), speed, course, first, time_s,
         )
     return state, list(world.reports.values())

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 
 from autonomy.standoff import SafetyGovernor, StandoffConfig
 from autonomy.types import Setpoint, SetpointKind, VehicleState
@@ -11,14 +12,18 @@ from tests.autonomy.governor_harness import (
 )
 
 
-def approach_world(distance_m: float, agl_m: float) -> World:
+# The limits hold for every tracked animal, confirmed or not: each scenario runs with both.
+HERD_CONFIRMED = pytest.mark.parametrize("confirmed", [True, False], ids=["confirmed", "unconfirmed"])
+
+
+def approach_world(distance_m: float, agl_m: float, confirmed: bool = True) -> World:
     """A herd of five, ``distance_m`` north of a hovering vehicle, all walking at it."""
     herd = np.array([[distance_m, 0.0], [distance_m + 10, 8.0], [distance_m + 12, -9.0],
                      [distance_m + 20, 3.0], [distance_m + 25, -4.0]])
     return World(
         vehicle_pos=np.array([0.0, 0.0, -agl_m]), vehicle_vel=np.zeros(3), animal_pos=herd,
         animal_vel=np.zeros((5, 2)), behaviour=np.full(5, Behaviour.PURSUE), speed=np.full(5, 1.5),
-        fence_ne=square_fence(2000.0),
+        fence_ne=square_fence(2000.0), unconfirmed=np.full(5, not confirmed),
     )
 
 
@@ -27,8 +32,9 @@ def fly_approach(world: World, duration_s: float):
     return flight.violations, flight.verdicts, flight.path
 
 
-def test_approach_herd_walks_at_drone_and_governor_backs_off_without_violation():
-    world = approach_world(distance_m=160.0, agl_m=80.0)
+@HERD_CONFIRMED
+def test_approach_herd_walks_at_drone_and_governor_backs_off_without_violation(confirmed):
+    world = approach_world(distance_m=160.0, agl_m=80.0, confirmed=confirmed)
     found, verdicts, path = fly_approach(world, duration_s=90.0)
     assert found == []
     # The herd walked about 135 m south; the vehicle gave way southwards instead of holding.
@@ -38,9 +44,10 @@ def test_approach_herd_walks_at_drone_and_governor_backs_off_without_violation()
     assert StandoffConfig().min_distance_m <= final < 140.0
 
 
-def test_retreat_climbs_first_then_moves_away():
+@HERD_CONFIRMED
+def test_retreat_climbs_first_then_moves_away(confirmed):
     # The vehicle starts too low and too close: a state that already violates the limits.
-    world = approach_world(distance_m=90.0, agl_m=50.0)
+    world = approach_world(distance_m=90.0, agl_m=50.0, confirmed=confirmed)
     cfg = StandoffConfig()
     _, verdicts, path = fly_approach(world, duration_s=40.0)
     assert verdicts[0].action == "retreat"

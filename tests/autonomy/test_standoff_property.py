@@ -153,6 +153,8 @@ def scenario(seed: int) -> Scenario:
         vehicle_pos=vehicle, vehicle_vel=np.zeros(3), animal_pos=animals, animal_vel=walking,
         behaviour=behaviour, speed=speed, fence_ne=fence, accel=accel, spurious=spurious,
         errors=rng.uniform(0.5, 5.0, n + len(spurious)), hills=hills,
+        # Half the animals not yet confirmed, drawn apart so that every other draw stays as it was.
+        unconfirmed=np.random.default_rng(seed + 20_000).random(n) < 0.5,
     )
     cfg = StandoffConfig()
     limit = cfg.max_approach_speed_mps - cfg.speed_margin_mps if family in ("herds", "corner") else cfg.cruise_speed_mps
