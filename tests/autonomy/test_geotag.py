@@ -101,6 +101,40 @@ def test_error_estimate_grows_off_nadir():
     assert errors[0] == pytest.approx(expected, rel=1e-6)
 
 
+def scattered_fixes(tagger: Geotagger, state: VehicleState, rng: np.random.Generator, samples: int):
+    """Where the centre pixel lands when the camera, the height and the position are wrong by the
+    configured sigmas: the optical axis off by attitude_sigma_deg up-down (the gimbal's pitch) and
+    sideways (a pixel offset), the heading by yaw_sigma_deg, the height above ground by altitude_sigma_m
+    and the position by position_sigma_m horizontally. Returns north-east metres from the true fix."""
+    cfg = tagger.config
+    truth = tagger.locate(CX, CY, state)
+    tilt = np.radians(cfg.attitude_sigma_deg)
+    out = []
+    for _ in range(samples):
+        dh = rng.normal(0.0, cfg.altitude_sigma_m)
+        dn, de = rng.normal(0.0, cfg.position_sigma_m / math.sqrt(2.0), 2)
+        lat, lon, _ = pymap3d.ned2geodetic(dn, de, 0.0, state.lat_deg, state.lon_deg, state.alt_amsl_m)
+        wrong = pose(height=state.alt_rel_m + dh, pitch=state.gimbal_pitch_deg + rng.normal(0.0, cfg.attitude_sigma_deg),
+                     yaw=state.gimbal_yaw_deg + rng.normal(0.0, cfg.yaw_sigma_deg), lat=float(lat), lon=float(lon))
+        fix = tagger.locate(CX + F * math.tan(rng.normal(0.0, tilt)), CY, wrong)
+        n, e, _ = pymap3d.geodetic2ned(fix.lat_deg, fix.lon_deg, GROUND, truth.lat_deg, truth.lon_deg, GROUND)
+        out.append((n, e))
+    return truth, np.array(out)
+
+
+@pytest.mark.parametrize("config", [GeotagConfig(), GeotagConfig(attitude_sigma_deg=0.2, yaw_sigma_deg=3.0,
+                                                                  altitude_sigma_m=2.0, position_sigma_m=1.5)],
+                         ids=["default", "poor-heading"])
+@pytest.mark.parametrize("off_nadir", [30.0, 45.0, 60.0])
+def test_error_estimate_matches_a_monte_carlo_over_the_configured_errors(config, off_nadir):
+    # error_m is the root-mean-square horizontal miss; 1000 draws give it within about 3 %.
+    tagger = Geotagger(CAMERA, config)
+    state = pose(height=100.0, pitch=off_nadir - 90.0, yaw=30.0)
+    truth, misses = scattered_fixes(tagger, state, np.random.default_rng(int(off_nadir)), samples=1000)
+    rms = math.sqrt(float(np.mean(np.sum(misses**2, axis=1))))
+    assert truth.error_m == pytest.approx(rms, rel=0.06)
+
+
 @pytest.mark.parametrize("pitch", [10.0, 0.0, -0.5])
 def test_rays_at_or_above_the_horizon_are_rejected(pitch):
     assert Geotagger(CAMERA).locate(CX, CY, pose(height=100.0, pitch=pitch)) is None
@@ -133,6 +167,18 @@ def nadir_pixel(north: float, east: float, height: float) -> tuple[float, float]
 def box_at(north: float, east: float, height: float, track_id: int = 1, confident: bool = True) -> Track:
     u, v = nadir_pixel(north, east, height)
     return Track(track_id, (u - 10, v - 10, u + 10, v + 10), 22, "zebra", np.zeros((0, 2)), 0.9, confident, 5)
+
+
+@pytest.mark.parametrize("anchor, row_below_centre", [("center", 0.0), ("bottom_center", 40.0)])
+def test_pixel_anchor_picks_the_box_point_that_is_geotagged(anchor, row_below_centre):
+    # A box 20 px wide and 80 px tall, centred on the pixel above a point 30 m north and 20 m east of nadir.
+    height = 100.0
+    u, v = nadir_pixel(30.0, 20.0, height)
+    box = Track(1, (u - 10, v - 40, u + 10, v + 40), 22, "zebra", np.zeros((0, 2)), 0.9, True, 5)
+    state = pose(height=height)
+    (geo,) = Geotagger(CAMERA, GeotagConfig(pixel_anchor=anchor)).update([box], state)
+    # Looking straight down, image rows below the centre lie south, by similar triangles.
+    assert ned_of(geo, state) == pytest.approx((30.0 - height * row_below_centre / F, 20.0), abs=1e-3)
 
 
 def test_geotagger_smooths_ground_speed_and_course():
