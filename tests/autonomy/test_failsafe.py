@@ -39,6 +39,19 @@ def test_perception_silence_beyond_limit_holds_until_a_result_arrives():
     assert [(c.condition, c.active) for c in changes] == [(PERCEPTION_STALLED, False)]
 
 
+def test_perception_that_never_starts_holds_once_the_limit_has_passed_since_start_up():
+    monitor = FailsafeMonitor(FailsafeConfig(perception_stall_s=1.0))
+    status, changes = monitor.update(5.9, GOOD, last_perception_s=None, started_s=5.0)
+    assert not status.hold and changes == []
+    status, changes = monitor.update(6.1, GOOD, last_perception_s=None, started_s=5.0)
+    assert status.hold and status.active == (PERCEPTION_STALLED,)
+    assert [(c.condition, c.active) for c in changes] == [(PERCEPTION_STALLED, True)]
+    assert "1.1 s" in changes[0].detail
+    status, changes = monitor.update(9.0, GOOD, last_perception_s=8.95, started_s=5.0)
+    assert not status.hold
+    assert [(c.condition, c.active) for c in changes] == [(PERCEPTION_STALLED, False)]
+
+
 def test_worker_failure_holds_at_once_and_clears_on_the_next_result():
     monitor = FailsafeMonitor()
     changes = monitor.perception_failed(5.0, "RuntimeError: boom")
