@@ -60,3 +60,14 @@ def test_minimum_poa_and_window_gating():
     assert association([track], [(FULL, three_inside)], 0.5, 0.5).pairs == [(0, 0)]
     far_window = Window(500, 500, 100, 100, WindowKind.BORDER)
     assert association([track], [(far_window, three_inside)], 0.5, 0.5).pairs == []
+
+
+def test_between_detections_holding_the_same_share_of_points_the_higher_iou_wins():
+    # Both boxes hold all of the track's points; the tight one overlaps its box far better than the loose one.
+    track = Candidate((100.0, 100.0, 200.0, 160.0), np.array([[140, 120], [150, 130], [160, 140]], float))
+    tight = det((98.0, 102.0, 202.0, 158.0))
+    loose = det((130.0, 110.0, 330.0, 290.0))
+    assert box_iou(track.box, tight.box) > 0.85 > 0.1 > box_iou(track.box, loose.box)
+    for detections, tight_index in (([tight, loose], 0), ([loose, tight], 1)):
+        found = association([track], [(FULL, d) for d in detections], min_poa=0.5, iou_weight=0.5)
+        assert found.pairs == [(0, tight_index)]
