@@ -121,6 +121,7 @@ class Link:
     attacker: Endpoint
     proxy_address: tuple[str, int]  # where the vehicle (and the attacker) send to
     relay: tuple[str, int]  # where MAVSDK hears the relay from, and so answers to
+    key: bytes
 
 
 @pytest.fixture
@@ -137,7 +138,7 @@ def link():
     try:
         vehicle.send(heartbeat(), proxy_address)
         _, relay = mavsdk.expect("HEARTBEAT")
-        yield Link(proxy, vehicle, mavsdk, attacker, proxy_address, relay)
+        yield Link(proxy, vehicle, mavsdk, attacker, proxy_address, relay, key)
     finally:
         for endpoint in (vehicle, mavsdk, attacker):
             endpoint.close()
@@ -174,6 +175,45 @@ def test_unsigned_radio_status_from_another_socket_never_diverts_setpoints(link)
     assert diverted == []
     assert delivered == list(range(rounds))
     assert attacker.receive(0.2) == [], "the attacker heard the relay"
+
+
+def _read_by_relay(link: Link, rejected_before: int, passed: str | None) -> None:
+    """Wait until the relay has read the attacker's last datagram: MAVSDK heard it (``passed``) or it was rejected."""
+    if passed is not None:
+        link.mavsdk.expect(passed)
+        return
+    end = time.monotonic() + WAIT_S
+    while link.proxy.rejected == rejected_before:
+        assert time.monotonic() < end, "the relay never read the attacker's datagram"
+        time.sleep(0.005)
+
+
+def test_only_a_verified_packet_moves_where_commands_go(link):
+    vehicle, mavsdk, attacker, proxy_address = link.vehicle, link.mavsdk, link.attacker, link.proxy_address
+    captured = vehicle.send(attitude(0), proxy_address)
+    assert _passed_before_marker(vehicle, mavsdk, proxy_address, 1) == [0, 1]
+    unverified = {  # what the attacker sends, and what MAVSDK hears of it
+        "forged signature": (forged(heartbeat(), 1, 1, vehicle.encoder.signing.link_id), None),
+        "unsigned heartbeat": (heartbeat().pack(attacker.encoder), None),
+        "unsigned radio status": (radio_status().pack(attacker.encoder), "RADIO_STATUS"),
+        "replayed genuine packet": (captured, None),
+    }
+    for mark, (kind, (data, passed)) in enumerate(unverified.items(), start=2):
+        rejected = link.proxy.rejected
+        attacker.send_raw(data, proxy_address)
+        _read_by_relay(link, rejected, passed)
+        assert _send_setpoint(link, mark) == ([mark], []), f"the {kind} moved where commands go"
+    # The vehicle itself moves to another port (a restarted link): its first signed packet takes the commands along.
+    moved = Endpoint(1, 1, key=link.key)
+    try:
+        moved.send(heartbeat(), proxy_address)
+        mavsdk.expect("HEARTBEAT")
+        link.mavsdk.send(setpoint(99), link.relay)
+        message, _ = moved.expect("SET_POSITION_TARGET_LOCAL_NED")
+        assert message.time_boot_ms == 99 and signed(message)
+        assert vehicle.receive(0.2) == [], "commands still went to the old address"
+    finally:
+        moved.close()
 
 
 def test_genuine_telemetry_keeps_flowing_after_a_forged_packet_with_the_newest_timestamp(link):
