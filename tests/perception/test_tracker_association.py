@@ -67,7 +67,8 @@ def test_between_detections_holding_the_same_share_of_points_the_higher_iou_wins
     track = Candidate((100.0, 100.0, 200.0, 160.0), np.array([[140, 120], [150, 130], [160, 140]], float))
     tight = det((98.0, 102.0, 202.0, 158.0))
     loose = det((130.0, 110.0, 330.0, 290.0))
-    assert box_iou(track.box, tight.box) > 0.85 > 0.1 > box_iou(track.box, loose.box)
+    assert box_iou(track.box, tight.box) > 0.85
+    assert box_iou(track.box, loose.box) < 0.1
     for detections, tight_index in (([tight, loose], 0), ([loose, tight], 1)):
         found = association([track], [(FULL, d) for d in detections], min_poa=0.5, iou_weight=0.5)
         assert found.pairs == [(0, tight_index)]
