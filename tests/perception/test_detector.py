@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+from collections import Counter
 from pathlib import Path
 
 import av
@@ -131,13 +132,33 @@ def test_concurrent_runs_find_exactly_what_one_run_at_a_time_finds(drone_frame):
         np.testing.assert_array_equal(a.mask, b.mask)
 
 
-def test_drone_frame_sliced_matches_the_reference_tracker_boxes(sliced_fp32):
-    rows = read_mot(shared_file("data/wildlive-dji0117/reference-tracker-output.txt"))
-    reference = [(x, y, x + w, y + h) for x, y, w, h in rows[rows[:, 0] == 1][:, 2:6]]
-    assert len(reference) == 9
+def truth_zebras(frame: int) -> list[tuple[float, float, float, float]]:
+    """The zebras' (x1, y1, x2, y2) boxes on one frame of the real clip, from the project's verified ground truth."""
+    truth = read_mot(REPO / "tests/data/wildlive-dji0117/gt.txt")
+    rows = truth[(truth[:, 0] == frame) & (truth[:, 7] == ZEBRA)]
+    return [(x, y, x + w, y + h) for x, y, w, h in rows[:, 2:6]]
+
+
+def share_on(box, animal) -> float:
+    """The fraction of ``box`` that lies on ``animal``'s box."""
+    w = max(0.0, min(box[2], animal[2]) - max(box[0], animal[0]))
+    h = max(0.0, min(box[3], animal[3]) - max(box[1], animal[1]))
+    return w * h / ((box[2] - box[0]) * (box[3] - box[1]))
+
+
+def test_drone_frame_sliced_finds_each_zebra_once_against_the_ground_truth(sliced_fp32):
+    animals = truth_zebras(1)
     zebras = [d.box for d in sliced_fp32 if d.class_id == ZEBRA]
-    matched = sum(any(iou(box, z) >= 0.5 for z in zebras) for box in reference)
-    assert matched >= 8
+    # Each box belongs to the animal most of it lies on: views of one zebra from several slices are one box.
+    owners = Counter(int(np.argmax([share_on(box, a) for a in animals])) for box in zebras)
+    assert max(owners.values()) == 1, f"boxes per animal (ground-truth index: count): {dict(owners)}"
+    assert all(max(share_on(box, a) for a in animals) >= 0.5 for box in zebras), "a box lies on no zebra"
+    # MOT's one-to-one match at IoU 0.5: of 13 zebras the pair 3-4, which the detector sees as one, may be missed.
+    overlap = np.array([[iou(box, a) for a in animals] for box in zebras])
+    rows, cols = linear_sum_assignment(-overlap)
+    matched = int(np.sum(overlap[rows, cols] >= 0.5))
+    assert len(animals) == 13 and matched >= 11
+    assert matched / len(zebras) >= 0.85, f"precision {matched}/{len(zebras)}"
 
 
 def test_int8_and_fp32_find_the_same_zebras(sliced_fp32, drone_frame):
@@ -146,10 +167,8 @@ def test_int8_and_fp32_find_the_same_zebras(sliced_fp32, drone_frame):
     quantised = [d.box for d in int8.detect_sliced(drone_frame) if d.class_id == ZEBRA]
     floating = [d.box for d in sliced_fp32 if d.class_id == ZEBRA]
     # Each zebra of the verified ground truth is found by both models or by neither, with the same box.
-    truth = read_mot(REPO / "tests/data/wildlive-dji0117/gt.txt")
-    zebras = [(x, y, x + w, y + h) for x, y, w, h in truth[(truth[:, 0] == 1) & (truth[:, 7] == ZEBRA)][:, 2:6]]
     found = 0
-    for zebra in zebras:
+    for zebra in truth_zebras(1):
         best = [max(boxes, key=lambda b: iou(b, zebra)) for boxes in (floating, quantised)]
         hits = [iou(b, zebra) >= 0.5 for b in best]
         assert hits[0] == hits[1], (zebra, best)
