@@ -19,11 +19,13 @@ import numpy as np
 import pytest
 
 from autonomy.config import AppConfig
+from autonomy.geotag import Geotagger
 from autonomy.outputs.atomic import AppendFile
 from autonomy.outputs.events import EventKind, RunEvent
 from autonomy.outputs.layout import create_run_folder
 from autonomy.outputs.writer import RunWriter
-from autonomy.types import GeoTrack
+from autonomy.types import GeoTrack, GimbalFrame, VehicleState
+from perception.camera import CameraConfig
 from perception.motio import read_mot
 from perception.types import Track
 from tests.helpers import REPO
@@ -80,7 +82,8 @@ def test_tracks_geojson_is_rfc7946_with_latest_positions_and_stated_datum(tmp_pa
     config = AppConfig.model_validate({"outputs": {"geoid_separation_m": -12.5}})
     with RunWriter(tmp_path / "run", config) as writer:
         writer.write_geotags(1.0, 1, [geotrack(7, 0.02, 36.9, t=1.0), geotrack(3, 0.03, 36.8, confident=False, t=1.0)])
-        writer.write_geotags(2.0, 2, [geotrack(7, 0.025, 36.95, t=2.0, alt_amsl_m=1790.0)])
+        writer.write_geotags(2.0, 2, [geotrack(7, 0.025, 36.95, t=2.0, alt_amsl_m=1790.0, error_m=4.25,
+                                               ground_speed_mps=2.5, course_deg=300.0)])
     text = (tmp_path / "run" / "tracks.geojson").read_text()
     document = geojson.loads(text)
     assert document.is_valid, document.errors()
@@ -95,8 +98,37 @@ def test_tracks_geojson_is_rfc7946_with_latest_positions_and_stated_datum(tmp_pa
     props = by_id[7]["properties"]
     assert props["alt_msl_m"] == pytest.approx(1790.0)
     assert props["last_seen_s"] == 2.0 and props["confident"] is True
-    assert {"species", "error_m", "first_seen_s", "speed_mps", "course_deg"} <= set(props)
+    # The latest geotag's figures, not the first one's (3.5 m, 1.2 m/s, 45 degrees); first seen stays the first.
+    assert (props["species"], props["error_m"], props["speed_mps"], props["course_deg"]) == ("zebra", 4.25, 2.5, 300.0)
+    assert props["first_seen_s"] == 0.0
     assert by_id[3]["properties"]["confident"] is False
+    assert (by_id[3]["properties"]["speed_mps"], by_id[3]["properties"]["course_deg"]) == (1.2, 45.0)
+
+
+def test_geojson_speed_course_and_error_of_a_walking_zebra_match_the_worked_figures(tmp_path: Path):
+    # Seen straight down from 100 m, a zebra walks south-east at 2 m/s for 12 s, geotagged at 5 frames a second,
+    # and is right below the camera on the last frame.
+    config = AppConfig()
+    camera = CameraConfig(width=1920, height=1080, hfov_deg=70.0)
+    focal = 960.0 / math.tan(math.radians(35.0))
+    geotagger = Geotagger(camera, config.geotag.model_copy(update={"velocity_time_constant_s": 1.0}))
+    with RunWriter(tmp_path / "run", config) as writer:
+        for k in range(60):
+            t = 0.2 * k
+            north, east = math.sqrt(2.0) * (11.8 - t), -math.sqrt(2.0) * (11.8 - t)
+            u, v = 960.0 + focal * east / 100.0, 540.0 - focal * north / 100.0
+            state = VehicleState(t, -0.35, 36.90, 1880.0, 100.0, (0.0, 0.0, 0.0), 0.0, 0.0, 0.0,
+                                 gimbal_pitch_deg=-90.0, gimbal_frame=GimbalFrame.EARTH)
+            writer.write_geotags(t, k + 1, geotagger.update([track(1, (u - 10, v - 10, u + 10, v + 10), True)], state))
+    (feature,) = json.loads((tmp_path / "run" / "tracks.geojson").read_text())["features"]
+    props = feature["properties"]
+    assert props["speed_mps"] == pytest.approx(2.0, rel=0.01)
+    assert props["course_deg"] == pytest.approx(135.0, abs=0.5)
+    # At nadir only the tilt (both axes) and the GNSS terms remain: sqrt(2) * h * sigma_tilt with sigma_position.
+    sigma = config.geotag
+    nadir_error = math.hypot(math.sqrt(2.0) * 100.0 * math.radians(sigma.attitude_sigma_deg), sigma.position_sigma_m)
+    assert props["error_m"] == pytest.approx(nadir_error, rel=1e-6)
+    assert (props["first_seen_s"], props["last_seen_s"]) == (0.0, pytest.approx(11.8))
 
 
 def test_events_are_one_json_object_per_line(tmp_path: Path):
