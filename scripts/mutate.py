@@ -6,6 +6,11 @@ linked beside the copy's mutants so that the tests find the reference data. Prin
 killed and surviving mutants and the score per module, lists each survivor with its diff, and writes
 both to OUT/survivors.md.
 
+mutmut rather than cosmic-ray: mutmut forks each mutant from a process that has already imported the
+project and its tests and runs only the tests that reach the mutated function, where cosmic-ray starts
+the test command afresh per mutant. Measured here on 2 cores: nms.py's 99 mutants in 24 s on one core
+with mutmut, against about 1.9 s for one fresh pytest of its test file (over 3 minutes for the same set).
+
     .venv/bin/python scripts/mutate.py [--module autonomy/standoff.py ...] [--max-children 2]
 """
 
@@ -48,6 +53,7 @@ class ModuleResult:
     statuses: dict[str, str]  # mutant name -> mutmut's status
     diffs: dict[str, str]  # surviving mutant name -> its diff
     seconds: float
+    error: str = ""  # why mutmut did not finish, if it did not
 
     @property
     def counts(self) -> Counter:
@@ -95,13 +101,19 @@ def _prepare(module: str, work: Path) -> None:
         (work / "shared").symlink_to(SHARED)
 
 
+class MutmutFailed(Exception):
+    pass
+
+
 def _mutmut(work: Path, *args: str) -> str:
     env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
     done = subprocess.run(
         [sys.executable, "-m", "mutmut", *args], cwd=work, env=env, capture_output=True, text=True, check=False
     )
     if done.returncode != 0:
-        raise SystemExit(f"mutmut {' '.join(args)} failed in {work}:\n{done.stdout[-4000:]}{done.stderr[-4000:]}")
+        log = work / "mutmut-failure.log"
+        log.write_text(done.stdout + done.stderr, encoding="utf-8")
+        raise MutmutFailed(f"`mutmut {' '.join(args)}` exited {done.returncode}, output in {log}")
     return done.stdout
 
 
@@ -109,7 +121,11 @@ def run_module(module: str, out: Path, max_children: int) -> ModuleResult:
     work = out / _slug(module)
     _prepare(module, work)
     start = time.monotonic()
-    _mutmut(work, "run", "--max-children", str(max_children))
+    try:
+        _mutmut(work, "run", "--max-children", str(max_children))
+    except MutmutFailed as failure:
+        # One module's failure (say its tests fail unmutated) must not lose the others' results.
+        return ModuleResult(module, {}, {}, time.monotonic() - start, str(failure))
     seconds = time.monotonic() - start
     statuses = {}
     for line in _mutmut(work, "results", "--all", "true").splitlines():
@@ -126,6 +142,9 @@ def report(results: list[ModuleResult]) -> str:
         "|---|---:|---:|---:|---:|---:|",
     ]
     for r in results:
+        if r.error:
+            lines.append(f"| `{r.module}` | failed: {r.error} | | | | {r.seconds / 60:.1f} |")
+            continue
         lines.append(
             f"| `{r.module}` | {len(r.statuses)} | {r.killed} | {r.survived} | {r.score:.1%} | {r.seconds / 60:.1f} |"
         )
@@ -148,7 +167,7 @@ def main(argv: list[str] | None = None) -> int:
     (args.out / "survivors.md").write_text(text, encoding="utf-8")
     print(text, end="")
     print(f"written to {args.out / 'survivors.md'}")
-    return 0
+    return 1 if any(r.error for r in results) else 0
 
 
 if __name__ == "__main__":
