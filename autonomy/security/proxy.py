@@ -136,7 +136,7 @@ class SigningProxy:
         except OSError:
             return
         before = self.rejected
-        for message in self._from_vehicle.parse_buffer(data) or []:
+        for message in self._from_vehicle.parse_datagram(data):
             if message.get_type() == "BAD_DATA":
                 continue
             if self._listen_to_peer and message.get_signed():

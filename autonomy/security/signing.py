@@ -53,6 +53,18 @@ class VerifyingParser(mavlink.MAVLink):
     stream look like a replay. Here nothing changes unless the signature is good.
     """
 
+    def parse_datagram(self, data: bytes) -> list[mavlink.MAVLink_message]:
+        """The messages in one UDP datagram.
+
+        A datagram carries whole frames, so a frame left unfinished by an earlier datagram is dropped, not
+        completed with this one's bytes: otherwise five bytes from anyone who can reach the port would
+        swallow the genuine packets after them until the parser found its way back to a frame start.
+        """
+        self.buf = bytearray()
+        self.buf_index = 0
+        self.expected_length = mavlink.HEADER_LEN_V1 + 2
+        return self.parse_buffer(data) or []
+
     def check_signature(self, msgbuf: bytearray, srcSystem: int, srcComponent: int) -> bool:
         signing = self.signing
         if signing.secret_key is None or not signature_valid(signing.secret_key, bytes(msgbuf)):

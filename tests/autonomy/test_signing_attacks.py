@@ -216,6 +216,20 @@ def test_only_a_verified_packet_moves_where_commands_go(link):
         moved.close()
 
 
+def test_a_frame_cut_short_by_another_socket_does_not_swallow_the_genuine_packets_after_it(link):
+    vehicle, mavsdk, attacker, proxy_address = link.vehicle, link.mavsdk, link.attacker, link.proxy_address
+    # The first five bytes of a MAVLink 2 frame announcing a 28-byte payload: a datagram with no end to it.
+    attacker.send_raw(bytes([mavlink.PROTOCOL_MARKER_V2, 28, 0, 0, 0]), proxy_address)
+    count = 20
+    for mark in range(count):
+        vehicle.send(attitude(mark), proxy_address)
+    accepted = []
+    while len(accepted) < count and (batch := mavsdk.receive(WAIT_S)):
+        accepted.extend(m.time_boot_ms for m, _ in batch if m.get_type() == "ATTITUDE")
+    assert accepted == list(range(count))
+    assert _send_setpoint(link, 0) == ([0], [])
+
+
 def test_genuine_telemetry_keeps_flowing_after_a_forged_packet_with_the_newest_timestamp(link):
     vehicle, mavsdk, attacker, proxy_address = link.vehicle, link.mavsdk, link.attacker, link.proxy_address
     attacker.send_raw(forged(heartbeat(), 1, 1, vehicle.encoder.signing.link_id), proxy_address)
