@@ -2,13 +2,15 @@
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from pathlib import Path
+from typing import TypeVar
 
-from pydantic import Field, model_validator
+from pydantic import BaseModel, Field, model_validator
 
 from configs import shipped
 from perception.camera import CameraConfig
-from perception.configuration import StrictModel, load_yaml
+from perception.configuration import ConfigError, StrictModel, load_yaml, validate_mapping
 from perception.detector.config import DetectorConfig
 from perception.pipeline.config import PipelineConfig
 from perception.tracker.config import TrackerConfig
@@ -61,3 +63,38 @@ def load_config(path: Path | str | None = None) -> AppConfig:
     if path is None:
         return AppConfig()
     return load_yaml(path, AppConfig)
+
+
+M = TypeVar("M", bound=BaseModel)
+
+
+def override(config: M, updates: Mapping[str, object], source: str = "command line") -> M:
+    """``config`` with ``updates`` applied, validated as a configuration file's values are.
+
+    Keys are dotted paths (``"app.control_rate_hz"``). ``model_copy(update=...)``
+    would skip validation, so an out-of-range override would reach the app; here
+    it is a ConfigError naming the key, as the same value in the YAML file is.
+    What the file left unset stays unset (the camera size, say, is then taken
+    from the frames).
+    """
+    data = config.model_dump(exclude_unset=True)
+    for key, value in updates.items():
+        *parents, leaf = key.split(".")
+        if not _in_schema(config, [*parents, leaf]):
+            raise ConfigError(f"{source}: {key}: unknown key")
+        section = data
+        for part in parents:
+            child = section.get(part)
+            section[part] = child.model_dump(exclude_unset=True) if isinstance(child, BaseModel) else child or {}
+            section = section[part]
+        section[leaf] = value
+    return validate_mapping(data, type(config), source)
+
+
+def _in_schema(config: BaseModel, path: list[str]) -> bool:
+    node: object = config
+    for part in path:
+        if not isinstance(node, BaseModel) or part not in type(node).model_fields:
+            return False
+        node = getattr(node, part)
+    return True
