@@ -9,6 +9,7 @@ import time
 from pathlib import Path
 
 from autonomy.cli.errors import CliError
+from autonomy.cli.progress import bar
 
 log = logging.getLogger(__name__)
 
@@ -33,7 +34,9 @@ def _run(args: argparse.Namespace) -> int:
 
     started = time.perf_counter()
     try:
-        files = write_report(Path(args.run_dir), args.out, video=True if args.video else None)
+        with bar(None, "report video", say_empty=False) as stage:
+            files = write_report(Path(args.run_dir), args.out, video=True if args.video else None,
+                                 progress=lambda _: stage.update())
     except (RunFolderError, ReportError) as exc:
         raise CliError(str(exc)) from None
     seconds = time.perf_counter() - started
@@ -53,7 +56,8 @@ def report_after_run(out: Path) -> None:
 
     started = time.perf_counter()
     try:
-        files = write_report(out)
+        with bar(None, "report video", say_empty=False) as stage:
+            files = write_report(out, progress=lambda _: stage.update())
     except (ReportError, RunFolderError, OSError) as exc:
         log.warning("no report: %s", exc)
         return

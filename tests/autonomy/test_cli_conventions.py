@@ -155,8 +155,14 @@ def test_every_json_flag_prints_json_and_nothing_else_on_stdout(tmp_path):
     assert checked.returncode == 1, checked.stderr
     assert json.loads(checked.stdout)["ok"] is False
     assert "NOT READY" in checked.stderr, "the table is for people: on stderr"
+    run = tmp_path / "run"
+    run.mkdir()
+    (run / "summary.json").write_text('{"frames": 0}')
+    reported = wildlive("report", run, "--json")
+    assert reported.returncode == 0, reported.stderr
+    assert Path(json.loads(reported.stdout)["report"]) == run / "report.html"
     flags = [parser for _, parser in every_parser() for action in parser._actions if "--json" in action.option_strings]
-    assert len(flags) == 2, "a new --json flag needs its case here"
+    assert len(flags) == 3, "a new --json flag needs its case here"
 
 
 def test_preflight_json_file_keeps_the_table_on_stdout(tmp_path, capsys):
