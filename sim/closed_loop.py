@@ -104,7 +104,10 @@ class ClosedLoopCamera:
         self._index += 1
         self._record(self._index, capture_s, id_map, boxes)
         if self._video is not None:
-            self._video.write(image)
+            # close() runs on the app's thread at shutdown: a frame half-encoded as the encoder flushes crashes it.
+            with self._lock:
+                if not self._closed:
+                    self._video.write(image)
         return self._index, capture_s, image
 
     def _fresh_truth(self) -> VehicleTruth:

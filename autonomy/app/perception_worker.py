@@ -34,7 +34,7 @@ from perception.frames import FrameSource, PlanarFrame
 from perception.pipeline.config import PipelineConfig
 from perception.pipeline.pipeline import TrackingPipeline
 from perception.tracker import TrackerConfig
-from perception.types import Track
+from perception.types import Track, Window
 
 log = logging.getLogger(__name__)
 

@@ -21,6 +21,7 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
+from autonomy.outputs import layout
 from autonomy.cli.demo_cmd import DEMO_WORLD, ClosedLoop, free_udp_port
 from autonomy.config import AppConfig
 from autonomy.mission import MissionPhase, MissionProfile
@@ -130,7 +131,8 @@ def validate_outputs(out: Path) -> list[str]:
                 problems.append(f"tracks.geojson: bad coordinates {coordinates}")
     except (OSError, ValueError, KeyError) as exc:
         problems.append(f"tracks.geojson: {exc}")
-    for name, columns in (("tracks_geo.csv", 8), ("frames.csv", 2)):
+    for name, columns in (("tracks_geo.csv", len(layout.GEOTAG_COLUMNS)), ("frames.csv", len(layout.FRAME_COLUMNS)),
+                          ("vehicle.csv", len(layout.VEHICLE_COLUMNS))):
         try:
             text = (out / name).read_text()
         except OSError as exc:
@@ -141,7 +143,7 @@ def validate_outputs(out: Path) -> list[str]:
         rows = list(csv.reader(text.splitlines()))
         if not rows or any(len(row) != columns for row in rows):
             problems.append(f"{name}: rows without {columns} columns")
-        times = [float(row[0 if name == "tracks_geo.csv" else 1]) for row in rows[1:]]
+        times = [float(row[1 if name == "frames.csv" else 0]) for row in rows[1:]]
         if any(b < a for a, b in zip(times, times[1:])):
             problems.append(f"{name}: time_s goes backwards")
     try:

@@ -217,30 +217,17 @@ def test_only_a_verified_packet_moves_where_commands_go(link):
 
 
 def test_a_frame_cut_short_by_another_socket_does_not_swallow_the_genuine_packets_after_it(link):
-    vehicle, mavsdk, attacker, proxy_address = link.vehicle, link.mavsdk, link.attacker, link.proxy_address
     # The first five bytes of a MAVLink 2 frame announcing a 28-byte payload: a datagram with no end to it.
-    attacker.send_raw(bytes([mavlink.PROTOCOL_MARKER_V2, 28, 0, 0, 0]), proxy_address)
-    count = 20
-    for mark in range(count):
-        vehicle.send(attitude(mark), proxy_address)
-    accepted = []
-    while len(accepted) < count and (batch := mavsdk.receive(WAIT_S)):
-        accepted.extend(m.time_boot_ms for m, _ in batch if m.get_type() == "ATTITUDE")
-    assert accepted == list(range(count))
+    link.attacker.send_raw(bytes([mavlink.PROTOCOL_MARKER_V2, 28, 0, 0, 0]), link.proxy_address)
+    assert _genuine_attitudes(link, 20) == list(range(20))
     assert _send_setpoint(link, 0) == ([0], [])
 
 
 def test_genuine_telemetry_keeps_flowing_after_a_forged_packet_with_the_newest_timestamp(link):
-    vehicle, mavsdk, attacker, proxy_address = link.vehicle, link.mavsdk, link.attacker, link.proxy_address
-    attacker.send_raw(forged(heartbeat(), 1, 1, vehicle.encoder.signing.link_id), proxy_address)
-    count = 20
-    for mark in range(count):
-        vehicle.send(attitude(mark), proxy_address)
-    accepted = []
-    while len(accepted) < count and (batch := mavsdk.receive(WAIT_S)):
-        accepted.extend(m.time_boot_ms for m, _ in batch if m.get_type() == "ATTITUDE")
-    print(f"genuine packets accepted after the forged one: {len(accepted)}/{count}")
-    assert accepted == list(range(count))
+    link.attacker.send_raw(forged(heartbeat(), 1, 1, link.vehicle.encoder.signing.link_id), link.proxy_address)
+    accepted = _genuine_attitudes(link, 20)
+    print(f"genuine packets accepted after the forged one: {len(accepted)}/20")
+    assert accepted == list(range(20))
     assert link.proxy.rejected == 1
 
 
@@ -325,3 +312,13 @@ def test_mavsdk_flies_a_signing_vehicle_through_the_relay_while_an_attacker_floo
     assert attacker.sent > 10
     assert attacker.heard == 0, "the relay sent the attacker signed commands"
     assert result["proxy_rejected"] > 0
+
+
+def _genuine_attitudes(link, count: int) -> list[int]:
+    """The vehicle sends ``count`` signed ATTITUDE packets; the marks of those that reach MAVSDK, in order."""
+    for mark in range(count):
+        link.vehicle.send(attitude(mark), link.proxy_address)
+    accepted: list[int] = []
+    while len(accepted) < count and (batch := link.mavsdk.receive(WAIT_S)):
+        accepted.extend(m.time_boot_ms for m, _ in batch if m.get_type() == "ATTITUDE")
+    return accepted
