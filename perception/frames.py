@@ -295,11 +295,17 @@ def open_source(source: str | Path, decoder_threads: int | None = None) -> Frame
 
 
 class VideoWriter:
-    """Writes BGR frames to an H.264 mp4 with PyAV; sizes are rounded down to even numbers."""
+    """Writes BGR frames to an H.264 mp4 with PyAV; sizes are rounded down to even numbers.
 
-    def __init__(self, path: Path | str, fps: float) -> None:
+    ``preset`` is x264's: ``ultrafast`` encodes an HD frame of savanna texture about three times faster than
+    ``veryfast`` (37 against 114 ms on one core here) for a file half as large again, what a video written
+    beside a live flight or for review wants.
+    """
+
+    def __init__(self, path: Path | str, fps: float, preset: str = "veryfast") -> None:
         self.path = Path(path)
         self.fps = fps
+        self.preset = preset
         self._container = av.open(str(self.path), mode="w")
         self._stream = None
         self.frames = 0
@@ -310,7 +316,7 @@ class VideoWriter:
             self._stream = self._container.add_stream("libx264", rate=Fraction(self.fps).limit_denominator(1001))
             self._stream.width, self._stream.height = width, height
             self._stream.pix_fmt = "yuv420p"
-            self._stream.options = {"preset": "veryfast", "crf": "23"}
+            self._stream.options = {"preset": self.preset, "crf": "23"}
         image = np.ascontiguousarray(frame[: self._stream.height, : self._stream.width])
         for packet in self._stream.encode(av.VideoFrame.from_ndarray(image, format="bgr24")):
             self._container.mux(packet)

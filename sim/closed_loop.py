@@ -75,7 +75,7 @@ class ClosedLoopCamera:
         self._animals.writerow(ANIMALS_COLUMNS)
         self._gt_file = (self.world_dir / "gt.txt").open("w")
         # What the camera saw, frame k of the video being camera frame k (gt.txt's numbering)
-        self._video = VideoWriter(video_path, rate_hz) if video_path is not None else None
+        self._video = VideoWriter(video_path, rate_hz, preset="ultrafast") if video_path is not None else None
         self._id_maps: OrderedDict[int, np.ndarray] = OrderedDict()
         self._lock = threading.Lock()
         self._index = 0

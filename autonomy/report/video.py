@@ -49,7 +49,7 @@ def write_annotated(run_dir: Path, summary: dict[str, object], progress=None) ->
         raise ReportError(str(exc)) from None
     out = run_dir / ANNOTATED_MP4
     partial = out.with_suffix(".part.mp4")
-    writer = VideoWriter(partial, source.fps or 5.0)
+    writer = VideoWriter(partial, source.fps or 5.0, preset="ultrafast")
     try:
         for index, _, frame in source:
             scale = min(1.0, MAX_WIDTH / frame.shape[1])

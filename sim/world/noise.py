@@ -16,7 +16,6 @@ def tiling_noise(rng: np.random.Generator, size: int, cell: int) -> np.ndarray:
         raise ValueError(f"texture size {size} is not a multiple of the noise cell {cell}")
     n = size // cell
     grid = rng.random((n, n), dtype=np.float32)
-    padded = np.pad(grid, 2, mode="wrap")
     return upsample_tiling(grid, cell)
 
 

@@ -12,6 +12,7 @@ import csv
 import json
 from pathlib import Path
 
+import av
 import numpy as np
 import pymap3d
 import pytest
@@ -36,8 +37,10 @@ def _config(folder: Path, camera: dict | None = None) -> Path:
     return path
 
 
-def _replay(source: Path, telemetry: str, out: Path, *extra: str) -> dict:
-    assert main(["replay", str(source), "--telemetry", telemetry, "--out", str(out), "--sync", *extra]) == 0
+def _replay(source: Path, telemetry: str, out: Path, *extra: str, report: bool = False) -> dict:
+    """A replay; its post-flight report (written by default) only where the test looks at it."""
+    flags = [] if report else ["--no-report"]
+    assert main(["replay", str(source), "--telemetry", telemetry, "--out", str(out), "--sync", *extra, *flags]) == 0
     return json.loads((out / "summary.json").read_text())
 
 
@@ -101,9 +104,15 @@ def _identities(out: Path, scene: Path) -> tuple[dict, dict, float]:
 
 
 def test_a_rendered_scene_replays_with_exact_geotags_and_tracks_on_its_animals(oblique_herd, tmp_path):
-    summary = _replay(oblique_herd / "video.mp4", str(oblique_herd), tmp_path / "out", "--model", f"sim-gt:{oblique_herd}")
+    summary = _replay(oblique_herd / "video.mp4", str(oblique_herd), tmp_path / "out", "--model", f"sim-gt:{oblique_herd}",
+                      report=True)
     print({k: summary[k] for k in ("frames", "animals_in_scene", "animals_confirmed", "geotags", "commands",
                                    "geotag_error_rel_median", "geotag_error_rel_p90")})
+    # The replay's post-flight report, its video drawn on the recording it read.
+    assert ">Confirmed animals</h2>" in (tmp_path / "out" / "report.html").read_text()
+    assert (tmp_path / "out" / "map.png").stat().st_size > 0
+    with av.open(str(tmp_path / "out" / "annotated.mp4")) as annotated:
+        assert sum(1 for _ in annotated.decode(video=0)) == 20
     assert summary["replay"] is True and summary["telemetry"] == "scene"
     assert summary["frames"] == summary["frames_processed"] == 20
     assert summary["geotag_error_rel_median"] <= 0.01

@@ -63,7 +63,7 @@ def scene(oblique_herd_scene) -> Path:
 
 def replay_on_sim(scene: Path, out: Path, *flags: object) -> Replayed:
     result = wildlive("replay", scene / "video.mp4", "--telemetry", scene, "--model", f"sim-gt:{scene}",
-                      "--vehicle", "sim", "--out", out, "--sync", *flags)
+                      "--vehicle", "sim", "--out", out, "--sync", "--no-report", *flags)
     return Replayed(scene, out, result)
 
 

@@ -7,7 +7,6 @@ import math
 import numpy as np
 import pytest
 
-from autonomy.standoff import StandoffConfig
 from autonomy.types import GeoTrack, Setpoint, SetpointKind
 from tests.autonomy.governor_harness import HOME, Behaviour, World, fly, governor_for, square_fence
 

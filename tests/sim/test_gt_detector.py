@@ -67,7 +67,10 @@ def test_noise_is_seeded_and_independent_of_query_order(tmp_path):
         backward = b.detect_windows(frame(), windows[::-1], on(index))[::-1]
         assert [[d.box for d in ds] for ds in forward] == [[d.box for d in ds] for ds in backward]
     other = SimGtDetector(scene, noisy.model_copy(update={"seed": 8}))
-    boxes = lambda det: [d.box for i in (1, 2, 3) for d in det.detect_sliced(frame(), on(i))]
+
+    def boxes(det):
+        return [d.box for i in (1, 2, 3) for d in det.detect_sliced(frame(), on(i))]
+
     assert boxes(SimGtDetector(scene, noisy)) != boxes(other)
 
 
