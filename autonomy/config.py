@@ -34,14 +34,17 @@ class AppConfig(StrictModel):
     detector: DetectorConfig = Field(default_factory=DetectorConfig, description="object detector")
     tracker: TrackerConfig = Field(default_factory=TrackerConfig, description="WildLive tracker")
     pipeline: PipelineConfig = Field(
-        default_factory=PipelineConfig, description="camera-rate decode, detect and track pipeline (the onboard app and wildlive track)"
+        default_factory=PipelineConfig,
+        description="camera-rate decode, detect and track pipeline (the onboard app and wildlive track)",
     )
     outputs: OutputsConfig = Field(default_factory=OutputsConfig, description="per-run output folder and logs")
     export: ExportConfig = Field(default_factory=ExportConfig, description="exports to TAK (CoT) and EarthRanger")
     geotag: GeotagConfig = Field(default_factory=GeotagConfig, description="pixel to ground geotagging")
     standoff: StandoffConfig = Field(default_factory=StandoffConfig, description="SafetyGovernor standoff limits")
     gimbal: GimbalConfig = Field(default_factory=GimbalConfig, description="gimbal pointing at the herd")
-    app: AppSettings = Field(default_factory=AppSettings, description="onboard service: camera, MAVLink, mission, rates")
+    app: AppSettings = Field(
+        default_factory=AppSettings, description="onboard service: camera, MAVLink, mission, rates"
+    )
     failsafe: FailsafeConfig = Field(default_factory=FailsafeConfig, description="companion-computer failsafes")
     preflight: PreflightConfig = Field(default_factory=PreflightConfig, description="wildlive preflight thresholds")
     security: SecurityConfig = Field(default_factory=SecurityConfig, description="MAVLink 2 message signing")

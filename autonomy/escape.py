@@ -53,8 +53,9 @@ class Escape:
 
 
 class EscapePlanner:
-    def __init__(self, min_distance_m: float, cruise_mps: float, accel_mps2: float, margin_m: float,
-                 fence: Polygon | None) -> None:
+    def __init__(
+        self, min_distance_m: float, cruise_mps: float, accel_mps2: float, margin_m: float, fence: Polygon | None
+    ) -> None:
         self.min_distance_m = min_distance_m
         self.cruise_mps = cruise_mps
         self.accel_mps2 = accel_mps2
@@ -132,8 +133,9 @@ class EscapePlanner:
             fence = np.full(len(targets), math.inf)
         return targets, clearance, lasting, fence
 
-    def viable(self, pos: np.ndarray, vel: np.ndarray, threats: Threats, fence_gap_m: float,
-               fence_floor_m: float) -> bool:
+    def viable(
+        self, pos: np.ndarray, vel: np.ndarray, threats: Threats, fence_gap_m: float, fence_floor_m: float
+    ) -> bool:
         """Is there still an escape that keeps out of every disc, for ever after the horizon
         too, and keeps ``fence_floor_m`` inside the fence over it?
 
@@ -144,8 +146,9 @@ class EscapePlanner:
         _, _, lasting, fence = self._score(pos, vel, threats, fence_gap_m)
         return bool(np.any((lasting >= 0.0) & (fence >= fence_floor_m)))
 
-    def best(self, pos: np.ndarray, vel: np.ndarray, threats: Threats, fence_gap_m: float,
-             wanted: np.ndarray) -> Escape:
+    def best(
+        self, pos: np.ndarray, vel: np.ndarray, threats: Threats, fence_gap_m: float, wanted: np.ndarray
+    ) -> Escape:
         targets, clearance, lasting, fence = self._score(pos, vel, threats, fence_gap_m)
         keep = np.ones(len(targets), dtype=bool)
         for score in (lasting, clearance, fence):

@@ -43,7 +43,9 @@ class FailsafeConfig(StrictModel):
         1.0, gt=0.0, le=30.0, description="hold when the vehicle state has been stale or invalid for this long"
     )
     gimbal_stale_s: float = Field(
-        1.0, gt=0.0, le=30.0,
+        1.0,
+        gt=0.0,
+        le=30.0,
         description="gimbal attitude older than this (or never received) makes geotagging unavailable",
     )
     resume_after_link_loss: bool = Field(
@@ -85,7 +87,10 @@ class FailsafeMonitor:
         self.config = config or FailsafeConfig()
         self.battery_reserve_pct = battery_reserve_pct
         self._active: dict[str, bool] = {
-            PERCEPTION_STALLED: False, TELEMETRY_STALE: False, GEOTAG_UNAVAILABLE: False, BATTERY_LOW: False,
+            PERCEPTION_STALLED: False,
+            TELEMETRY_STALE: False,
+            GEOTAG_UNAVAILABLE: False,
+            BATTERY_LOW: False,
         }
         self._bad_state_since: float | None = None
         self._failed_at: float | None = None
@@ -105,8 +110,13 @@ class FailsafeMonitor:
         """
         changes: list[FailsafeChange] = []
         if unavailable is None or tracks_in_view:
-            self._set(GEOTAG_UNAVAILABLE, unavailable is not None, now_s,
-                      f"tracks in view but geotagging unavailable: {unavailable}", changes)
+            self._set(
+                GEOTAG_UNAVAILABLE,
+                unavailable is not None,
+                now_s,
+                f"tracks in view but geotagging unavailable: {unavailable}",
+                changes,
+            )
         return changes
 
     def update(
@@ -119,21 +129,31 @@ class FailsafeMonitor:
         silent_s = now_s - since
         if self._failed_at is not None and last_perception_s is not None and last_perception_s > self._failed_at:
             self._failed_at = None
-        self._set(PERCEPTION_STALLED, self._failed_at is not None or silent_s > cfg.perception_stall_s, now_s,
-                  f"no perception result for {silent_s:.1f} s", changes)
+        self._set(
+            PERCEPTION_STALLED,
+            self._failed_at is not None or silent_s > cfg.perception_stall_s,
+            now_s,
+            f"no perception result for {silent_s:.1f} s",
+            changes,
+        )
         fresh = state is not None and state.valid
         if fresh:
             self._bad_state_since = None
         elif self._bad_state_since is None:
             self._bad_state_since = now_s if state is None or not state.stale else now_s - cfg.telemetry_stale_s
         bad_s = 0.0 if self._bad_state_since is None else now_s - self._bad_state_since
-        self._set(TELEMETRY_STALE, bad_s >= cfg.telemetry_stale_s, now_s,
-                  "vehicle state stale or invalid" if state is None or state.stale else "vehicle state invalid",
-                  changes)
+        self._set(
+            TELEMETRY_STALE,
+            bad_s >= cfg.telemetry_stale_s,
+            now_s,
+            "vehicle state stale or invalid" if state is None or state.stale else "vehicle state invalid",
+            changes,
+        )
         battery = math.nan if state is None else state.battery_pct
         if not self._active[BATTERY_LOW] and math.isfinite(battery) and battery < self.battery_reserve_pct:
-            self._set(BATTERY_LOW, True, now_s, f"battery {battery:.0f}% < reserve {self.battery_reserve_pct:.0f}%",
-                      changes)
+            self._set(
+                BATTERY_LOW, True, now_s, f"battery {battery:.0f}% < reserve {self.battery_reserve_pct:.0f}%", changes
+            )
         return self.status(), changes
 
     def status(self) -> FailsafeStatus:

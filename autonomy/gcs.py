@@ -76,7 +76,8 @@ def followed_target(tracks: Sequence[GeoTrack], vehicle: VehicleState | None = N
         return None
     frame = LocalFrame(tracks[0].lat_deg, tracks[0].lon_deg, tracks[0].alt_amsl_m)
     ned = frame.to_ned_many(
-        np.array([t.lat_deg for t in tracks]), np.array([t.lon_deg for t in tracks]),
+        np.array([t.lat_deg for t in tracks]),
+        np.array([t.lon_deg for t in tracks]),
         np.array([t.alt_amsl_m for t in tracks]),
     )
     centre = ned.mean(axis=0)
@@ -94,10 +95,16 @@ def followed_target(tracks: Sequence[GeoTrack], vehicle: VehicleState | None = N
         offset = LocalFrame(vehicle.lat_deg, vehicle.lon_deg, vehicle.alt_amsl_m).to_ned(lat, lon, alt)
         distance = float(np.linalg.norm(offset))
     return TrackedTarget(
-        lat_deg=lat, lon_deg=lon, alt_amsl_m=alt,
+        lat_deg=lat,
+        lon_deg=lon,
+        alt_amsl_m=alt,
         horizontal_accuracy_m=max(t.error_m for t in tracks) + spread,
-        vel_north_mps=float(mean_velocity[0]), vel_east_mps=float(mean_velocity[1]),
-        velocity_accuracy_mps=velocity_spread, heading_rad=heading, distance_m=distance, members=len(tracks),
+        vel_north_mps=float(mean_velocity[0]),
+        vel_east_mps=float(mean_velocity[1]),
+        velocity_accuracy_mps=velocity_spread,
+        heading_rad=heading,
+        distance_m=distance,
+        members=len(tracks),
     )
 
 
@@ -110,10 +117,19 @@ def tracking_geo_status(target: TrackedTarget | None) -> mavlink.MAVLink_camera_
         )
     return mavlink.MAVLink_camera_tracking_geo_status_message(
         mavlink.CAMERA_TRACKING_STATUS_FLAGS_ACTIVE,
-        int(round(target.lat_deg * 1e7)), int(round(target.lon_deg * 1e7)), float(target.alt_amsl_m),
-        float(target.horizontal_accuracy_m), math.nan,  # geotags assume flat ground: no vertical accuracy
-        float(target.vel_north_mps), float(target.vel_east_mps), math.nan,
-        float(target.velocity_accuracy_mps), float(target.distance_m), float(target.heading_rad), math.nan, 0,
+        int(round(target.lat_deg * 1e7)),
+        int(round(target.lon_deg * 1e7)),
+        float(target.alt_amsl_m),
+        float(target.horizontal_accuracy_m),
+        math.nan,  # geotags assume flat ground: no vertical accuracy
+        float(target.vel_north_mps),
+        float(target.vel_east_mps),
+        math.nan,
+        float(target.velocity_accuracy_mps),
+        float(target.distance_m),
+        float(target.heading_rad),
+        math.nan,
+        0,
     )
 
 
@@ -142,8 +158,10 @@ def counts_statustexts(counts: Mapping[str, int], prefix: str = "WL") -> list[ma
             candidate = f"{prefix} {part}"
         line = candidate[:STATUSTEXT_MAX_CHARS]
     lines.append(line)
-    return [mavlink.MAVLink_statustext_message(mavlink.MAV_SEVERITY_INFO, text.encode("ascii", "replace"), 0, 0)
-            for text in lines]
+    return [
+        mavlink.MAVLink_statustext_message(mavlink.MAV_SEVERITY_INFO, text.encode("ascii", "replace"), 0, 0)
+        for text in lines
+    ]
 
 
 class MessageSender(Protocol):

@@ -24,9 +24,7 @@ class LocalFrame:
             raise ValueError(f"home altitude must be finite, got {self.alt_amsl_m}")
 
     def to_ned(self, lat_deg: float, lon_deg: float, alt_amsl_m: float) -> np.ndarray:
-        n, e, d = pymap3d.geodetic2ned(
-            lat_deg, lon_deg, alt_amsl_m, self.lat_deg, self.lon_deg, self.alt_amsl_m
-        )
+        n, e, d = pymap3d.geodetic2ned(lat_deg, lon_deg, alt_amsl_m, self.lat_deg, self.lon_deg, self.alt_amsl_m)
         return np.array([float(n), float(e), float(d)])
 
     def to_ned_many(self, lat_deg, lon_deg, alt_amsl_m) -> np.ndarray:
@@ -42,9 +40,7 @@ class LocalFrame:
         return np.stack([np.atleast_1d(n), np.atleast_1d(e), np.atleast_1d(d)], axis=1)
 
     def to_geodetic(self, north: float, east: float, down: float) -> tuple[float, float, float]:
-        lat, lon, alt = pymap3d.ned2geodetic(
-            north, east, down, self.lat_deg, self.lon_deg, self.alt_amsl_m
-        )
+        lat, lon, alt = pymap3d.ned2geodetic(north, east, down, self.lat_deg, self.lon_deg, self.alt_amsl_m)
         return float(lat), float(lon), float(alt)
 
 

@@ -59,9 +59,7 @@ class GeotagConfig(StrictModel):
     attitude_sigma_deg: float = Field(
         0.5, ge=0.0, le=20.0, description="1-sigma camera tilt (pitch/roll) uncertainty in degrees"
     )
-    yaw_sigma_deg: float = Field(
-        1.0, ge=0.0, le=30.0, description="1-sigma camera heading uncertainty in degrees"
-    )
+    yaw_sigma_deg: float = Field(1.0, ge=0.0, le=30.0, description="1-sigma camera heading uncertainty in degrees")
     altitude_sigma_m: float = Field(
         1.0, ge=0.0, le=100.0, description="1-sigma height-above-ground uncertainty in metres"
     )
@@ -75,12 +73,15 @@ class GeotagConfig(StrictModel):
         30.0, gt=0.0, le=3600.0, description="drop a track's smoothing state after this long unseen"
     )
     max_camera_rate_deg_s: float = Field(
-        30.0, gt=0.0, le=720.0,
+        30.0,
+        gt=0.0,
+        le=720.0,
         description="frames taken while the camera's view turns faster than this are not geotagged: a few tens of "
-                    "milliseconds between a frame and its attitude sample put the ground point tens of metres off",
+        "milliseconds between a frame and its attitude sample put the ground point tens of metres off",
     )
     dem_path: str = Field(
-        "", max_length=4096,
+        "",
+        max_length=4096,
         description="DEM GeoTIFF (geographic WGS84, metres AMSL) for the ground; empty: flat ground at home",
     )
 

@@ -72,7 +72,9 @@ def herd_target(tracks: Sequence[GeoTrack], selected_id: int | None = None) -> t
         np.array([t.lat_deg for t in confident]),
         np.array([t.lon_deg for t in confident]),
         np.array([t.alt_amsl_m for t in confident]),
-        lat0, lon0, alt0,
+        lat0,
+        lon0,
+        alt0,
     )
     lat, lon, alt = pymap3d.ned2geodetic(float(np.mean(n)), float(np.mean(e)), float(np.mean(d)), lat0, lon0, alt0)
     return float(lat), float(lon), float(alt)

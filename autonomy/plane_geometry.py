@@ -85,7 +85,7 @@ def closest_point(
     candidates = [_line_vertices(a, b)]
     for k, (centre, radius) in enumerate(zip(centres, radii)):
         candidates.append(_line_circle_points(a, b, centre, radius))
-        for other, other_radius in zip(centres[k + 1:], radii[k + 1:]):
+        for other, other_radius in zip(centres[k + 1 :], radii[k + 1 :]):
             candidates.append(_circle_circle_points(centre, radius, other, other_radius))
     points = np.concatenate(candidates)
     points = points[feasible(points)]

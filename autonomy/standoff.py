@@ -196,7 +196,12 @@ class SafetyGovernor:
             wanted_down = float(np.clip(wanted_down, velocity[2] - slew, velocity[2] + slew))
         down = self._vertical(wanted_down, floor_agl, ceiling_agl, reasons)
         horizontal = self._horizontal(
-            wanted_h, pos, fence, animals, np.minimum(standoff_limit, zone_limit), reasons,
+            wanted_h,
+            pos,
+            fence,
+            animals,
+            np.minimum(standoff_limit, zone_limit),
+            reasons,
             None if slew is None else (velocity[:2], slew),
         )
         trapped = horizontal is None
@@ -210,15 +215,21 @@ class SafetyGovernor:
             horizontal = escape.velocity
             if trapped:  # and climbing towards the ceiling: the height is all the distance left to gain
                 down = max(-self._climb_room(ceiling_agl), velocity[2] - slew if slew is not None else -math.inf)
-            reasons.append(f"escaping at {np.hypot(*horizontal):.1f} m/s{' and climbing' if trapped else ''} "
-                           f"(predicted clearance {escape.clearance_m:.1f} m)")
+            reasons.append(
+                f"escaping at {np.hypot(*horizontal):.1f} m/s{' and climbing' if trapped else ''} "
+                f"(predicted clearance {escape.clearance_m:.1f} m)"
+            )
             if slew is not None:
                 horizontal = _toward(velocity[:2], horizontal, slew)
             retreat = True
         current = velocity[:2] if slew is not None else horizontal
         down = self._limit_descent_angle(down, horizontal, current, animals, reasons)
         setpoint = Setpoint(
-            proposed.time_s, SetpointKind.VELOCITY_NED, float(horizontal[0]), float(horizontal[1]), float(down),
+            proposed.time_s,
+            SetpointKind.VELOCITY_NED,
+            float(horizontal[0]),
+            float(horizontal[1]),
+            float(down),
             proposed.yaw_deg,
         )
         if retreat:
@@ -273,8 +284,15 @@ class SafetyGovernor:
         return gain * error[:2], gain * error[2]
 
     def _retreat_velocity(
-        self, animals: _Animals, intruders: np.ndarray, here: np.ndarray, moving: np.ndarray, threats: Threats,
-        fence_gap: float, agl: float, reasons: list[str],
+        self,
+        animals: _Animals,
+        intruders: np.ndarray,
+        here: np.ndarray,
+        moving: np.ndarray,
+        threats: Threats,
+        fence_gap: float,
+        agl: float,
+        reasons: list[str],
     ) -> tuple[np.ndarray, float]:
         cfg = self.config
         for track_id, distance in zip(animals.track_id[intruders], animals.distance_m[intruders]):
@@ -314,7 +332,9 @@ class SafetyGovernor:
         if -down > max_up:
             # The ceiling's braking distance, or merely the climb rate, whichever binds, named as such.
             ceiling_binds = max_up < cfg.max_climb_mps
-            reasons.append(f"max {cfg.max_agl_m:.0f} m AGL" if ceiling_binds else f"max climb {cfg.max_climb_mps:g} m/s")
+            reasons.append(
+                f"max {cfg.max_agl_m:.0f} m AGL" if ceiling_binds else f"max climb {cfg.max_climb_mps:g} m/s"
+            )
             return -max_up
         return down
 
@@ -324,8 +344,11 @@ class SafetyGovernor:
         a = cfg.braking_accel_mps2
         closing = animals.closing_mps
         clearance = animals.distance_m - cfg.min_distance_m - cfg.margin_m
-        standoff = np.where(animals.distance_m < cfg.min_distance_m, -np.maximum(closing, 0.0),
-                            np.sqrt(2.0 * a * np.maximum(clearance, 0.0)) - closing)
+        standoff = np.where(
+            animals.distance_m < cfg.min_distance_m,
+            -np.maximum(closing, 0.0),
+            np.sqrt(2.0 * a * np.maximum(clearance, 0.0)) - closing,
+        )
         # Relative closing speed brakes to the approach limit by the zone's edge.
         approach = cfg.max_approach_speed_mps - cfg.speed_margin_mps
         walking_in = np.maximum(closing, 0.0)
@@ -395,7 +418,12 @@ class SafetyGovernor:
             labels.extend(["geofence"] * int(near.sum()))
 
     def _escape_remains(
-        self, horizontal: np.ndarray, here: np.ndarray, moving: np.ndarray, step_s: float, threats: Threats,
+        self,
+        horizontal: np.ndarray,
+        here: np.ndarray,
+        moving: np.ndarray,
+        step_s: float,
+        threats: Threats,
         fence_gap: float,
     ) -> bool:
         """After one step at ``horizontal``, could the vehicle still escape every animal (and stay inside the fence)?"""
@@ -410,7 +438,9 @@ class SafetyGovernor:
         # Start limiting early enough to shed the fastest descent before the zone's edge.
         stop_s = cfg.max_descent_mps / cfg.command_accel_mps2
         reach = cfg.approach_zone_m + cfg.margin_m
-        near = np.any(animals.distance_m <= reach + (cfg.cruise_speed_mps + np.maximum(animals.closing_mps, 0.0)) * stop_s)
+        near = np.any(
+            animals.distance_m <= reach + (cfg.cruise_speed_mps + np.maximum(animals.closing_mps, 0.0)) * stop_s
+        )
         if down <= 0.0 or not near:
             return down
         steepest = math.tan(math.radians(cfg.max_approach_angle_deg - cfg.angle_margin_deg))

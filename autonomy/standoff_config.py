@@ -25,11 +25,15 @@ class TopSpeeds(StrictModel):
     zebra: float = Field(17.9, gt=0.0, le=40.0, description="zebra: 40 mph (Natural History 1974)")
     giraffe: float = Field(14.3, gt=0.0, le=40.0, description="giraffe: 32 mph (Natural History 1974)")
     elephant: float = Field(
-        11.2, gt=0.0, le=40.0,
+        11.2,
+        gt=0.0,
+        le=40.0,
         description="elephant: 25 mph charging (Natural History 1974); Hutchinson et al. 2003 timed at most 6.8 m/s",
     )
     unknown: float = Field(
-        22.4, gt=0.0, le=40.0,
+        22.4,
+        gt=0.0,
+        le=40.0,
         description="any other species: 50 mph, lion, wildebeest and Thomson's gazelle (Natural History 1974)",
     )
 
@@ -43,9 +47,7 @@ class StandoffConfig(StrictModel):
     min_distance_m: float = Field(
         100.0, ge=0.0, le=2000.0, description="minimum horizontal distance to any animal (Bennitt et al. 2019)"
     )
-    min_agl_m: float = Field(
-        60.0, ge=0.0, le=500.0, description="minimum height above ground (Bennitt et al. 2019)"
-    )
+    min_agl_m: float = Field(60.0, ge=0.0, le=500.0, description="minimum height above ground (Bennitt et al. 2019)")
     max_agl_m: float = Field(120.0, gt=0.0, le=500.0, description="maximum height above ground")
     max_approach_speed_mps: float = Field(
         2.0, gt=0.0, le=20.0, description="maximum speed towards any animal (Hartmann et al. 2021)"
@@ -60,7 +62,9 @@ class StandoffConfig(StrictModel):
         False, description="accept min_distance_m, min_agl_m or approach_zone_m of 0 (that limit switched off)"
     )
     cruise_speed_mps: float = Field(
-        8.0, gt=0.0, le=30.0,
+        8.0,
+        gt=0.0,
+        le=30.0,
         description="fastest horizontal speed commanded, in any direction; an escape flies this fast",
     )
     max_climb_mps: float = Field(3.0, gt=0.0, le=10.0, description="fastest climb commanded")
@@ -75,35 +79,41 @@ class StandoffConfig(StrictModel):
         0.5, gt=0.0, le=5.0, description="velocity per metre of error when following a position setpoint (1/s)"
     )
     margin_m: float = Field(5.0, ge=0.0, le=100.0, description="buffer kept inside every distance limit")
-    speed_margin_mps: float = Field(
-        0.3, ge=0.0, le=5.0, description="buffer kept below the approach speed limit"
-    )
+    speed_margin_mps: float = Field(0.3, ge=0.0, le=5.0, description="buffer kept below the approach speed limit")
     angle_margin_deg: float = Field(5.0, ge=0.0, le=45.0, description="buffer kept below the approach angle")
     retreat_speed_mps: float = Field(
-        3.0, gt=0.0, le=20.0,
+        3.0,
+        gt=0.0,
+        le=20.0,
         description="speed of moving away during a retreat, and the least speed back towards the geofence from outside",
     )
     retreat_climb_m: float = Field(
         10.0, ge=0.0, le=200.0, description="a retreat climbs to min_agl_m plus this before moving away"
     )
     memory_s: float = Field(
-        120.0, gt=0.0, le=3600.0,
+        120.0,
+        gt=0.0,
+        le=3600.0,
         description="every animal seen, confirmed or not, is avoided this long after it was last seen",
     )
     top_speed_mps: TopSpeeds = Field(
         default_factory=TopSpeeds,
         description="top speed per species: how fast an unseen animal's keep-out grows, and the speed "
-                    "assumed towards the vehicle when a track's speed or course is unknown",
+        "assumed towards the vehicle when a track's speed or course is unknown",
     )
     memory_growth_cap_m: float = Field(
-        50.0, ge=0.0, le=1000.0,
+        50.0,
+        ge=0.0,
+        le=1000.0,
         description="an unseen animal's keep-out grows by its top speed times the time since it was seen, "
-                    "up to this; beyond it the governor assumes the animal stayed this close to where it was seen",
+        "up to this; beyond it the governor assumes the animal stayed this close to where it was seen",
     )
     terrain_lookahead_s: float = Field(
-        10.0, ge=0.0, le=60.0,
+        10.0,
+        ge=0.0,
+        le=60.0,
         description="with a DEM, min_agl_m holds above the highest ground under the vehicle and along this "
-                    "many seconds of its velocity (max_agl_m above the lowest)",
+        "many seconds of its velocity (max_agl_m above the lowest)",
     )
 
     @model_validator(mode="after")

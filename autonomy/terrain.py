@@ -54,9 +54,7 @@ class DemTerrain:
         if self.heights_m.ndim != 2 or min(self.heights_m.shape) < 2:
             raise ValueError(f"heights_m must be a 2-D grid of at least 2x2, got shape {self.heights_m.shape}")
         if not (self.lat_step_deg > 0.0 and self.lon_step_deg > 0.0):
-            raise ValueError(
-                f"grid steps must be positive, got lat {self.lat_step_deg} and lon {self.lon_step_deg}"
-            )
+            raise ValueError(f"grid steps must be positive, got lat {self.lat_step_deg} and lon {self.lon_step_deg}")
 
     @classmethod
     def from_geotiff(cls, path: str | Path) -> "DemTerrain":
@@ -73,8 +71,11 @@ class DemTerrain:
                     data = data[0] if page.planarconfig == tifffile.PLANARCONFIG.SEPARATE else data[..., 0]
         except (tifffile.TiffFileError, OSError, ValueError) as exc:
             raise DemError(f"{path}: not a readable TIFF ({exc})") from exc
-        for code, name in ((_TAG_PIXEL_SCALE, "ModelPixelScaleTag"), (_TAG_TIEPOINT, "ModelTiepointTag"),
-                           (_TAG_GEOKEYS, "GeoKeyDirectoryTag")):
+        for code, name in (
+            (_TAG_PIXEL_SCALE, "ModelPixelScaleTag"),
+            (_TAG_TIEPOINT, "ModelTiepointTag"),
+            (_TAG_GEOKEYS, "GeoKeyDirectoryTag"),
+        ):
             if code not in tags:
                 raise DemError(f"{path}: missing GeoTIFF {name} ({code}); is it georeferenced?")
         keys = _geokeys(path, tags[_TAG_GEOKEYS])
@@ -119,7 +120,7 @@ class DemTerrain:
         r0 = min(int(r), rows - 2)
         c0 = min(int(c), cols - 2)
         fr, fc = r - r0, c - c0
-        cell = self.heights_m[r0:r0 + 2, c0:c0 + 2]
+        cell = self.heights_m[r0 : r0 + 2, c0 : c0 + 2]
         top = cell[0, 0] * (1.0 - fc) + cell[0, 1] * fc
         bottom = cell[1, 0] * (1.0 - fc) + cell[1, 1] * fc
         return float(top * (1.0 - fr) + bottom * fr)
@@ -131,7 +132,7 @@ def _geokeys(path: Path, directory) -> dict[int, int]:
         raise DemError(f"{path}: malformed GeoKeyDirectoryTag ({len(values)} values)")
     keys = {}
     for i in range(values[3]):
-        key_id, location, _, value = values[4 * (i + 1):4 * (i + 2)]
+        key_id, location, _, value = values[4 * (i + 1) : 4 * (i + 2)]
         # Location 0 means the value is stored inline; the keys read here are all inline shorts.
         if location == 0:
             keys[key_id] = value

@@ -84,8 +84,9 @@ class CommandLink:
     async def arm(self) -> bool:
         return await self._mode("arm", self._arm())
 
-    async def start_offboard(self, first: Setpoint, proposed: Setpoint | None = None, action: str = "pass",
-                             reasons: tuple[str, ...] = ()) -> bool:
+    async def start_offboard(
+        self, first: Setpoint, proposed: Setpoint | None = None, action: str = "pass", reasons: tuple[str, ...] = ()
+    ) -> bool:
         """Enter offboard with ``first`` as the initial setpoint (the autopilot needs one before start)."""
         await self.send_setpoint(first, proposed, action, reasons, record=False)
         if not await self._mode("offboard", self._offboard_start()):
@@ -94,13 +95,25 @@ class CommandLink:
         self.stream.record(self._clock())
         return True
 
-    async def send_setpoint(self, setpoint: Setpoint, proposed: Setpoint | None = None, action: str = "pass",
-                            reasons: tuple[str, ...] = (), record: bool = True) -> None:
+    async def send_setpoint(
+        self,
+        setpoint: Setpoint,
+        proposed: Setpoint | None = None,
+        action: str = "pass",
+        reasons: tuple[str, ...] = (),
+        record: bool = True,
+    ) -> None:
         """Send ``setpoint``, the governed form of ``proposed`` (itself when not given), as the governor decided."""
         if setpoint.kind is not SetpointKind.VELOCITY_NED:
             raise ValueError(f"the governor sends velocity setpoints only, got {setpoint.kind.value}")
-        accepted = await self._issue(CommandKind.SETPOINT, setpoint_fields(proposed or setpoint),
-                                     setpoint_fields(setpoint), self._setpoint(setpoint), action, reasons)
+        accepted = await self._issue(
+            CommandKind.SETPOINT,
+            setpoint_fields(proposed or setpoint),
+            setpoint_fields(setpoint),
+            self._setpoint(setpoint),
+            action,
+            reasons,
+        )
         if accepted and record and self.offboard_active:
             self.stream.record(self._clock())
 
@@ -135,8 +148,12 @@ class CommandLink:
         if self.gimbal_id is None:
             return False
         if command.mode is PointingMode.ROI:
-            target = {"mode": "roi", "lat_deg": command.target_lat_deg, "lon_deg": command.target_lon_deg,
-                      "alt_amsl_m": command.target_alt_amsl_m}
+            target = {
+                "mode": "roi",
+                "lat_deg": command.target_lat_deg,
+                "lon_deg": command.target_lon_deg,
+                "alt_amsl_m": command.target_alt_amsl_m,
+            }
             call = self._gimbal_roi(command.target_lat_deg, command.target_lon_deg, command.target_alt_amsl_m)
         else:
             target = {"mode": "angles", "pitch_deg": command.pitch_deg, "yaw_deg": command.yaw_deg}
@@ -161,8 +178,15 @@ class CommandLink:
     async def _mode(self, mode: str, call: Awaitable[bool]) -> bool:
         return await self._issue(CommandKind.MODE, {"mode": mode}, {"mode": mode}, call)
 
-    async def _issue(self, kind: CommandKind, proposed: dict, governed: dict, call: Awaitable[bool],
-                     action: str = "pass", reasons: tuple[str, ...] = ()) -> bool:
+    async def _issue(
+        self,
+        kind: CommandKind,
+        proposed: dict,
+        governed: dict,
+        call: Awaitable[bool],
+        action: str = "pass",
+        reasons: tuple[str, ...] = (),
+    ) -> bool:
         """Run ``call`` (the transport sending one command) and record the command once it is settled.
 
         A command already handed to the transport goes out even when the caller is cancelled
@@ -179,8 +203,15 @@ class CommandLink:
         self._record(kind, proposed, governed, accepted, action, reasons)
         return accepted
 
-    def _record(self, kind: CommandKind, proposed: dict, governed: dict, accepted: bool, action: str = "pass",
-                reasons: tuple[str, ...] = ()) -> None:
+    def _record(
+        self,
+        kind: CommandKind,
+        proposed: dict,
+        governed: dict,
+        accepted: bool,
+        action: str = "pass",
+        reasons: tuple[str, ...] = (),
+    ) -> None:
         if self.on_command is not None:
             self.on_command(CommandRecord(self._clock(), kind, proposed, governed, action, reasons, accepted))
 
@@ -301,6 +332,7 @@ class VehicleLink(CommandLink):
             async for listing in self.gimbal.subscribe_gimbal_list():
                 if listing.gimbals:
                     return listing.gimbals[0].gimbal_id
+
         try:
             return await asyncio.wait_for(first_gimbal(), self.command_timeout_s)
         except asyncio.TimeoutError:
@@ -316,7 +348,9 @@ class VehicleLink(CommandLink):
         )
 
     async def _gimbal_roi(self, lat_deg: float, lon_deg: float, alt_amsl_m: float) -> bool:
-        return await self._call("gimbal roi", self.gimbal.set_roi_location(self.gimbal_id, lat_deg, lon_deg, alt_amsl_m))
+        return await self._call(
+            "gimbal roi", self.gimbal.set_roi_location(self.gimbal_id, lat_deg, lon_deg, alt_amsl_m)
+        )
 
     async def status_text(self, text: str, severity: str = "info") -> bool:
         return await self._call("statustext", self._server.send_status_text(_STATUSTEXT_TYPES[severity], text[:50]))

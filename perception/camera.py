@@ -21,9 +21,7 @@ class CameraMount(str, Enum):
 class CameraConfig(StrictModel):
     width: int = Field(3840, gt=0, le=16384, description="image width in pixels")
     height: int = Field(2160, gt=0, le=16384, description="image height in pixels")
-    hfov_deg: float = Field(
-        70.0, gt=0.0, lt=180.0, description="horizontal field of view in degrees"
-    )
+    hfov_deg: float = Field(70.0, gt=0.0, lt=180.0, description="horizontal field of view in degrees")
     distortion: tuple[float, float, float, float, float] = Field(
         (0.0, 0.0, 0.0, 0.0, 0.0), description="OpenCV distortion k1, k2, p1, p2, k3"
     )
@@ -52,9 +50,7 @@ class CameraConfig(StrictModel):
     def matrix(self) -> np.ndarray:
         """3x3 intrinsic matrix with square pixels and a centred principal point."""
         f = self.fx
-        return np.array(
-            [[f, 0.0, self.width / 2.0], [0.0, f, self.height / 2.0], [0.0, 0.0, 1.0]]
-        )
+        return np.array([[f, 0.0, self.width / 2.0], [0.0, f, self.height / 2.0], [0.0, 0.0, 1.0]])
 
     def scaled(self, width: int, height: int) -> "CameraConfig":
         """The same optics at another resolution (for example 4K to HD)."""
@@ -68,8 +64,9 @@ def camera_for_frames(camera: CameraConfig, width: int, height: int) -> CameraCo
     is a ConfigError naming both sizes.
     """
     configured = camera.model_fields_set & {"width", "height"}
-    if any(getattr(camera, name) != actual for name, actual in (("width", width), ("height", height))
-           if name in configured):
+    if any(
+        getattr(camera, name) != actual for name, actual in (("width", width), ("height", height)) if name in configured
+    ):
         raise ConfigError(
             f"camera.width/height {camera.width}x{camera.height} in the config, but the frames are {width}x{height}"
         )

@@ -32,9 +32,7 @@ class FrameContext:
 class Detector(Protocol):
     """Detects animals in a BGR frame; OnnxDetector is the real one."""
 
-    def detect_windows(
-        self, frame: np.ndarray, windows: list[Window], context: FrameContext
-    ) -> list[list[Detection]]:
+    def detect_windows(self, frame: np.ndarray, windows: list[Window], context: FrameContext) -> list[list[Detection]]:
         """Detections in frame pixels for each window, one list per window in order."""
         ...
 

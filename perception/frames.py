@@ -74,13 +74,17 @@ class PlanarFrame:
         """
         x0, y0, x1, y1 = max(x0, 0), max(y0, 0), min(x1, self.width), min(y1, self.height)
         if x1 <= x0 or y1 <= y0:
-            raise ValueError(f"region ({x0}, {y0})-({x1}, {y1}) is empty or outside the {self.width}x{self.height} frame")
+            raise ValueError(
+                f"region ({x0}, {y0})-({x1}, {y1}) is empty or outside the {self.width}x{self.height} frame"
+            )
         if self._bgr is not None:
             region = self._bgr[y0:y1, x0:x1]
         else:
             ex0, ey0 = x0 // 2 * 2, y0 // 2 * 2
             ex1, ey1 = min((x1 + 1) // 2 * 2, self.width), min((y1 + 1) // 2 * 2, self.height)
-            region = _i420_to_bgr(self.gray, *self._chroma, ex0, ey0, ex1, ey1)[y0 - ey0 : y1 - ey0, x0 - ex0 : x1 - ex0]
+            region = _i420_to_bgr(self.gray, *self._chroma, ex0, ey0, ex1, ey1)[
+                y0 - ey0 : y1 - ey0, x0 - ex0 : x1 - ex0
+            ]
         if out is None:
             return np.ascontiguousarray(region)
         out[...] = region
@@ -176,10 +180,14 @@ class VideoFileSource(FrameSource):
         for index, seconds, decoded in self._decoded():
             if decoded.format.name in _PLANAR_FORMATS and decoded.width % 2 == 0 and decoded.height % 2 == 0:
                 height, width = decoded.height, decoded.width
-                yield index, seconds, PlanarFrame.from_yuv420(
-                    _plane(decoded, 0, height, width),
-                    _plane(decoded, 1, height // 2, width // 2),
-                    _plane(decoded, 2, height // 2, width // 2),
+                yield (
+                    index,
+                    seconds,
+                    PlanarFrame.from_yuv420(
+                        _plane(decoded, 0, height, width),
+                        _plane(decoded, 1, height // 2, width // 2),
+                        _plane(decoded, 2, height // 2, width // 2),
+                    ),
                 )
             else:
                 yield index, seconds, PlanarFrame.from_bgr(decoded.to_ndarray(format="bgr24"))

@@ -47,9 +47,7 @@ class Detection:
             raise ValueError(f"class_id must be >= 0, got {self.class_id}")
         if self.mask is not None:
             if self.mask.ndim != 2 or self.mask.dtype != np.bool_:
-                raise ValueError(
-                    f"mask must be a 2-D bool array, got {self.mask.dtype} {self.mask.shape}"
-                )
+                raise ValueError(f"mask must be a 2-D bool array, got {self.mask.dtype} {self.mask.shape}")
         object.__setattr__(self, "mask_offset", (int(self.mask_offset[0]), int(self.mask_offset[1])))
 
     @property

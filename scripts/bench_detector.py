@@ -111,7 +111,9 @@ def _markdown(windows: list[dict], batch: list[dict], sliced: list[dict], thread
         lines.append(f"| {stem} | " + " | ".join(cells) + " |")
     lines += ["", "### batch effect (1 thread): ms per window by windows per call", ""]
     lines += ["| model | dynamic batch | windows/call | ms/window |", "|---|---|---|---|"]
-    lines += [f"| {r['model']} | {r['dynamic_batch']} | {r['windows_per_call']} | {r['ms_per_window']:.1f} |" for r in batch]
+    lines += [
+        f"| {r['model']} | {r['dynamic_batch']} | {r['windows_per_call']} | {r['ms_per_window']:.1f} |" for r in batch
+    ]
     lines += ["", "### sliced full frame (640 slices, overlap 0.2)", ""]
     lines += ["| model | frame | tiles | threads | ms | detections |", "|---|---|---|---|---|---|"]
     lines += [

@@ -106,7 +106,9 @@ def main(argv: list[str] | None = None) -> int:
     detector = load_detector(args.model, threads=1, concurrent_runs=2)
     # The baseline gets whichever of its two ways of using both cores is faster here.
     baselines = {
-        f"intra_op_{args.baseline_threads}": load_detector(args.model, threads=args.baseline_threads, concurrent_runs=1),
+        f"intra_op_{args.baseline_threads}": load_detector(
+            args.model, threads=args.baseline_threads, concurrent_runs=1
+        ),
         "concurrent_2x1": load_detector(args.model, threads=1, concurrent_runs=2),
     }
     result: dict = {"model": Path(args.model).name, "frames_real": frames, "frames_synthetic": scene_frames,
@@ -298,7 +300,9 @@ def _headline(runs: dict) -> dict:
         out[f"decode_fps_{res}"] = runs[f"decode_{res}"]["fps_gray"]
         out[f"baseline_fps_{res}"] = runs[f"baseline_{res}"]["fps"]
         out[f"speedup_{res}"] = round(out[f"fps_{res}"] / max(out[f"baseline_fps_{res}"], 1e-9), 1)
-        out[f"speedup_with_startup_{res}"] = round(out[f"fps_with_startup_{res}"] / max(out[f"baseline_fps_{res}"], 1e-9), 1)
+        out[f"speedup_with_startup_{res}"] = round(
+            out[f"fps_with_startup_{res}"] / max(out[f"baseline_fps_{res}"], 1e-9), 1
+        )
         out[f"baseline_onnxruntime_{res}"] = runs[f"baseline_{res}"]["onnxruntime"]
         out[f"decode_share_{res}"] = round(out[f"fps_{res}"] / max(out[f"decode_fps_{res}"], 1e-9), 3)
         # What the speedup target asks of the pipeline on this machine: decoding alone sets a ceiling on it.
@@ -326,7 +330,8 @@ def _targets(r: dict) -> dict:
         "fps_hd": r["fps_hd"] >= TARGETS["fps_hd"],
         "speedup_4k": r["speedup_4k"] >= TARGETS["speedup_4k"],
         "accuracy_vs_baseline_4k": r["mota_4k"] >= r["baseline_mota_4k"] and r["idf1_4k"] >= r["baseline_idf1_4k"],
-        "accuracy_vs_sync_4k": abs(r["mota_4k"] - r["sync_mota_4k"]) <= 0.01 and abs(r["idf1_4k"] - r["sync_idf1_4k"]) <= 0.01,
+        "accuracy_vs_sync_4k": abs(r["mota_4k"] - r["sync_mota_4k"]) <= 0.01
+        and abs(r["idf1_4k"] - r["sync_idf1_4k"]) <= 0.01,
         "accuracy_vs_sync_same_cadence_4k": abs(r["mota_4k"] - r["sync_cadence_mota_4k"]) <= 0.01
         and abs(r["idf1_4k"] - r["sync_cadence_idf1_4k"]) <= 0.01,
         "rss_peak_mb": r["rss_peak_mb"] < TARGETS["rss_peak_mb"],
@@ -374,8 +379,10 @@ def _markdown(r: dict) -> str:
     row("IDF1 baseline (sim-gt)", "baseline_idf1")
     row("latency p50 ms (decoded -> tracks, steady state)", "latency_p50_ms")
     row("latency p99 ms", "latency_p99_ms", "HD < 100", _yes(t["latency_p99_ms_hd"]))
-    lines.append(f"| start-up ms (frames waiting for the frame-1 full scan) | {runs['wildlive_free_4k']['startup_ms']} | "
-                 f"{runs['wildlive_free_hd']['startup_ms']} | | |")
+    lines.append(
+        f"| start-up ms (frames waiting for the frame-1 full scan) | {runs['wildlive_free_4k']['startup_ms']} | "
+        f"{runs['wildlive_free_hd']['startup_ms']} | | |"
+    )
     lines.append(f"| peak RSS MB (whole process) | {r['rss_peak_mb']} | | < 2048 | {_yes(t['rss_peak_mb'])} |")
     lines += ["", "### WildLive modes on the real clip (real model)", "",
               "| run | fps | frames/detection | mean lag | latency p50/p99 ms | " + " | ".join(
@@ -393,9 +400,14 @@ def _markdown(r: dict) -> str:
     for name in ("sync", "sync_cadence", "free_cadence", "free1", "lag1", "baseline"):
         a4, ah = runs[f"accuracy_{name}_4k"], runs[f"accuracy_{name}_hd"]
         lines.append(f"| {name} | {a4['mota']} | {a4['idf1']} | {ah['mota']} | {ah['idf1']} |")
-    lines += ["", f"### Accuracy on {REAL_LOOK_SCENARIO.stem} (real appearance, {r['frames_synthetic']} frames, scenario "
-              f"seed): sim-gt beside the real model ({r['model']}), IoU 0.5", "",
-              "| run | detector | 4K MOTA | 4K IDF1 | HD MOTA | HD IDF1 |", "|---|---|---|---|---|---|"]
+    lines += [
+        "",
+        f"### Accuracy on {REAL_LOOK_SCENARIO.stem} (real appearance, {r['frames_synthetic']} frames, scenario "
+        f"seed): sim-gt beside the real model ({r['model']}), IoU 0.5",
+        "",
+        "| run | detector | 4K MOTA | 4K IDF1 | HD MOTA | HD IDF1 |",
+        "|---|---|---|---|---|---|",
+    ]
     for name in REAL_LOOK_RUNS:
         for detector, label in (("simgt", "sim-gt"), ("model", r["model"])):
             a4, ah = runs[f"oblique_{detector}_{name}_4k"], runs[f"oblique_{detector}_{name}_hd"]
@@ -426,17 +438,23 @@ def _say(message: str) -> None:
 def _parse(argv: list[str] | None) -> argparse.Namespace:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument(
-        "--quick", action="store_true", help="fewer frames (100 real, 100 synthetic in 2 seeds, 6 baseline) and 2 rounds; inputs made once in --cache"
+        "--quick",
+        action="store_true",
+        help="fewer frames (100 real, 100 synthetic in 2 seeds, 6 baseline) and 2 rounds; inputs made once in --cache",
     )
     parser.add_argument("--frames", type=int, help="frames of the real ping-pong clip (default 300)")
     parser.add_argument("--scene-frames", type=int, help="frames of each synthetic scene (default 150; quick 100)")
     parser.add_argument(
-        "--seeds", type=_seeds, help="comma-separated seeds of the synthetic scene, accuracy averaged over them "
+        "--seeds",
+        type=_seeds,
+        help="comma-separated seeds of the synthetic scene, accuracy averaged over them "
         "(default 11,21,31,41; quick 11,21)",
     )
     parser.add_argument("--baseline-frames", type=int, help="frames the baseline is timed on (default 20)")
     parser.add_argument("--rounds", type=int, help="interleaved rounds of the speed runs, fastest kept (default 3)")
-    parser.add_argument("--baseline-threads", type=int, default=2, help="onnxruntime threads for the baseline (default 2)")
+    parser.add_argument(
+        "--baseline-threads", type=int, default=2, help="onnxruntime threads for the baseline (default 2)"
+    )
     parser.add_argument("--model", type=Path, default=DEFAULT_MODEL, help="ONNX model (default: detector.model)")
     parser.add_argument("--cache", default=str(REPO / "runs" / "bench_pipeline"), help="where inputs are made once")
     parser.add_argument("--json", help="write the results here as JSON")

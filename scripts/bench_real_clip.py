@@ -61,7 +61,12 @@ def greedy_nmm(per_window: list[tuple[Window, list[Detection]]], ios: float = 0.
             if taken[j] or other.class_id != keep.class_id or intersection_over_smaller(keep.box, other.box) < ios:
                 continue
             taken[j] = True
-            box = [min(box[0], other.box[0]), min(box[1], other.box[1]), max(box[2], other.box[2]), max(box[3], other.box[3])]
+            box = [
+                min(box[0], other.box[0]),
+                min(box[1], other.box[1]),
+                max(box[2], other.box[2]),
+                max(box[3], other.box[3]),
+            ]
         merged.append(Detection(tuple(box), keep.score, keep.class_id, keep.class_name))
     return merged
 
@@ -84,7 +89,9 @@ def score_frame(truth: np.ndarray, frame: int, boxes: np.ndarray) -> tuple[int, 
     rows, cols = linear_sum_assignment(-overlap)
     matched = {c for r, c in zip(rows, cols) if overlap[r, c] >= 0.5}
     spare = [j for j in range(len(boxes)) if j not in matched]
-    near_other = box_iou(boxes[spare], others).max(axis=1) >= 0.5 if len(others) and spare else np.zeros(len(spare), bool)
+    near_other = (
+        box_iou(boxes[spare], others).max(axis=1) >= 0.5 if len(others) and spare else np.zeros(len(spare), bool)
+    )
     return len(zebras), len(matched), int((~near_other).sum())
 
 
@@ -100,23 +107,32 @@ def detection_rows(models: list[Path], truth: np.ndarray, frames: list[int]) -> 
             for f, image in images.items():
                 windows = sliced_windows(image.shape[1], image.shape[0], slice_size, detector.config.slice_overlap)
                 found = list(zip(windows, detector.detect_windows(image, windows)))
-                per_frame[f] = {"wildlive": merge_detections(found, detector.config.nms_iou, detector.config.merge_ios),
-                                "sahi_greedy_nmm": greedy_nmm(found)}
+                per_frame[f] = {
+                    "wildlive": merge_detections(found, detector.config.nms_iou, detector.config.merge_ios),
+                    "sahi_greedy_nmm": greedy_nmm(found),
+                }
             seconds = time.perf_counter() - started
             for merge in ("wildlive", "sahi_greedy_nmm"):
                 counts = {f: score_frame(truth, f, _zebra_boxes(per_frame[f][merge])) for f in frames}
                 total, matched, false = (sum(c[k] for c in counts.values()) for k in range(3))
                 row = {
-                    "model": model.name, "slice": slice_size, "native": slice_size == native, "merge": merge,
-                    "recall": matched / total, "precision": matched / max(matched + false, 1),
+                    "model": model.name,
+                    "slice": slice_size,
+                    "native": slice_size == native,
+                    "merge": merge,
+                    "recall": matched / total,
+                    "precision": matched / max(matched + false, 1),
                     "boxes_per_frame": sum(len(_zebra_boxes(per_frame[f][merge])) for f in frames) / len(frames),
                     "seconds_per_frame": seconds / len(frames),
                 }
                 row.update({f"found_frame_{f}": counts[f][1] for f in CHECK_FRAMES if f in counts})
                 row.update({f"false_frame_{f}": counts[f][2] for f in CHECK_FRAMES if f in counts})
                 rows.append(row)
-                print(f"detect {model.name} slice {slice_size} {merge}: recall {row['recall']:.3f} "
-                      f"precision {row['precision']:.3f}", file=sys.stderr)
+                print(
+                    f"detect {model.name} slice {slice_size} {merge}: recall {row['recall']:.3f} "
+                    f"precision {row['precision']:.3f}",
+                    file=sys.stderr,
+                )
     return rows
 
 
@@ -135,15 +151,26 @@ def tracking_rows(models: list[Path], truth: np.ndarray, windows: list[int]) -> 
                 for mode in ("threaded", "sync"):
                     out = Path(tmp) / f"{model.stem}-{n}-{mode}"
                     flags = ["--sync"] if mode == "sync" else []
-                    code = wildlive(["track", str(FRAMES), "--model", str(model), "--windows", str(n),
-                                     "--out", str(out), *flags])
+                    code = wildlive(
+                        ["track", str(FRAMES), "--model", str(model), "--windows", str(n), "--out", str(out), *flags]
+                    )
                     if code != 0:
                         raise SystemExit(f"wildlive track exited {code} for {model.name}, {n} windows, {mode}")
                     scores = evaluate_arrays(zebras, read_mot(out / "tracks.txt"), iou_threshold=0.5)
-                    rows.append({"model": model.name, "windows": n, "pipeline": mode, "mota": scores.mota,
-                                 "idf1": scores.idf1, "idsw": int(scores.idsw)})
-                    print(f"track {model.name} {n} window(s) {mode}: MOTA {scores.mota:.3f} IDF1 {scores.idf1:.3f}",
-                          file=sys.stderr)
+                    rows.append(
+                        {
+                            "model": model.name,
+                            "windows": n,
+                            "pipeline": mode,
+                            "mota": scores.mota,
+                            "idf1": scores.idf1,
+                            "idsw": int(scores.idsw),
+                        }
+                    )
+                    print(
+                        f"track {model.name} {n} window(s) {mode}: MOTA {scores.mota:.3f} IDF1 {scores.idf1:.3f}",
+                        file=sys.stderr,
+                    )
     return rows
 
 
@@ -151,8 +178,10 @@ def markdown(detection: list[dict], tracking: list[dict]) -> str:
     lines = []
     if tracking:
         lines += ["| model | windows | pipeline | MOTA | IDF1 | id switches |", "|---|---|---|---|---|---|"]
-        lines += [f"| {r['model']} | {r['windows']} | {r['pipeline']} | {r['mota']:.3f} | {r['idf1']:.3f} | {r['idsw']} |"
-                  for r in tracking]
+        lines += [
+            f"| {r['model']} | {r['windows']} | {r['pipeline']} | {r['mota']:.3f} | {r['idf1']:.3f} | {r['idsw']} |"
+            for r in tracking
+        ]
         lines.append("")
     if detection:
         checks = [f for f in CHECK_FRAMES if f"found_frame_{f}" in detection[0]]
@@ -160,8 +189,15 @@ def markdown(detection: list[dict], tracking: list[dict]) -> str:
         head += [f"found on {f} (false)" for f in checks]
         lines += ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
         for r in detection:
-            cells = [r["model"], f"{r['slice']}{' (native)' if r['native'] else ''}", r["merge"], f"{r['recall']:.3f}",
-                     f"{r['precision']:.3f}", f"{r['boxes_per_frame']:.1f}", f"{r['seconds_per_frame']:.2f}"]
+            cells = [
+                r["model"],
+                f"{r['slice']}{' (native)' if r['native'] else ''}",
+                r["merge"],
+                f"{r['recall']:.3f}",
+                f"{r['precision']:.3f}",
+                f"{r['boxes_per_frame']:.1f}",
+                f"{r['seconds_per_frame']:.2f}",
+            ]
             cells += [f"{r[f'found_frame_{f}']}/13 ({r[f'false_frame_{f}']})" for f in checks]
             lines.append("| " + " | ".join(str(c) for c in cells) + " |")
     return "\n".join(lines) + "\n"
@@ -193,8 +229,9 @@ def main(argv: list[str] | None = None) -> int:
     if args.md:
         args.md.write_text(text)
     if args.json:
-        args.json.write_text(json.dumps({"truth": str(TRUTH.relative_to(REPO)), "detection": detection,
-                                         "tracking": tracking}, indent=2))
+        args.json.write_text(
+            json.dumps({"truth": str(TRUTH.relative_to(REPO)), "detection": detection, "tracking": tracking}, indent=2)
+        )
     return 0
 
 

@@ -65,22 +65,40 @@ def main() -> int:
                 scenario = resolve_scenario(load_scenario(name), resolution, args.frames)
                 render_s = bench_render(scenario, args.frames)
                 pipeline_s, gt_rows = bench_pipeline(scenario, root / f"{name}-{resolution}")
-                rows.append({"scenario": name, "resolution": resolution, "width": scenario.camera.width,
-                             "height": scenario.camera.height, "frames": args.frames,
-                             "render_ms_per_frame": round(render_s * 1000, 1), "render_fps": round(1 / render_s, 2),
-                             "pipeline_ms_per_frame": round(pipeline_s * 1000, 1),
-                             "pipeline_fps": round(1 / pipeline_s, 2), "gt_rows": gt_rows})
-                print(f"{name} {resolution}: {rows[-1]['render_ms_per_frame']} ms render, "
-                      f"{rows[-1]['pipeline_ms_per_frame']} ms pipeline", file=sys.stderr)
+                rows.append(
+                    {
+                        "scenario": name,
+                        "resolution": resolution,
+                        "width": scenario.camera.width,
+                        "height": scenario.camera.height,
+                        "frames": args.frames,
+                        "render_ms_per_frame": round(render_s * 1000, 1),
+                        "render_fps": round(1 / render_s, 2),
+                        "pipeline_ms_per_frame": round(pipeline_s * 1000, 1),
+                        "pipeline_fps": round(1 / pipeline_s, 2),
+                        "gt_rows": gt_rows,
+                    }
+                )
+                print(
+                    f"{name} {resolution}: {rows[-1]['render_ms_per_frame']} ms render, "
+                    f"{rows[-1]['pipeline_ms_per_frame']} ms pipeline",
+                    file=sys.stderr,
+                )
 
-    print(f"Render benchmark ({args.frames} frames each; {os.cpu_count()} CPUs, {platform.processor() or platform.machine()})\n")
+    print(
+        f"Render benchmark ({args.frames} frames each; {os.cpu_count()} CPUs, {platform.processor() or platform.machine()})\n"
+    )
     print("| scenario | resolution | render ms/frame | render fps | pipeline ms/frame | pipeline fps | GT boxes |")
     print("|---|---|---:|---:|---:|---:|---:|")
     for r in rows:
-        print(f"| {r['scenario']} | {r['width']}x{r['height']} | {r['render_ms_per_frame']} | {r['render_fps']} | "
-              f"{r['pipeline_ms_per_frame']} | {r['pipeline_fps']} | {r['gt_rows']} |")
+        print(
+            f"| {r['scenario']} | {r['width']}x{r['height']} | {r['render_ms_per_frame']} | {r['render_fps']} | "
+            f"{r['pipeline_ms_per_frame']} | {r['pipeline_fps']} | {r['gt_rows']} |"
+        )
     if args.json:
-        args.json.write_text(json.dumps({"frames": args.frames, "cpus": os.cpu_count(), "results": rows}, indent=2) + "\n")
+        args.json.write_text(
+            json.dumps({"frames": args.frames, "cpus": os.cpu_count(), "results": rows}, indent=2) + "\n"
+        )
     return 0
 
 

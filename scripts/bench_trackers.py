@@ -66,7 +66,11 @@ REAL_LOOK_SCENARIO = "oblique_herd"  # drawn in real appearance: its table compa
 DEFAULT_RESOLUTIONS = ("4k", "hd")
 DEFAULT_WINDOWS = (1, 2, 4, 8, 16, 24)
 SIM_GT = "sim-gt"
-DEFAULT_MODELS = (SIM_GT, str(SHARED / "models" / "yolo11n-320-fp32.onnx"), str(SHARED / "models" / "yolox-nano-416.onnx"))
+DEFAULT_MODELS = (
+    SIM_GT,
+    str(SHARED / "models" / "yolo11n-320-fp32.onnx"),
+    str(SHARED / "models" / "yolox-nano-416.onnx"),
+)
 REAL_FRAMES = SHARED / "data" / "wildlive-dji0117" / "frames"
 REAL_REFERENCE = SHARED / "data" / "wildlive-dji0117" / "reference-tracker-output.txt"
 REAL_TRUTH = REPO / "tests" / "data" / "wildlive-dji0117" / "gt.txt"
@@ -144,7 +148,11 @@ def main(argv: list[str] | None = None) -> int:
         "speed_model": speed_model,
         "accuracy_model": accuracy_model,
         "sim_gt_noise": SimGtConfig().model_dump(),
-        "machine": {"platform": platform.platform(), "processor": platform.processor(), "python": platform.python_version()},
+        "machine": {
+            "platform": platform.platform(),
+            "processor": platform.processor(),
+            "python": platform.python_version(),
+        },
         "seconds": round(time.perf_counter() - started, 1),
         "table": {
             tracker: {res: {k: _finite(v) for k, v in vars(cell).items()} for res, cell in by_res.items()}
@@ -169,7 +177,9 @@ def _run_suite(suite: list[Sequence], models: list[str], specs: list[TrackerSpec
         for model in _models_for(sequence, models):
             detector = _detector(model, sequence)
             for spec in specs:
-                _say(f"[{len(rows) + 1}/{total}] {sequence.name} {sequence.resolution} {_model_name(model)} {spec.label}")
+                _say(
+                    f"[{len(rows) + 1}/{total}] {sequence.name} {sequence.resolution} {_model_name(model)} {spec.label}"
+                )
                 with open_source(sequence.source) as source:
                     run = _run(source, detector, spec, frames_for(model))
                 row = _score(sequence, _model_name(model), run)
@@ -184,25 +194,54 @@ def _run_suite(suite: list[Sequence], models: list[str], specs: list[TrackerSpec
 def _parse(argv: list[str] | None) -> argparse.Namespace:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--frames", type=int, help="frames per sequence (default 60; 8 with --quick)")
-    parser.add_argument("--speed-frames", type=int,
-                        help="frames per sequence for the ONNX-model runs, which are slow on a CPU (default --frames)")
-    parser.add_argument("--quick", action="store_true", help=f"smoke run: {QUICK_FRAMES} frames, HD only, no real frames")
-    parser.add_argument("--scenarios", type=_names, default=list(DEFAULT_SCENARIOS),
-                        help=f"comma-separated scenario names from configs/scenarios (default {','.join(DEFAULT_SCENARIOS)})")
+    parser.add_argument(
+        "--speed-frames",
+        type=int,
+        help="frames per sequence for the ONNX-model runs, which are slow on a CPU (default --frames)",
+    )
+    parser.add_argument(
+        "--quick", action="store_true", help=f"smoke run: {QUICK_FRAMES} frames, HD only, no real frames"
+    )
+    parser.add_argument(
+        "--scenarios",
+        type=_names,
+        default=list(DEFAULT_SCENARIOS),
+        help=f"comma-separated scenario names from configs/scenarios (default {','.join(DEFAULT_SCENARIOS)})",
+    )
     parser.add_argument("--resolutions", type=_names, default=list(DEFAULT_RESOLUTIONS), help="comma-separated: 4k,hd")
-    parser.add_argument("--models", type=_names, default=list(DEFAULT_MODELS),
-                        help="comma-separated: sim-gt and/or ONNX paths (default sim-gt and yolo11n-320-fp32)")
+    parser.add_argument(
+        "--models",
+        type=_names,
+        default=list(DEFAULT_MODELS),
+        help="comma-separated: sim-gt and/or ONNX paths (default sim-gt and yolo11n-320-fp32)",
+    )
     parser.add_argument("--speed-model", help="model whose runs give the table's fps (default: the first ONNX model)")
     parser.add_argument("--accuracy-model", help="model whose runs give the table's MOTA/IDF1 (default: sim-gt)")
     parser.add_argument("--windows", type=_counts, default=list(DEFAULT_WINDOWS), help="WildLive windows per frame")
     parser.add_argument("--baselines", type=_names, default=list(BASELINES), help="comma-separated baseline trackers")
-    parser.add_argument("--dataset", action="append", default=[], type=Path, metavar="DIR",
-                        help="MOT-format sequence folder (img1/ or frames/ or video.mp4, gt/gt.txt optional); repeatable")
-    parser.add_argument("--real", type=Path, default=REAL_FRAMES, help="real 4K frames folder (default the shared DJI clip)")
-    parser.add_argument("--real-reference", type=Path, default=REAL_REFERENCE,
-                        help="reference tracker output for the real frames (agreement, not truth)")
-    parser.add_argument("--real-truth", type=Path, default=REAL_TRUTH,
-                        help="verified ground truth of the real frames (default tests/data/wildlive-dji0117/gt.txt)")
+    parser.add_argument(
+        "--dataset",
+        action="append",
+        default=[],
+        type=Path,
+        metavar="DIR",
+        help="MOT-format sequence folder (img1/ or frames/ or video.mp4, gt/gt.txt optional); repeatable",
+    )
+    parser.add_argument(
+        "--real", type=Path, default=REAL_FRAMES, help="real 4K frames folder (default the shared DJI clip)"
+    )
+    parser.add_argument(
+        "--real-reference",
+        type=Path,
+        default=REAL_REFERENCE,
+        help="reference tracker output for the real frames (agreement, not truth)",
+    )
+    parser.add_argument(
+        "--real-truth",
+        type=Path,
+        default=REAL_TRUTH,
+        help="verified ground truth of the real frames (default tests/data/wildlive-dji0117/gt.txt)",
+    )
     parser.add_argument("--no-real", action="store_true", help="skip the real frames")
     parser.add_argument("--seed", type=int, help="render seed (default: each scenario's own)")
     parser.add_argument("--cache", type=Path, default=REPO / "runs" / "bench_cache", help="rendered scene cache")
@@ -244,15 +283,25 @@ def _suite(args: argparse.Namespace, frames: int, resolutions: list[str]) -> lis
     for name in args.scenarios:
         for resolution in resolutions:
             scene = cached_scene(SCENARIOS / f"{name}.yaml", resolution, frames, args.cache, args.seed)
-            suite.append(Sequence(name, resolution, scene / "video.mp4", truth=scene / "gt" / "gt.txt", scene_dir=scene))
+            suite.append(
+                Sequence(name, resolution, scene / "video.mp4", truth=scene / "gt" / "gt.txt", scene_dir=scene)
+            )
     for folder in args.dataset:
         suite.append(_dataset(folder))
     if not (args.quick or args.no_real):
         if args.real.is_dir():
             truth = args.real_truth if args.real_truth.is_file() else None
             reference = args.real_reference if truth is None and args.real_reference.is_file() else None
-            suite.append(Sequence(args.real.parent.name, "4k", args.real, truth=truth, reference=reference,
-                                  truth_class=ZEBRA if truth is not None else None))
+            suite.append(
+                Sequence(
+                    args.real.parent.name,
+                    "4k",
+                    args.real,
+                    truth=truth,
+                    reference=reference,
+                    truth_class=ZEBRA if truth is not None else None,
+                )
+            )
         else:
             _say(f"real frames {args.real} not found; skipped")
     return suite
@@ -377,24 +426,39 @@ def _markdown(table: str, rows: list[BenchRow], speed: tuple[str, int], accuracy
         ]
     real = [r for r in rows if r.sequence == REAL_FRAMES.parent.name and r.scored_against == "truth"]
     if real:
-        lines += ["## The real 4K clip against its verified ground truth (zebras)", "",
-                  "MOTA / IDF1 in %, at IoU 0.5 and at IoU 0.1.", "", score_table(real), ""]
+        lines += [
+            "## The real 4K clip against its verified ground truth (zebras)",
+            "",
+            "MOTA / IDF1 in %, at IoU 0.5 and at IoU 0.1.",
+            "",
+            score_table(real),
+            "",
+        ]
     looks = [r for r in rows if r.sequence == REAL_LOOK_SCENARIO and r.scored_against == "truth"]
     if looks:
-        lines += [f"## {REAL_LOOK_SCENARIO}: every model side by side", "",
-                  "Animals standing in real appearance, which the shared COCO models detect: the sim-gt rows "
-                  "beside a real detector's on the same frames. MOTA / IDF1 in %.", "", score_table(looks), ""]
+        lines += [
+            f"## {REAL_LOOK_SCENARIO}: every model side by side",
+            "",
+            "Animals standing in real appearance, which the shared COCO models detect: the sim-gt rows "
+            "beside a real detector's on the same frames. MOTA / IDF1 in %.",
+            "",
+            score_table(looks),
+            "",
+        ]
     lines += ["## Every run", "", detail_table(rows)]
     return "\n".join(lines)
 
 
 def score_table(rows: list[BenchRow]) -> str:
     """Sequence, resolution, model and tracker rows with MOTA and IDF1 at IoU 0.5 and 0.1 (in %)."""
-    lines = ["| Sequence | Res | Model | Tracker | MOTA | IDF1 | MOTA@0.1 | IDF1@0.1 |",
-             "|---|---|---|---|---:|---:|---:|---:|"]
+    lines = [
+        "| Sequence | Res | Model | Tracker | MOTA | IDF1 | MOTA@0.1 | IDF1@0.1 |",
+        "|---|---|---|---|---:|---:|---:|---:|",
+    ]
     for r in rows:
         cells = [r.sequence, r.resolution, r.model, r.tracker] + [
-            _pct(_finite(v)) for v in (r.mota, r.idf1, r.mota_iou01, r.idf1_iou01)]
+            _pct(_finite(v)) for v in (r.mota, r.idf1, r.mota_iou01, r.idf1_iou01)
+        ]
         lines.append("| " + " | ".join(cells) + " |")
     return "\n".join(lines)
 

@@ -66,8 +66,13 @@ def rendered_frames(scenario_path: Path, resolution: str, frames: int, stride_s:
     for index in range(frames):
         frame = world.render(sample_trajectory(scenario.trajectory, index * stride_s).pose, scenario.camera)
         kept = [b for b in frame.boxes if b.visibility >= MIN_VISIBILITY and b.coco_class in SPECIES]
-        out.append(Truth(frame.image, np.array([(b.x, b.y, b.w, b.h) for b in kept], float).reshape(-1, 4),
-                         np.array([b.coco_class for b in kept], int)))
+        out.append(
+            Truth(
+                frame.image,
+                np.array([(b.x, b.y, b.w, b.h) for b in kept], float).reshape(-1, 4),
+                np.array([b.coco_class for b in kept], int),
+            )
+        )
         world.step(stride_s)
     return out
 
@@ -92,8 +97,9 @@ def recall(detector, frames: list[Truth], iou: float) -> tuple[dict[str, tuple[i
         started = time.perf_counter()
         detections = detector.detect_sliced(truth.image)
         seconds += time.perf_counter() - started
-        found = np.array([(d.box[0], d.box[1], d.box[2] - d.box[0], d.box[3] - d.box[1]) for d in detections],
-                         float).reshape(-1, 4)
+        found = np.array(
+            [(d.box[0], d.box[1], d.box[2] - d.box[0], d.box[3] - d.box[1]) for d in detections], float
+        ).reshape(-1, 4)
         found_classes = np.array([d.class_id for d in detections], int)
         overlap = box_iou(truth.boxes, found)
         for row, coco_class in enumerate(truth.classes):
@@ -123,7 +129,9 @@ def goal(results: dict, resolutions: list[str]) -> dict:
         rendered = {r: measured[r].get("zebra", {}).get("recall") for r in resolutions}
         need = None if real is None else round(GOAL_RATIO * real, 3)
         verdicts[model] = {
-            "real_zebra_recall": real, "needed": need, "rendered_zebra_recall": rendered,
+            "real_zebra_recall": real,
+            "needed": need,
+            "rendered_zebra_recall": rendered,
             "met": need is not None and all(v is not None and v >= need for v in rendered.values()),
         }
     return verdicts
@@ -140,9 +148,11 @@ def print_table(payload: dict) -> None:
     species = [s for s in SPECIES.values() if s in present]
     columns = [f"{s} {r}" for r in resolutions for s in species]
     tiles = ", ".join(f"{name} {size}" for name, size in payload["tiles_px"].items())
-    print(f"\nRecall at IoU >= {payload['iou']}: {payload['frames']} rendered frames of {payload['scenario']} "
-          f"({payload['stride_s']:g} s apart) and real frames {payload['real_frames']} (verified truth); "
-          f"slices (px): {tiles}\n")
+    print(
+        f"\nRecall at IoU >= {payload['iou']}: {payload['frames']} rendered frames of {payload['scenario']} "
+        f"({payload['stride_s']:g} s apart) and real frames {payload['real_frames']} (verified truth); "
+        f"slices (px): {tiles}\n"
+    )
     print("| model | zebra real 4k | " + " | ".join(columns) + " | s/frame " + " ".join(resolutions) + " |")
     print("|---|---|" + "---|" * len(columns) + "---|")
     for model, measured in payload["recall"].items():
@@ -153,22 +163,37 @@ def print_table(payload: dict) -> None:
     print(f"\nGoal: rendered zebra recall >= {GOAL_RATIO:g} x real, at every resolution")
     for model, verdict in payload["goal"].items():
         rendered = ", ".join(f"{r} {v}" for r, v in verdict["rendered_zebra_recall"].items())
-        print(f"  {model}: real {verdict['real_zebra_recall']}, needs {verdict['needed']}, rendered {rendered}: "
-              f"{'MET' if verdict['met'] else 'NOT MET'}")
+        print(
+            f"  {model}: real {verdict['real_zebra_recall']}, needs {verdict['needed']}, rendered {rendered}: "
+            f"{'MET' if verdict['met'] else 'NOT MET'}"
+        )
 
 
 def parse_args() -> argparse.Namespace:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--scenario", type=Path, default=shipped("scenarios/oblique_herd.yaml"),
-                        help="scenario YAML file, or the name of a shipped scenario")
+    parser.add_argument(
+        "--scenario",
+        type=Path,
+        default=shipped("scenarios/oblique_herd.yaml"),
+        help="scenario YAML file, or the name of a shipped scenario",
+    )
     parser.add_argument("--resolutions", nargs="+", choices=sorted(RESOLUTIONS), default=["4k", "hd"])
     parser.add_argument("--frames", type=int, default=4, help="rendered frames per resolution, --stride-s apart")
     parser.add_argument("--stride-s", type=float, default=5.0, help="scene seconds between rendered frames")
-    parser.add_argument("--real-frames", type=int, nargs="+", default=[5, 11, 16, 20],
-                        help="real frame numbers scored against the verified truth")
+    parser.add_argument(
+        "--real-frames",
+        type=int,
+        nargs="+",
+        default=[5, 11, 16, 20],
+        help="real frame numbers scored against the verified truth",
+    )
     parser.add_argument("--iou", type=float, default=0.5)
-    parser.add_argument("--slice", type=int, default=DetectorConfig().slice_size,
-                        help="sliced-inference tile at 4K, in pixels; lower resolutions slice smaller in proportion")
+    parser.add_argument(
+        "--slice",
+        type=int,
+        default=DetectorConfig().slice_size,
+        help="sliced-inference tile at 4K, in pixels; lower resolutions slice smaller in proportion",
+    )
     parser.add_argument("--models-dir", type=Path, default=SHARED / "models")
     parser.add_argument("--models", nargs="+", default=list(DEFAULT_MODELS))
     parser.add_argument("--threads", type=int, default=1, help="onnxruntime intra-op threads per inference call")
@@ -210,10 +235,18 @@ def main() -> int:
             results[model][name] = {species: entry(*found) for species, found in counts.items()}
             timing[model][name] = round(seconds, 3)
     payload = {
-        "scenario": args.scenario.stem, "resolutions": args.resolutions, "frames": args.frames,
-        "stride_s": args.stride_s, "real_frames": args.real_frames, "iou": args.iou,
-        "min_visibility": MIN_VISIBILITY, "reference": str(REAL_TRUTH.relative_to(REPO)), "tiles_px": tiles,
-        "recall": results, "seconds_per_frame": timing, "goal": goal(results, args.resolutions),
+        "scenario": args.scenario.stem,
+        "resolutions": args.resolutions,
+        "frames": args.frames,
+        "stride_s": args.stride_s,
+        "real_frames": args.real_frames,
+        "iou": args.iou,
+        "min_visibility": MIN_VISIBILITY,
+        "reference": str(REAL_TRUTH.relative_to(REPO)),
+        "tiles_px": tiles,
+        "recall": results,
+        "seconds_per_frame": timing,
+        "goal": goal(results, args.resolutions),
     }
     print_table(payload)
     if args.json:

@@ -34,8 +34,12 @@ def score_image(zebras: np.ndarray, ignore: np.ndarray, boxes: np.ndarray) -> tu
     """(zebras found, false detections) for x1, y1, x2, y2 boxes."""
     if len(ignore) and len(boxes):
         cx, cy = (boxes[:, 0] + boxes[:, 2]) / 2, (boxes[:, 1] + boxes[:, 3]) / 2
-        inset = ((cx[:, None] >= ignore[:, 0]) & (cx[:, None] <= ignore[:, 2])
-                 & (cy[:, None] >= ignore[:, 1]) & (cy[:, None] <= ignore[:, 3])).any(axis=1)
+        inset = (
+            (cx[:, None] >= ignore[:, 0])
+            & (cx[:, None] <= ignore[:, 2])
+            & (cy[:, None] >= ignore[:, 1])
+            & (cy[:, None] <= ignore[:, 3])
+        ).any(axis=1)
         boxes = boxes[~inset]
     if not len(boxes):
         return 0, 0
@@ -67,8 +71,12 @@ def measure(model: str | None) -> dict:
     zebras = sum(v["zebras"] for v in images.values())
     hits = sum(v["found"] for v in images.values())
     false = sum(v["false"] for v in images.values())
-    return {"model": Path(detector.path).name, "images": images, "recall": hits / zebras,
-            "precision": hits / max(hits + false, 1)}
+    return {
+        "model": Path(detector.path).name,
+        "images": images,
+        "recall": hits / zebras,
+        "precision": hits / max(hits + false, 1),
+    }
 
 
 def main(argv: list[str] | None = None) -> int:

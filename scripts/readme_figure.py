@@ -41,7 +41,7 @@ def _crop_around(image: np.ndarray, boxes: list[tuple[float, ...]], aspect: floa
     cx, cy = (x1 + x2) / 2, (y1 + y2) / 2
     left = int(np.clip(cx - w / 2, 0, max(image.shape[1] - w, 0)))
     top = int(np.clip(cy - h / 2, 0, max(image.shape[0] - h, 0)))
-    return image[top:top + int(h), left:left + int(w)]
+    return image[top : top + int(h), left : left + int(w)]
 
 
 def _panel(image: np.ndarray, detector, width: int, title: str) -> np.ndarray:
@@ -49,8 +49,16 @@ def _panel(image: np.ndarray, detector, width: int, title: str) -> np.ndarray:
     drawn = _crop_around(annotated_detections(image, detections), [d.box for d in detections], 1.6)
     panel = cv2.resize(drawn, (width, round(width / 1.6)), interpolation=cv2.INTER_AREA)
     cv2.rectangle(panel, (0, 0), (width, 30), (0, 0, 0), -1)
-    cv2.putText(panel, f"{title}: {len(detections)} detections", (8, 21), cv2.FONT_HERSHEY_SIMPLEX, 0.6,
-                (255, 255, 255), 1, cv2.LINE_AA)
+    cv2.putText(
+        panel,
+        f"{title}: {len(detections)} detections",
+        (8, 21),
+        cv2.FONT_HERSHEY_SIMPLEX,
+        0.6,
+        (255, 255, 255),
+        1,
+        cv2.LINE_AA,
+    )
     return panel
 
 
@@ -70,8 +78,12 @@ def main(argv: list[str] | None = None) -> int:
         with open_source(Path(scene) / "video.mp4") as frames:
             _, _, rendered = next(iter(frames))
     half = args.width // 2
-    picture = np.hstack([_panel(read_image(REAL_FRAME), detector, half, f"real 4K frame ({model.stem})"),
-                         _panel(rendered, detector, half, f"rendered oblique_herd 4K ({model.stem})")])
+    picture = np.hstack(
+        [
+            _panel(read_image(REAL_FRAME), detector, half, f"real 4K frame ({model.stem})"),
+            _panel(rendered, detector, half, f"rendered oblique_herd 4K ({model.stem})"),
+        ]
+    )
     args.out.parent.mkdir(parents=True, exist_ok=True)
     if not cv2.imwrite(str(args.out), picture, [cv2.IMWRITE_JPEG_QUALITY, 85]):
         raise SystemExit(f"{args.out}: cannot write")

@@ -40,7 +40,9 @@ def cached_scene(
     if folder.exists():
         shutil.rmtree(folder)
     if progress is not None:
-        progress.write(f"rendering {scenario.name} at {resolution}, {frames} frames, seed {scenario.seed} into {folder}\n")
+        progress.write(
+            f"rendering {scenario.name} at {resolution}, {frames} frames, seed {scenario.seed} into {folder}\n"
+        )
     render_sequence(scenario, folder, "video")
     (folder / COMPLETE_MARKER).write_text("")
     return folder

@@ -41,9 +41,16 @@ _FRESH_TRUTH_POLL_S = 0.0005
 def camera_pose(world: World, truth: VehicleTruth) -> CameraPose:
     """The camera pose of the vehicle's truth: earth-frame (stabilised) gimbal on the vehicle."""
     return CameraPose.from_geodetic(
-        world.frame, truth.lat, truth.lon, truth.alt_amsl,
-        roll_deg=truth.roll, pitch_deg=truth.pitch, yaw_deg=truth.yaw,
-        gimbal_roll_deg=truth.gimbal_roll, gimbal_pitch_deg=truth.gimbal_pitch, gimbal_yaw_deg=truth.gimbal_yaw,
+        world.frame,
+        truth.lat,
+        truth.lon,
+        truth.alt_amsl,
+        roll_deg=truth.roll,
+        pitch_deg=truth.pitch,
+        yaw_deg=truth.yaw,
+        gimbal_roll_deg=truth.gimbal_roll,
+        gimbal_pitch_deg=truth.gimbal_pitch,
+        gimbal_yaw_deg=truth.gimbal_yaw,
         gimbal_frame="earth",
     )
 
@@ -155,8 +162,15 @@ class ClosedLoopCamera:
             stamp = f"{capture_s:.3f}"
             for animal in self.world.animals:
                 self._animals.writerow(
-                    (stamp, index, animal.animal_id, animal.species,
-                     f"{animal.lat_deg:.8f}", f"{animal.lon_deg:.8f}", f"{animal.alt_amsl_m:.3f}")
+                    (
+                        stamp,
+                        index,
+                        animal.animal_id,
+                        animal.species,
+                        f"{animal.lat_deg:.8f}",
+                        f"{animal.lon_deg:.8f}",
+                        f"{animal.alt_amsl_m:.3f}",
+                    )
                 )
             for box in boxes:
                 self._gt_file.write(
@@ -209,8 +223,9 @@ class LiveGtDetector(SimGtDetector):
 class TruthRecorder:
     """Writes the vehicle's true pose to ``path`` (JSON lines) at ``rate_hz`` from its own thread."""
 
-    def __init__(self, vehicle: SimVehicle, path: Path | str, rate_hz: float = 20.0,
-                 clock: Callable[[], float] = time.monotonic) -> None:
+    def __init__(
+        self, vehicle: SimVehicle, path: Path | str, rate_hz: float = 20.0, clock: Callable[[], float] = time.monotonic
+    ) -> None:
         if not 10.0 <= rate_hz <= 200.0:
             raise ValueError(f"rate_hz must be within 10..200, got {rate_hz}")
         self.vehicle = vehicle
@@ -241,14 +256,22 @@ class TruthRecorder:
             while not stopping:
                 stopping = self._stop.is_set()
                 truth = self.vehicle.truth()
-                record = {"time_s": round(self.clock(), 4), "lat": truth.lat, "lon": truth.lon,
-                          "alt_amsl": round(truth.alt_amsl, 3), "alt_agl": round(truth.alt_agl, 3),
-                          "roll": round(truth.roll, 3), "pitch": round(truth.pitch, 3), "yaw": round(truth.yaw, 3),
-                          "gimbal_pitch": round(truth.gimbal_pitch, 3), "gimbal_yaw": round(truth.gimbal_yaw, 3),
-                          "mode": truth.mode, "armed": truth.armed}
+                record = {
+                    "time_s": round(self.clock(), 4),
+                    "lat": truth.lat,
+                    "lon": truth.lon,
+                    "alt_amsl": round(truth.alt_amsl, 3),
+                    "alt_agl": round(truth.alt_agl, 3),
+                    "roll": round(truth.roll, 3),
+                    "pitch": round(truth.pitch, 3),
+                    "yaw": round(truth.yaw, 3),
+                    "gimbal_pitch": round(truth.gimbal_pitch, 3),
+                    "gimbal_yaw": round(truth.gimbal_yaw, 3),
+                    "mode": truth.mode,
+                    "armed": truth.armed,
+                }
                 out.write(json.dumps(record) + "\n")
                 out.flush()
                 self.samples += 1
                 next_tick += self.period_s
                 self._stop.wait(max(next_tick - time.monotonic(), 0.0))
-

@@ -41,16 +41,23 @@ ZEBRA = 22  # the class of an animal the truth has no row for
 class SimGtConfig(StrictModel):
     miss_rate: float = Field(0.1, ge=0.0, le=1.0, description="probability that an animal is missed in a frame")
     false_positive_rate: float = Field(
-        0.02, ge=0.0, le=10.0, description="expected false detections per true one in a query (at least one window's worth)"
+        0.02,
+        ge=0.0,
+        le=10.0,
+        description="expected false detections per true one in a query (at least one window's worth)",
     )
     box_jitter_px: float = Field(3.0, ge=0.0, le=100.0, description="standard deviation of box corner noise in pixels")
     score_mean: float = Field(0.8, ge=0.0, le=1.0, description="mean score of true detections")
     score_std: float = Field(0.08, ge=0.0, le=1.0, description="standard deviation of true detection scores")
     fp_score_mean: float = Field(0.4, ge=0.0, le=1.0, description="mean score of false detections")
     fp_score_std: float = Field(0.1, ge=0.0, le=1.0, description="standard deviation of false detection scores")
-    min_score: float = Field(0.25, ge=0.0, le=1.0, description="detections scoring below this are dropped, as by a detector")
+    min_score: float = Field(
+        0.25, ge=0.0, le=1.0, description="detections scoring below this are dropped, as by a detector"
+    )
     mask_erosion_px: int = Field(0, ge=0, le=50, description="masks are eroded by this many pixels")
-    min_visible_px: int = Field(20, ge=1, le=100_000, description="smallest visible mask area (px) that can be detected")
+    min_visible_px: int = Field(
+        20, ge=1, le=100_000, description="smallest visible mask area (px) that can be detected"
+    )
     seed: int = Field(0, ge=0, le=2**31 - 1, description="noise seed")
 
 
@@ -162,7 +169,9 @@ class SimGtDetector:
             x1, y1 = min(xs.stop, wx2), min(ys.stop, wy2)
             mask = ids[y0:y1, x0:x1] == label
             if cfg.mask_erosion_px > 0:
-                mask = _eroded(ids, label, sl, cfg.mask_erosion_px)[y0 - ys.start : y1 - ys.start, x0 - xs.start : x1 - xs.start]
+                mask = _eroded(ids, label, sl, cfg.mask_erosion_px)[
+                    y0 - ys.start : y1 - ys.start, x0 - xs.start : x1 - xs.start
+                ]
             if int(mask.sum()) < cfg.min_visible_px:
                 continue
             true_boxes.append((xs.stop - xs.start, ys.stop - ys.start))

@@ -33,8 +33,13 @@ from pyulog import ULog
 
 SUFFIXES = (".tlog", ".ulg")
 _GPS_FIX_3D = 3
-_ULOG_TOPICS = ["vehicle_global_position", "vehicle_gps_position", "vehicle_local_position", "vehicle_attitude",
-                "home_position"]
+_ULOG_TOPICS = [
+    "vehicle_global_position",
+    "vehicle_gps_position",
+    "vehicle_local_position",
+    "vehicle_attitude",
+    "home_position",
+]
 
 
 class LogPathError(ValueError):
@@ -85,7 +90,9 @@ class LogPath:
 
     def at(self, time_s: float) -> LogSample:
         if not self.start_s <= time_s <= self.end_s:
-            raise ValueError(f"{self.path}: no log data at {time_s:.3f} s (it covers {self.start_s:.3f}..{self.end_s:.3f} s)")
+            raise ValueError(
+                f"{self.path}: no log data at {time_s:.3f} s (it covers {self.start_s:.3f}..{self.end_s:.3f} s)"
+            )
         lat, lon, alt, rel = _interp(self._positions, time_s)
         vn, ve, vd = _interp(self._velocities, time_s)
         roll, pitch, yaw = _interp(self._attitudes, time_s)
@@ -143,11 +150,23 @@ def _read_tlog(path: Path) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
             if message.get_type() == "GLOBAL_POSITION_INT":
                 source = source or sender
                 if sender == source and (message.lat, message.lon) != (0, 0):  # 0, 0: before the first fix
-                    positions.append((sender, time_s, message.lat / 1e7, message.lon / 1e7, message.alt / 1e3,
-                                      message.relative_alt / 1e3, message.vx / 100, message.vy / 100, message.vz / 100))
+                    positions.append(
+                        (
+                            sender,
+                            time_s,
+                            message.lat / 1e7,
+                            message.lon / 1e7,
+                            message.alt / 1e3,
+                            message.relative_alt / 1e3,
+                            message.vx / 100,
+                            message.vy / 100,
+                            message.vz / 100,
+                        )
+                    )
             else:
-                attitudes.append((sender, time_s, math.degrees(message.roll), math.degrees(message.pitch),
-                                  math.degrees(message.yaw)))
+                attitudes.append(
+                    (sender, time_s, math.degrees(message.roll), math.degrees(message.pitch), math.degrees(message.yaw))
+                )
     finally:
         link.close()
     if not positions:

@@ -41,15 +41,9 @@ class GroundConfig(StrictModel):
     sun_azimuth_deg: float = Field(
         135.0, ge=0.0, lt=360.0, description="direction the sun shines from, clockwise from north"
     )
-    sun_elevation_deg: float = Field(
-        55.0, ge=10.0, le=90.0, description="sun elevation above the horizon"
-    )
-    bush_density_per_ha: float = Field(
-        35.0, ge=0.0, le=400.0, description="bushes per hectare of ground"
-    )
-    soil_fraction: float = Field(
-        0.25, ge=0.0, le=0.9, description="fraction of the ground that is bare soil"
-    )
+    sun_elevation_deg: float = Field(55.0, ge=10.0, le=90.0, description="sun elevation above the horizon")
+    bush_density_per_ha: float = Field(35.0, ge=0.0, le=400.0, description="bushes per hectare of ground")
+    soil_fraction: float = Field(0.25, ge=0.0, le=0.9, description="fraction of the ground that is bare soil")
 
 
 class HerdConfig(StrictModel):
@@ -107,9 +101,7 @@ class OrbitTrajectory(_GimbalFields):
     center_east_m: float = Field(0.0, ge=-5000.0, le=5000.0, description="orbit centre east of the origin")
     center_north_m: float = Field(0.0, ge=-5000.0, le=5000.0, description="orbit centre north of the origin")
     radius_m: float = Field(40.0, gt=0.0, le=2000.0, description="orbit radius")
-    rate_deg_s: float = Field(
-        8.0, ge=-90.0, le=90.0, description="angular rate; positive is clockwise seen from above"
-    )
+    rate_deg_s: float = Field(8.0, ge=-90.0, le=90.0, description="angular rate; positive is clockwise seen from above")
     start_bearing_deg: float = Field(
         180.0, ge=0.0, lt=360.0, description="bearing from the centre to the vehicle at t=0"
     )
@@ -124,10 +116,17 @@ _MAX_LOCAL_M = 5000.0  # as far from the origin as herds and the other trajector
 
 class LogTrajectory(StrictModel):
     kind: Literal["log"] = Field(description="fly the path of an autopilot log (.tlog or .ulg)")
-    path: str = Field(min_length=1, max_length=4096,
-                      description="the .tlog or .ulg file; a relative path is relative to the scenario file")
-    start_s: float = Field(0.0, ge=0.0, le=86400.0,
-                           description="seconds into the log (as the replay of that log counts them) of scene time 0")
+    path: str = Field(
+        min_length=1,
+        max_length=4096,
+        description="the .tlog or .ulg file; a relative path is relative to the scenario file",
+    )
+    start_s: float = Field(
+        0.0,
+        ge=0.0,
+        le=86400.0,
+        description="seconds into the log (as the replay of that log counts them) of scene time 0",
+    )
     gimbal_pitch_deg: float = Field(
         -90.0, ge=-90.0, le=-20.0, description="camera pitch relative to the body, fixed; -90 looks straight down"
     )
@@ -212,15 +211,25 @@ class Scenario(StrictModel):
         origin = info.data.get("origin")
         for time_s in (start, end) if origin is not None else ():
             fix = log.at(time_s)
-            east, north, _ = pymap3d.geodetic2enu(fix.lat_deg, fix.lon_deg, origin.ground_alt_amsl_m,
-                                                  origin.lat_deg, origin.lon_deg, origin.ground_alt_amsl_m)
+            east, north, _ = pymap3d.geodetic2enu(
+                fix.lat_deg,
+                fix.lon_deg,
+                origin.ground_alt_amsl_m,
+                origin.lat_deg,
+                origin.lon_deg,
+                origin.ground_alt_amsl_m,
+            )
             if max(abs(east), abs(north)) > _MAX_LOCAL_M:
-                raise ValueError(f"the log at {time_s:.3f} s is {east / 1000:.1f} km east, {north / 1000:.1f} km "
-                                 f"north of the origin: put the origin near the log, or use origin: from_log")
+                raise ValueError(
+                    f"the log at {time_s:.3f} s is {east / 1000:.1f} km east, {north / 1000:.1f} km "
+                    f"north of the origin: put the origin near the log, or use origin: from_log"
+                )
         lowest = log.min_alt_rel_m(start, end)
         if lowest < _MIN_LOG_HEIGHT_M:
-            raise ValueError(f"the log flies {lowest:.2f} m above home between {start:.3f} and {end:.3f} s: "
-                             f"a camera needs at least {_MIN_LOG_HEIGHT_M:g} m above the ground")
+            raise ValueError(
+                f"the log flies {lowest:.2f} m above home between {start:.3f} and {end:.3f} s: "
+                f"a camera needs at least {_MIN_LOG_HEIGHT_M:g} m above the ground"
+            )
         return trajectory
 
     @property

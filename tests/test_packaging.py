@@ -37,8 +37,15 @@ class Installed:
     env: dict[str, str]
 
     def run(self, *args: str | Path, program: Path | None = None) -> subprocess.CompletedProcess:
-        return subprocess.run([str(program or self.wildlive), *map(str, args)], cwd=self.cwd, env=self.env,
-                              capture_output=True, text=True, timeout=120, check=False)
+        return subprocess.run(
+            [str(program or self.wildlive), *map(str, args)],
+            cwd=self.cwd,
+            env=self.env,
+            capture_output=True,
+            text=True,
+            timeout=120,
+            check=False,
+        )
 
     def python_prints(self, code: str) -> str:
         done = self.run("-c", code, program=self.python)
@@ -65,8 +72,15 @@ def installed(tmp_path_factory: pytest.TempPathFactory) -> Installed:
     _check([sys.executable, "-m", "venv", "--without-pip", fresh])
     python = fresh / "bin" / "python"
     env = {key: value for key, value in os.environ.items() if key not in ("PYTHONPATH", "PYTHONHOME")}
-    site_packages = Path(subprocess.run([python, "-c", "import sysconfig; print(sysconfig.get_paths()['purelib'])"],
-                                        env=env, capture_output=True, text=True, check=True).stdout.strip())
+    site_packages = Path(
+        subprocess.run(
+            [python, "-c", "import sysconfig; print(sysconfig.get_paths()['purelib'])"],
+            env=env,
+            capture_output=True,
+            text=True,
+            check=True,
+        ).stdout.strip()
+    )
     dependencies = dict.fromkeys(sysconfig.get_paths()[key] for key in ("purelib", "platlib"))
     (site_packages / "test_dependencies.pth").write_text("".join(f"{folder}\n" for folder in dependencies))
     _check([sys.executable, "-m", "pip", "--python", python, "install", "--quiet", "--no-deps", wheel])
@@ -77,9 +91,11 @@ def installed(tmp_path_factory: pytest.TempPathFactory) -> Installed:
 
 
 def test_the_fresh_environment_runs_the_wheel_not_the_checkout(installed: Installed):
-    code = ("import importlib, sys; from configs import shipped; "
-            f"print('\\n'.join([*(importlib.import_module(p).__file__ for p in {PACKAGES!r}), "
-            "str(shipped('default.yaml'))]))")
+    code = (
+        "import importlib, sys; from configs import shipped; "
+        f"print('\\n'.join([*(importlib.import_module(p).__file__ for p in {PACKAGES!r}), "
+        "str(shipped('default.yaml'))]))"
+    )
     for file in map(Path, installed.python_prints(code).splitlines()):
         assert file.resolve().is_relative_to(installed.site_packages), file
         assert file.is_file()
@@ -92,8 +108,10 @@ def test_config_show_prints_the_defaults(installed: Installed):
 
 
 def test_the_default_mission_profile_is_found_in_the_package(installed: Installed):
-    name = installed.python_prints("from autonomy.config import AppConfig; from autonomy.mission import "
-                                   "load_profile; print(load_profile(AppConfig().app.profile).name)")
+    name = installed.python_prints(
+        "from autonomy.config import AppConfig; from autonomy.mission import "
+        "load_profile; print(load_profile(AppConfig().app.profile).name)"
+    )
     assert name == load_profile(REPO / AppConfig().app.profile).name
 
 

@@ -1,7 +1,7 @@
 """The onboard autonomy application (asyncio) and its perception worker.
 
-    app = App(config, profile, source, detector, run_dir)   # source.read() -> (index, capture_time_s, image)
-    summary = await app.run()                                # until RTL + request_stop(), or SIGINT/SIGTERM
+app = App(config, profile, source, detector, run_dir)   # source.read() -> (index, capture_time_s, image)
+summary = await app.run()                                # until RTL + request_stop(), or SIGINT/SIGTERM
 """
 
 from autonomy.app.app import App

@@ -194,18 +194,29 @@ class App:
             state = await self._telemetry.wait_for_position(cfg.connect_timeout_s)
             home = await vehicle.home(state)
             # The geotagger's DEM (geotag.dem_path), so that the governor holds its heights above the same ground.
-            self.governor = SafetyGovernor(home, self.config.standoff, self.profile.geofence_lat_lon(home),
-                                           terrain=self.geotagger.terrain)
+            self.governor = SafetyGovernor(
+                home, self.config.standoff, self.profile.geofence_lat_lon(home), terrain=self.geotagger.terrain
+            )
             self.mission = MissionStateMachine(self.profile, home, cfg.return_alt_agl_m)
             self.writer = RunWriter(self.run_dir, self.config, model_path=self._model_path())
             link.on_command = self._log_command
             self._started_s = self.clock()
-            self._event(EventKind.MODE_CHANGE, source="app", to="started", profile=self.profile.name,
-                        model=self.model, home=[home.lat_deg, home.lon_deg, home.alt_amsl_m],
-                        signed=vehicle.signed)
+            self._event(
+                EventKind.MODE_CHANGE,
+                source="app",
+                to="started",
+                profile=self.profile.name,
+                model=self.model,
+                home=[home.lat_deg, home.lon_deg, home.alt_amsl_m],
+                signed=vehicle.signed,
+            )
             if self.preflight_forced:
-                self._event(EventKind.PREFLIGHT_FORCED, checks=sorted(self.preflight_forced), reasons=dict(self.preflight_forced),
-                            action="flying despite failed preflight checks (--force)")
+                self._event(
+                    EventKind.PREFLIGHT_FORCED,
+                    checks=sorted(self.preflight_forced),
+                    reasons=dict(self.preflight_forced),
+                    action="flying despite failed preflight checks (--force)",
+                )
             await link.take_gimbal()
             if cfg.auto_arm:
                 await link.arm()
@@ -215,9 +226,12 @@ class App:
             await self._shutdown()
 
     async def _run_tasks(self) -> None:
-        frames_executor = ThreadPoolExecutor(max_workers=1, thread_name_prefix="frames",
-                                             initializer=lower_thread_priority,
-                                             initargs=(self.config.app.worker_nice,))
+        frames_executor = ThreadPoolExecutor(
+            max_workers=1,
+            thread_name_prefix="frames",
+            initializer=lower_thread_priority,
+            initargs=(self.config.app.worker_nice,),
+        )
         try:
             async with asyncio.TaskGroup() as group:
                 group.create_task(self._frames_task(frames_executor), name="frames")
@@ -254,15 +268,23 @@ class App:
         if was_offboard:
             state = self._telemetry.latest() if self._telemetry else None
             yaw = state.yaw_deg if state is not None and state.attitude_valid else self._hold_yaw_deg
-            await link.send_setpoint(Setpoint(self.clock(), SetpointKind.VELOCITY_NED, 0.0, 0.0, 0.0, yaw),
-                                     action="hold", reasons=("app shutting down: stop where it is",))
+            await link.send_setpoint(
+                Setpoint(self.clock(), SetpointKind.VELOCITY_NED, 0.0, 0.0, 0.0, yaw),
+                action="hold",
+                reasons=("app shutting down: stop where it is",),
+            )
             offboard_stopped = await link.stop_offboard()
             held = await link.hold()
         if link is not None:
             link.on_command = None
         if self.writer is not None:
-            self._event(EventKind.SHUTDOWN, reason=self._stop_reason, offboard_was_active=was_offboard,
-                        offboard_stopped=offboard_stopped, held=held)
+            self._event(
+                EventKind.SHUTDOWN,
+                reason=self._stop_reason,
+                offboard_was_active=was_offboard,
+                offboard_stopped=offboard_stopped,
+                held=held,
+            )
             self._submit(self.writer.write_summary, self.summary())
             self._submit(self.writer.close)
         self._io.shutdown(wait=True)
@@ -307,8 +329,13 @@ class App:
             self._loop.call_soon_threadsafe(self._accept_result, item)
 
         self._worker = PerceptionWorker(
-            self.slot, self.detector, self.config.tracker, deliver, self.clock,
-            nice=self.config.app.worker_nice, pipeline_config=self.config.pipeline,
+            self.slot,
+            self.detector,
+            self.config.tracker,
+            deliver,
+            self.clock,
+            nice=self.config.app.worker_nice,
+            pipeline_config=self.config.pipeline,
         ).start()
 
     def _accept_result(self, item: PerceptionResult | PerceptionFailure) -> None:
@@ -419,8 +446,12 @@ class App:
         while True:
             state = self._telemetry.latest()
             if state.flight_mode != self._vehicle_mode:
-                self._event(EventKind.MODE_CHANGE, source="autopilot", mode_from=self._vehicle_mode or None,
-                            to=state.flight_mode)
+                self._event(
+                    EventKind.MODE_CHANGE,
+                    source="autopilot",
+                    mode_from=self._vehicle_mode or None,
+                    to=state.flight_mode,
+                )
                 self._vehicle_mode = state.flight_mode
             await asyncio.sleep(_WATCH_PERIOD_S)
 
@@ -492,8 +523,9 @@ class App:
             return  # the last attempt failed (or the link just dropped): do not flood the autopilot
         self._offboard_since_s = now
         if await link.start_offboard(*governed):
-            self._event(EventKind.LINK_RESTORED if self._resume_wanted else EventKind.MODE_CHANGE,
-                        source="app", to="offboard")
+            self._event(
+                EventKind.LINK_RESTORED if self._resume_wanted else EventKind.MODE_CHANGE, source="app", to="offboard"
+            )
             self._resume_wanted = False
 
     async def _watch_offboard(self, state: VehicleState, now: float) -> None:
@@ -528,12 +560,14 @@ class App:
     def _after_pilot(self, mode: str, now: float) -> None:
         if mode in _HOLD_MODES and self.config.app.resume_after_pilot_hold:
             self._offboard_since_s = now
-            self._event(EventKind.FORCED, mode=mode,
-                        action="pilot or autopilot chose the mode; resuming offboard (app.resume_after_pilot_hold)")
+            self._event(
+                EventKind.FORCED,
+                mode=mode,
+                action="pilot or autopilot chose the mode; resuming offboard (app.resume_after_pilot_hold)",
+            )
         else:
             self._pilot_override = True
-            self._event(EventKind.FORCED, mode=mode,
-                        action="pilot or autopilot chose the mode; app stops commanding")
+            self._event(EventKind.FORCED, mode=mode, action="pilot or autopilot chose the mode; app stops commanding")
 
     async def _land(self, now: float) -> None:
         """Above home the autopilot lands: its descent must pass below the governor's minimum height."""
@@ -551,8 +585,11 @@ class App:
             # A herd just lost from view is most likely where it was last seen: look there for as long as
             # the mission waits for it to come back before it searches again.
             lost_s = self.profile.lost_herd_timeout_s
-            target = herd or [t for t in self.geotracks.values()
-                              if t.track_id in self._confirmed_ids and now - t.last_seen_s <= lost_s]
+            target = herd or [
+                t
+                for t in self.geotracks.values()
+                if t.track_id in self._confirmed_ids and now - t.last_seen_s <= lost_s
+            ]
         command = self.gimbal.command(state, target)
         if command is not None:
             await self.link.point_gimbal(command)
@@ -560,15 +597,19 @@ class App:
             pitch = self.config.app.search_gimbal_pitch_deg
             if self.mission.phase is MissionPhase.RTL:
                 # Down to the keep-out's edge: an animal walking in below the search pitch would go unseen.
-                pitch = min(pitch, -math.degrees(math.atan2(max(state.alt_rel_m, 1.0),
-                                                            self.config.standoff.min_distance_m)))
+                pitch = min(
+                    pitch, -math.degrees(math.atan2(max(state.alt_rel_m, 1.0), self.config.standoff.min_distance_m))
+                )
             await self.link.point_gimbal_at(pitch, state.yaw_deg)
 
     def _herd_tracks(self, now: float) -> list[GeoTrack]:
         """Tracks the mission and gimbal aim at: seen just now, and tracked long enough to be animals."""
         cfg = self.config.app
-        return [t for t in self.geotracks.values()
-                if now - t.last_seen_s <= cfg.herd_fresh_s and t.last_seen_s - t.first_seen_s >= cfg.herd_min_age_s]
+        return [
+            t
+            for t in self.geotracks.values()
+            if now - t.last_seen_s <= cfg.herd_fresh_s and t.last_seen_s - t.first_seen_s >= cfg.herd_min_age_s
+        ]
 
     def _remembered_tracks(self, now: float) -> list[GeoTrack]:
         """Every animal seen, confirmed or not, for as long as the governor remembers it (standoff.memory_s).
@@ -580,8 +621,9 @@ class App:
         """
         tracks = [t for t in self.geotracks.values() if self.governor.remembers(t, now)]
         if tracks:
-            ned = self.governor.home.to_ned_many([t.lat_deg for t in tracks], [t.lon_deg for t in tracks],
-                                                 [t.alt_amsl_m for t in tracks])[:, :2]
+            ned = self.governor.home.to_ned_many(
+                [t.lat_deg for t in tracks], [t.lon_deg for t in tracks], [t.alt_amsl_m for t in tracks]
+            )[:, :2]
             gap = np.hypot(*(ned[:, None, :] - ned[None, :, :]).transpose(2, 0, 1))
             errors = np.array([t.error_m for t in tracks])
             species = np.array([t.species for t in tracks])
@@ -597,8 +639,9 @@ class App:
         if not tracks:
             return []
         governor = self.governor
-        ned = governor.home.to_ned_many([t.lat_deg for t in tracks], [t.lon_deg for t in tracks],
-                                        [t.alt_amsl_m for t in tracks])
+        ned = governor.home.to_ned_many(
+            [t.lat_deg for t in tracks], [t.lon_deg for t in tracks], [t.alt_amsl_m for t in tracks]
+        )
         radii = governor.keep_out_m(tracks, now) + _ROUTE_CLEARANCE_M
         return [KeepOut(float(n), float(e), float(r)) for (n, e, _), r in zip(ned, radii)]
 
@@ -606,6 +649,7 @@ class App:
 
     def _submit(self, function, *args, **kwargs) -> None:
         """Run an output call on the outputs thread; a failure is logged, never lost."""
+
         def check(future) -> None:
             if future.exception() is not None:
                 log.error("writing outputs failed: %s", future.exception())
@@ -623,14 +667,23 @@ class App:
         for change in changes:
             self.stats.failsafes += int(change.active)
             kind = EventKind.FAILSAFE if change.active else EventKind.FAILSAFE_CLEARED
-            self._event(kind, condition=change.condition, detail=change.detail,
-                        action="hold, geotagging paused" if change.active else "resume")
+            self._event(
+                kind,
+                condition=change.condition,
+                detail=change.detail,
+                action="hold, geotagging paused" if change.active else "resume",
+            )
 
     async def _mission_events(self, events: tuple[MissionEvent, ...] | list[MissionEvent]) -> None:
         for event in events:
             self.phases_entered.append(event.to_phase)
-            self._event(EventKind.MODE_CHANGE, source="mission", mode_from=event.from_phase.value,
-                        to=event.to_phase.value, reason=event.reason)
+            self._event(
+                EventKind.MODE_CHANGE,
+                source="mission",
+                mode_from=event.from_phase.value,
+                to=event.to_phase.value,
+                reason=event.reason,
+            )
             await self._status_text(event.statustext)
 
     def _log_verdict(self, verdict: GovernorVerdict) -> None:
@@ -639,8 +692,12 @@ class App:
             self.stats.interventions += 1
         if key != self._last_verdict and verdict.action != "pass":
             sp = verdict.setpoint
-            self._event(EventKind.GOVERNOR_INTERVENTION, action=verdict.action, reasons=list(verdict.reasons),
-                        velocity_ned=[round(sp.north, 2), round(sp.east, 2), round(sp.down, 2)])
+            self._event(
+                EventKind.GOVERNOR_INTERVENTION,
+                action=verdict.action,
+                reasons=list(verdict.reasons),
+                velocity_ned=[round(sp.north, 2), round(sp.east, 2), round(sp.down, 2)],
+            )
         self._last_verdict = key
 
     def _log_command(self, record: CommandRecord) -> None:
@@ -695,4 +752,3 @@ class _Stats:
     geotags: int = 0
     frames_turning: int = 0
     latency_s: list[float] = dataclasses.field(default_factory=list)
-

@@ -196,8 +196,15 @@ class PerceptionWorker:
                 for result in results:
                     frame = source.captured.pop(result.index)
                     self.processed += 1
-                    self.deliver(PerceptionResult(frame, tuple(result.tracks), self.clock() - frame.capture_time_s,
-                                                 result.spurious_ids, tuple(result.windows)))
+                    self.deliver(
+                        PerceptionResult(
+                            frame,
+                            tuple(result.tracks),
+                            self.clock() - frame.capture_time_s,
+                            result.spurious_ids,
+                            tuple(result.windows),
+                        )
+                    )
         except Exception as exc:  # any failure of detector, tracker or pipeline: report, end, be restarted
             index = source.current.index if source.current is not None else -1
             log.exception("perception failed at frame %d", index)

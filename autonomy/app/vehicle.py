@@ -78,15 +78,24 @@ async def mavlink_vehicle(config: AppConfig, clock: Callable[[], float]) -> Asyn
         except LinkError as exc:
             if proxy is None:
                 raise
-            raise LinkError(f"{url} (signed, relayed to MAVSDK on {mavsdk_url}): {exc}; "
-                            f"{proxy.rejected} packets dropped for a missing or wrong signature") from exc
+            raise LinkError(
+                f"{url} (signed, relayed to MAVSDK on {mavsdk_url}): {exc}; "
+                f"{proxy.rejected} packets dropped for a missing or wrong signature"
+            ) from exc
         sender: MessageSender | None = None
         try:
-            sender = ProxySender(proxy, await link.system.get_system_id(), config.gcs.component_id) \
-                if proxy is not None else MavsdkDirectSender(link.system)
-            telemetry = MavsdkTelemetry(link.system, stale_after_s=config.failsafe.telemetry_stale_s,
-                                        gimbal=config.camera.mount is CameraMount.GIMBAL,
-                                        gimbal_stale_after_s=config.failsafe.gimbal_stale_s, clock=clock)
+            sender = (
+                ProxySender(proxy, await link.system.get_system_id(), config.gcs.component_id)
+                if proxy is not None
+                else MavsdkDirectSender(link.system)
+            )
+            telemetry = MavsdkTelemetry(
+                link.system,
+                stale_after_s=config.failsafe.telemetry_stale_s,
+                gimbal=config.camera.mount is CameraMount.GIMBAL,
+                gimbal_stale_after_s=config.failsafe.gimbal_stale_s,
+                clock=clock,
+            )
 
             async def home(state: VehicleState) -> LocalFrame:
                 return await _home(link, state, cfg.command_timeout_s)
@@ -105,6 +114,7 @@ async def _home(link: VehicleLink, state: VehicleState, timeout_s: float) -> Loc
         async for home in link.telemetry.subscribe_home():
             if all(math.isfinite(v) for v in (home.latitude_deg, home.longitude_deg, home.absolute_altitude_m)):
                 return LocalFrame(home.latitude_deg, home.longitude_deg, home.absolute_altitude_m)
+
     try:
         return await asyncio.wait_for(first_home(), timeout_s)
     except asyncio.TimeoutError:

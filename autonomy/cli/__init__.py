@@ -18,8 +18,20 @@ from autonomy.cli import replay_cmd, report_cmd, run_cmd
 from autonomy.cli.console import configure_console, mavsdk_core_log
 from autonomy.cli.errors import CheckFailed, CliError, ExitCode, os_error_line
 
-COMMANDS = (config_cmd, sim_cmd, demo_cmd, eval_cmd, detect_cmd, track_cmd, dataset_cmd, export_cmd, preflight_cmd,
-            run_cmd, replay_cmd, report_cmd)
+COMMANDS = (
+    config_cmd,
+    sim_cmd,
+    demo_cmd,
+    eval_cmd,
+    detect_cmd,
+    track_cmd,
+    dataset_cmd,
+    export_cmd,
+    preflight_cmd,
+    run_cmd,
+    replay_cmd,
+    report_cmd,
+)
 VERBOSE_HELP = "debug logging, the MAVSDK core's own lines included"
 
 
@@ -46,8 +58,9 @@ def version() -> str:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    parser = argparse.ArgumentParser(prog="wildlive", description=__doc__,
-                                     formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = argparse.ArgumentParser(
+        prog="wildlive", description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
     parser.add_argument("-v", "--verbose", action="store_true", help=VERBOSE_HELP)
     parser.add_argument("--version", action="version", version=f"wildlive {version()}")
     commands = parser.add_subparsers(dest="command", required=True, metavar="COMMAND", parser_class=_CommandParser)

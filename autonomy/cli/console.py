@@ -42,8 +42,12 @@ def mavsdk_core_log() -> Iterator[None]:
 
     logger = logging.getLogger(MAVSDK_LOGGER)
     # Its debug lines are the record of what the link did: the run's log file (INFO and up) keeps them.
-    levels = {mavsdk.LogLevel.DEBUG: logging.INFO, mavsdk.LogLevel.INFO: logging.INFO,
-              mavsdk.LogLevel.WARN: logging.WARNING, mavsdk.LogLevel.ERROR: logging.ERROR}
+    levels = {
+        mavsdk.LogLevel.DEBUG: logging.INFO,
+        mavsdk.LogLevel.INFO: logging.INFO,
+        mavsdk.LogLevel.WARN: logging.WARNING,
+        mavsdk.LogLevel.ERROR: logging.ERROR,
+    }
 
     def forward(level: mavsdk.LogLevel, message: str, file: str | None, line: int) -> bool:
         logger.log(levels[level], "%s", message, extra={"mavsdk_level": level.name})

@@ -54,22 +54,43 @@ PHASE_POLL_S = 0.5
 SETTLE_AFTER_RTL_S = 2.0
 SIM_GT = "sim-gt"
 LIMITS = {  # summary key -> (test, limit text)
-    "animals_confirmed": (lambda s: s["animals_in_view"] > 0 and s["animals_confirmed"] >= 0.8 * s["animals_in_view"],
-                          ">= 80% of animals_in_view"),
-    "geotag_error_rel_median": (lambda s: s["geotag_error_rel_median"] is not None
-                                and s["geotag_error_rel_median"] <= 0.01, "<= 0.01"),
+    "animals_confirmed": (
+        lambda s: s["animals_in_view"] > 0 and s["animals_confirmed"] >= 0.8 * s["animals_in_view"],
+        ">= 80% of animals_in_view",
+    ),
+    "geotag_error_rel_median": (
+        lambda s: s["geotag_error_rel_median"] is not None and s["geotag_error_rel_median"] <= 0.01,
+        "<= 0.01",
+    ),
     "standoff_violations": (lambda s: s["standoff_violations"] == 0, "= 0"),
     "setpoint_max_gap_s": (lambda s: s["setpoint_max_gap_s"] is not None and s["setpoint_max_gap_s"] < 0.5, "< 0.5"),
     # Identities: what a TAK or EarthRanger user sees is one marker per track id, not per animal.
     "idf1": (lambda s: s["idf1"] is not None and s["idf1"] >= 0.80, ">= 0.80"),
     "ids_per_animal": (lambda s: s["ids_per_animal"] is not None and s["ids_per_animal"] <= 1.5, "<= 1.5"),
-    "exported_animals": (lambda s: s["animals_in_view"] > 0 and s["exported_animals"] <= 1.2 * s["animals_in_view"],
-                         "<= 1.2 x animals_in_view"),
+    "exported_animals": (
+        lambda s: s["animals_in_view"] > 0 and s["exported_animals"] <= 1.2 * s["animals_in_view"],
+        "<= 1.2 x animals_in_view",
+    ),
 }
-TABLE_KEYS = ("animals_in_view", "animals_confirmed", "idf1", "mota", "ids_per_animal", "exported_animals",
-              "geotag_error_rel_median", "min_animal_distance_m",
-              "min_agl_m", "standoff_violations", "setpoint_max_gap_s", "frames", "frames_dropped", "fps",
-              "governor_interventions", "failsafes", "duration_s")
+TABLE_KEYS = (
+    "animals_in_view",
+    "animals_confirmed",
+    "idf1",
+    "mota",
+    "ids_per_animal",
+    "exported_animals",
+    "geotag_error_rel_median",
+    "min_animal_distance_m",
+    "min_agl_m",
+    "standoff_violations",
+    "setpoint_max_gap_s",
+    "frames",
+    "frames_dropped",
+    "fps",
+    "governor_interventions",
+    "failsafes",
+    "duration_s",
+)
 
 
 def autopilot_signing_key(config: AppConfig) -> bytes | None:
@@ -121,16 +142,28 @@ class ClosedLoop:
         origin = self.world.frame
         port = free_udp_port()
         self.config = override(config, {"app.mavlink_url": f"udpin://127.0.0.1:{port}"})
-        self.vehicle = SimVehicle(flavour="px4", target=f"udp://127.0.0.1:{port}",
-                                  home=(origin.lat_deg, origin.lon_deg, origin.ground_alt_amsl_m), gimbal=True,
-                                  camera=self.config.camera, signing_key=autopilot_signing_key(self.config))
+        self.vehicle = SimVehicle(
+            flavour="px4",
+            target=f"udp://127.0.0.1:{port}",
+            home=(origin.lat_deg, origin.lon_deg, origin.ground_alt_amsl_m),
+            gimbal=True,
+            camera=self.config.camera,
+            signing_key=autopilot_signing_key(self.config),
+        )
         for name, value in (vehicle_params or {}).items():
             self.vehicle.set_param(name, value)
         t0 = time.monotonic()
         self.clock = lambda: time.monotonic() - t0
         out.mkdir(parents=True, exist_ok=True)
-        self.camera = ClosedLoopCamera(self.world, self.vehicle, self.config.camera, render_hz, out / "world",
-                                       self.clock, video_path=out / "video.mp4" if keep_video else None)
+        self.camera = ClosedLoopCamera(
+            self.world,
+            self.vehicle,
+            self.config.camera,
+            render_hz,
+            out / "world",
+            self.clock,
+            video_path=out / "video.mp4" if keep_video else None,
+        )
         self.camera.warm_up()
         self.model = model
         if model:
@@ -147,11 +180,9 @@ class ClosedLoop:
         if wrap_detector is not None:
             detector = wrap_detector(detector)
         self.recorder = TruthRecorder(self.vehicle, out / "world" / "vehicle.jsonl", rate_hz=20.0, clock=self.clock)
-        self.app = App(self.config, self.profile, self.camera, detector, out,
-                       clock=self.clock, model=model_name)
+        self.app = App(self.config, self.profile, self.camera, detector, out, clock=self.clock, model=model_name)
 
-    def run(self, time_limit_s: float = 240.0,
-            during: Callable[["ClosedLoop"], Awaitable[None]] | None = None) -> dict:
+    def run(self, time_limit_s: float = 240.0, during: Callable[["ClosedLoop"], Awaitable[None]] | None = None) -> dict:
         """Fly until the mission returns home (or ``time_limit_s``); score and write summary.json.
 
         ``during``, when given, runs beside the app once it has started (a test's fault script).
@@ -252,26 +283,47 @@ def demo_model(requested: str | None, config: AppConfig) -> tuple[str | None, st
         return None, "perception: sim-gt (simulated detector answering from the rendered truth): no detector.model"
     path = configured_model(config.detector)
     if not path.is_file():
-        return None, (f"perception: sim-gt (simulated detector answering from the rendered truth): no model at {path}; "
-                      "give --model MODEL.onnx for a real one")
+        return None, (
+            f"perception: sim-gt (simulated detector answering from the rendered truth): no model at {path}; "
+            "give --model MODEL.onnx for a real one"
+        )
     return str(path), f"perception: ONNX model {path} (detector.model)"
 
 
 def register(commands: argparse._SubParsersAction) -> None:
-    parser = commands.add_parser("demo", help="closed-loop SITL: simulated PX4, live rendered world, the full app",
-                                 description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = commands.add_parser(
+        "demo",
+        help="closed-loop SITL: simulated PX4, live rendered world, the full app",
+        description=__doc__,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
     parser.add_argument("--out", type=Path, metavar="DIR", help="output folder (default runs/demo-<timestamp>/)")
-    parser.add_argument("--model", help="ONNX detector model, or sim-gt for the simulated detector "
-                        "(default: detector.model, sim-gt when that file is missing)")
+    parser.add_argument(
+        "--model",
+        help="ONNX detector model, or sim-gt for the simulated detector "
+        "(default: detector.model, sim-gt when that file is missing)",
+    )
     parser.add_argument("--world", type=Path, default=DEMO_WORLD, help="world scenario YAML")
     parser.add_argument("--profile", type=Path, default=DEMO_PROFILE, help="mission profile YAML")
-    parser.add_argument("--keep-video", action="store_true", default=True,
-                        help="write what the camera saw to video.mp4 (frame k is frame k of world/gt.txt), to "
-                        "track or replay offline and for the report's annotated.mp4 (the default)")
-    parser.add_argument("--no-video", dest="keep_video", action="store_false",
-                        help="keep no video: the report then has no annotated.mp4")
-    parser.add_argument("--no-report", dest="report", action="store_false",
-                        help="write no report.html, map.png or annotated.mp4 after the flight")
+    parser.add_argument(
+        "--keep-video",
+        action="store_true",
+        default=True,
+        help="write what the camera saw to video.mp4 (frame k is frame k of world/gt.txt), to "
+        "track or replay offline and for the report's annotated.mp4 (the default)",
+    )
+    parser.add_argument(
+        "--no-video",
+        dest="keep_video",
+        action="store_false",
+        help="keep no video: the report then has no annotated.mp4",
+    )
+    parser.add_argument(
+        "--no-report",
+        dest="report",
+        action="store_false",
+        help="write no report.html, map.png or annotated.mp4 after the flight",
+    )
     parser.set_defaults(func=run)
 
 

@@ -112,7 +112,10 @@ def read_animals(path: Path) -> dict[int, dict[int, tuple[float, float, float, f
     with path.open() as handle:
         for row in csv.DictReader(handle):
             table[int(row["frame"])][int(row["animal_id"])] = (
-                float(row["time_s"]), float(row["lat"]), float(row["lon"]), float(row.get("alt", row.get("alt_amsl_m")))
+                float(row["time_s"]),
+                float(row["lat"]),
+                float(row["lon"]),
+                float(row.get("alt", row.get("alt_amsl_m"))),
             )
     return table
 
@@ -150,7 +153,9 @@ def score_run(run_dir: Path | str, standoff: StandoffConfig, cot: CotConfig | No
     track_animal = match_tracks(track_boxes, truth_boxes)
     confirmed = set(track_animal.values())
 
-    relative = geotag_errors(run_dir, track_animal, animals, lambda row_time_s, frame_time_s: vehicle.at(row_time_s)[:3])
+    relative = geotag_errors(
+        run_dir, track_animal, animals, lambda row_time_s, frame_time_s: vehicle.at(row_time_s)[:3]
+    )
 
     min_distance = np.inf
     distance_violations = 0

@@ -56,7 +56,9 @@ def model_or_default(requested: str | None, config: DetectorConfig) -> str:
     if path is None:
         raise CliError("no --model given and detector.model is empty: give --model MODEL.onnx")
     if not path.is_file():
-        raise CliError(f"no --model given and detector.model is not there: {path} "
-                       "(the shared models sit in ../shared/models beside the project); give --model MODEL.onnx")
+        raise CliError(
+            f"no --model given and detector.model is not there: {path} "
+            "(the shared models sit in ../shared/models beside the project); give --model MODEL.onnx"
+        )
     log.info("detector: %s (detector.model)", path)
     return str(path)

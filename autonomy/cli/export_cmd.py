@@ -27,18 +27,20 @@ FORMATS = ("geojson", "kml", "cot", "earthranger")
 
 
 def register(commands: argparse._SubParsersAction) -> None:
-    parser = commands.add_parser(
-        "export", help="export a run's confident animals to GeoJSON, KML, CoT or EarthRanger"
-    )
+    parser = commands.add_parser("export", help="export a run's confident animals to GeoJSON, KML, CoT or EarthRanger")
     parser.add_argument("run_dir", metavar="RUN_DIR", help="run folder (runs/<name>/)")
     parser.add_argument("--to", required=True, choices=FORMATS, help="export format or destination")
-    parser.add_argument("--out", help="write the export to this file (default: standard output, or none for earthranger)")
+    parser.add_argument(
+        "--out", help="write the export to this file (default: standard output, or none for earthranger)"
+    )
     parser.add_argument("--config", help="settings to use (default: the run's config.json, else the defaults)")
     parser.add_argument("--url", help="EarthRanger site URL (overrides export.earthranger.url)")
     parser.add_argument("--provider-key", help="EarthRanger provider key (overrides export.earthranger.provider_key)")
     parser.add_argument("--udp", metavar="HOST:PORT", help="also send the CoT events as UDP datagrams to HOST:PORT")
     parser.add_argument(
-        "--upload-timeout", type=float, default=60.0,
+        "--upload-timeout",
+        type=float,
+        default=60.0,
         help="seconds to keep retrying EarthRanger before leaving the rest queued (default 60)",
     )
     parser.set_defaults(func=run)
@@ -113,7 +115,9 @@ def _earthranger(run: RunRecord, config: AppConfig, args: argparse.Namespace) ->
     if not settings.url:
         if args.out:
             return ExitCode.OK
-        raise CliError("no EarthRanger URL: pass --url or set export.earthranger.url (or --out FILE to only write the payload)")
+        raise CliError(
+            "no EarthRanger URL: pass --url or set export.earthranger.url (or --out FILE to only write the payload)"
+        )
     queue = FileQueue(settings.queue_dir)
     try:
         # Before anything is queued: a bad token file leaves no trace.

@@ -19,9 +19,14 @@ def register(commands: argparse._SubParsersAction) -> None:
         help="check config, link security, model, camera, disk, vehicle, RTL altitude, mission plan and clock before take-off",
     )
     parser.add_argument("--config", required=True, help="the configuration the mission will fly with")
-    parser.add_argument("--json", nargs="?", const=STDOUT, metavar="FILE",
-                        help="print the results as JSON on standard output, the table going to standard error; "
-                        "--json FILE writes the JSON to FILE instead, the table staying on standard output")
+    parser.add_argument(
+        "--json",
+        nargs="?",
+        const=STDOUT,
+        metavar="FILE",
+        help="print the results as JSON on standard output, the table going to standard error; "
+        "--json FILE writes the JSON to FILE instead, the table staying on standard output",
+    )
     parser.set_defaults(func=run)
 
 

@@ -31,8 +31,11 @@ class _Stage(tqdm):
             self._reported = True
             count = int(self.n)
             unit = self._unit if count == 1 else f"{self._unit}s"
-            print(f"{self._stage}: {count} {unit} in {time.perf_counter() - self._began:.1f} s",
-                  file=sys.stderr, flush=True)
+            print(
+                f"{self._stage}: {count} {unit} in {time.perf_counter() - self._began:.1f} s",
+                file=sys.stderr,
+                flush=True,
+            )
         super().close()
 
 

@@ -47,28 +47,57 @@ VEHICLES = ("dry", "sim")
 
 
 def register(commands: argparse._SubParsersAction) -> None:
-    parser = commands.add_parser("replay", help="re-fly a recorded flight (video + telemetry) through the whole app",
-                                 description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = commands.add_parser(
+        "replay",
+        help="re-fly a recorded flight (video + telemetry) through the whole app",
+        description=__doc__,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
     parser.add_argument("source", metavar="SOURCE", help="a video file or a folder of frames (4K or HD)")
-    parser.add_argument("--telemetry", required=True, metavar="SPEC",
-                        help="synthetic:lat=..,lon=..,alt=..,heading=..,pitch=..[,...], a .tlog, a .ulg, "
-                             "or a rendered scene's telemetry.jsonl or folder")
+    parser.add_argument(
+        "--telemetry",
+        required=True,
+        metavar="SPEC",
+        help="synthetic:lat=..,lon=..,alt=..,heading=..,pitch=..[,...], a .tlog, a .ulg, "
+        "or a rendered scene's telemetry.jsonl or folder",
+    )
     parser.add_argument("--config", help="configuration YAML (default: built-in defaults)")
     parser.add_argument("--model", help="override detector.model: an ONNX file, or sim-gt:SCENE_DIR (simulated)")
     parser.add_argument("--profile", help="override app.profile (mission profile YAML)")
     parser.add_argument("--out", type=Path, help="run folder (default <app.run_dir>/run-<timestamp>)")
-    parser.add_argument("--offset", type=float, default=0.0, metavar="SECONDS",
-                        help="telemetry time of the first frame: the recording's time is frame time + offset")
-    parser.add_argument("--vehicle", choices=VEHICLES, default="dry",
-                        help="dry: record commands, send none (default); sim: the simulated vehicle over MAVSDK")
-    parser.add_argument("--sync", action="store_true",
-                        help="synchronous perception (detection in the tracking thread): the same inputs give "
-                             "the same outputs")
-    parser.add_argument("--realtime", action="store_true", help="pace the frames at their recorded rate on the wall clock")
-    parser.add_argument("--truth", type=Path, metavar="SCENE_DIR",
-                        help="score against this rendered scene's truth (default: the telemetry's, when it is a scene)")
-    parser.add_argument("--no-report", dest="report", action="store_false",
-                        help="write no report.html, map.png or annotated.mp4 after the replay")
+    parser.add_argument(
+        "--offset",
+        type=float,
+        default=0.0,
+        metavar="SECONDS",
+        help="telemetry time of the first frame: the recording's time is frame time + offset",
+    )
+    parser.add_argument(
+        "--vehicle",
+        choices=VEHICLES,
+        default="dry",
+        help="dry: record commands, send none (default); sim: the simulated vehicle over MAVSDK",
+    )
+    parser.add_argument(
+        "--sync",
+        action="store_true",
+        help="synchronous perception (detection in the tracking thread): the same inputs give the same outputs",
+    )
+    parser.add_argument(
+        "--realtime", action="store_true", help="pace the frames at their recorded rate on the wall clock"
+    )
+    parser.add_argument(
+        "--truth",
+        type=Path,
+        metavar="SCENE_DIR",
+        help="score against this rendered scene's truth (default: the telemetry's, when it is a scene)",
+    )
+    parser.add_argument(
+        "--no-report",
+        dest="report",
+        action="store_false",
+        help="write no report.html, map.png or annotated.mp4 after the replay",
+    )
     parser.set_defaults(func=run)
 
 
@@ -93,9 +122,11 @@ def run(args: argparse.Namespace) -> int:
         finally:
             logging.getLogger().removeHandler(handler)
             handler.close()
-    print(f"replayed {summary['frames_processed']} of {summary['frames']} frames ({summary['telemetry']} telemetry): "
-          f"{summary['animals_confirmed']} animals confirmed, {summary['geotags']} geotags, "
-          f"{summary['commands']} commands; summary in {out / SUMMARY_JSON}")
+    print(
+        f"replayed {summary['frames_processed']} of {summary['frames']} frames ({summary['telemetry']} telemetry): "
+        f"{summary['animals_confirmed']} animals confirmed, {summary['geotags']} geotags, "
+        f"{summary['commands']} commands; summary in {out / SUMMARY_JSON}"
+    )
     if args.report:
         report_after_run(out)
     return 0
@@ -109,8 +140,9 @@ def _fresh_folder(path: Path) -> Path:
     return out
 
 
-def _resolved(args: argparse.Namespace, config: AppConfig, telemetry: ReplayTelemetry,
-              size: tuple[int, int]) -> AppConfig:
+def _resolved(
+    args: argparse.Namespace, config: AppConfig, telemetry: ReplayTelemetry, size: tuple[int, int]
+) -> AppConfig:
     camera = config.camera
     if telemetry.kind == "synthetic":
         camera = override(camera, {"mount": CameraMount.GIMBAL})  # the spec gives the gimbal's angles
@@ -136,9 +168,16 @@ def _replay(args, config: AppConfig, telemetry: ReplayTelemetry, source, out: Pa
         summary = replay_on_sim_vehicle(config, profile, source, detector, out, telemetry, args.offset)
     else:
         summary = _replay_dry(args, config, profile, source, detector, out, telemetry)
-    summary.update({"replay": True, "telemetry": telemetry.kind, "vehicle": args.vehicle,
-                    "telemetry_offset_s": args.offset, "sim_gt": detector.sim_gt,
-                    "recording": str(Path(args.source).resolve())})
+    summary.update(
+        {
+            "replay": True,
+            "telemetry": telemetry.kind,
+            "vehicle": args.vehicle,
+            "telemetry_offset_s": args.offset,
+            "sim_gt": detector.sim_gt,
+            "recording": str(Path(args.source).resolve()),
+        }
+    )
     summary.setdefault("animals_confirmed", summary["tracks_confirmed"])
     truth = args.truth or telemetry.scene_dir
     if truth is not None:
@@ -161,9 +200,18 @@ def _replay_dry(args, config: AppConfig, profile, source, detector, out: Path, t
     else:
         loop = SimulatedTimeLoop()
         clock, hold = loop.time, loop.hold
-    app = App(config, profile, source, detector.detector, out, clock=clock,
-              model=detector.name, vehicle=dry_vehicle(telemetry.source, args.offset), lockstep=True,
-              hold_clock=hold)
+    app = App(
+        config,
+        profile,
+        source,
+        detector.detector,
+        out,
+        clock=clock,
+        model=detector.name,
+        vehicle=dry_vehicle(telemetry.source, args.offset),
+        lockstep=True,
+        hold_clock=hold,
+    )
     with asyncio.Runner(loop_factory=lambda: loop) as runner:
         try:
             return runner.run(until_frames_end(app))

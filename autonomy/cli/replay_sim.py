@@ -64,8 +64,15 @@ END_MARGIN_S = 5.0  # flown past the frames' nominal end, which a container's ti
 CLOCK_LAG_WARN_S = 0.1  # a vehicle this far behind the wall clock flies the recording late
 
 
-def replay_on_sim_vehicle(config: AppConfig, profile: MissionProfile, source: RecordedSource,
-                          detector: ChosenDetector, out: Path, telemetry: ReplayTelemetry, offset_s: float) -> dict:
+def replay_on_sim_vehicle(
+    config: AppConfig,
+    profile: MissionProfile,
+    source: RecordedSource,
+    detector: ChosenDetector,
+    out: Path,
+    telemetry: ReplayTelemetry,
+    offset_s: float,
+) -> dict:
     """Replay ``source`` with the simulated vehicle flying ``telemetry`` from ``offset_s``; the App's summary.
 
     The summary adds ``vehicle_commands_received`` (counts by kind, as commands.jsonl names them),
@@ -80,10 +87,15 @@ def replay_on_sim_vehicle(config: AppConfig, profile: MissionProfile, source: Re
         raise CliError(f"telemetry ({telemetry.kind}) from {offset_s - LEAD_S:g} s: {exc}") from None
     port = free_udp_port()
     config = override(config, {"app.mavlink_url": f"udpin://127.0.0.1:{port}"})
-    vehicle = SimVehicle(flavour="px4", target=f"udp://127.0.0.1:{port}",
-                         gimbal=config.camera.mount is CameraMount.GIMBAL, camera=config.camera,
-                         signing_key=autopilot_signing_key(config), playback=playback,
-                         playback_start_s=offset_s - LEAD_S)
+    vehicle = SimVehicle(
+        flavour="px4",
+        target=f"udp://127.0.0.1:{port}",
+        gimbal=config.camera.mount is CameraMount.GIMBAL,
+        camera=config.camera,
+        signing_key=autopilot_signing_key(config),
+        playback=playback,
+        playback_start_s=offset_s - LEAD_S,
+    )
     # The vehicle steps before it sends: its first report is already one step into the recording. Its
     # clock (truth().time_s, read after a step) then reads app time + LEAD_S.
     origin_s = time.monotonic() + LEAD_S - vehicle.step_s
@@ -93,8 +105,7 @@ def replay_on_sim_vehicle(config: AppConfig, profile: MissionProfile, source: Re
         return time.monotonic() - origin_s
 
     try:
-        app = App(config, profile, source, detector.detector, out, clock=clock,
-                  model=detector.name, lockstep=True)
+        app = App(config, profile, source, detector.detector, out, clock=clock, model=detector.name, lockstep=True)
         try:
             summary = asyncio.run(_replay(app, clock))
         except LinkError as exc:
@@ -111,8 +122,12 @@ def replay_on_sim_vehicle(config: AppConfig, profile: MissionProfile, source: Re
             message = fields.pop("mavpackettype")
             # stamped with the vehicle's clock before the step that handled it
             handled_s = command.time_s + vehicle.step_s - LEAD_S
-            record = {"time_s": round(handled_s, 6), "kind": command.kind, "message": message,
-                      "fields": to_jsonable(fields)}
+            record = {
+                "time_s": round(handled_s, 6),
+                "kind": command.kind,
+                "message": message,
+                "fields": to_jsonable(fields),
+            }
             lines.write(json.dumps(record, allow_nan=False, separators=(",", ":")) + "\n")
     summary["vehicle_commands_received"] = dict(collections.Counter(command.kind for command in received))
     summary["vehicle_commands_dropped"] = vehicle.commands_dropped
@@ -132,8 +147,9 @@ async def _replay(app: App, clock) -> dict:
 async def _warn_if_late(app: App, clock) -> None:
     await app.started.wait()
     if clock() > 0.0:
-        log.warning("the app was ready %.2f s after frame 1's time (LEAD_S %.1f s): the first frames come late",
-                    clock(), LEAD_S)
+        log.warning(
+            "the app was ready %.2f s after frame 1's time (LEAD_S %.1f s): the first frames come late", clock(), LEAD_S
+        )
 
 
 def _recorded_states(telemetry: ReplayTelemetry, source: RecordedSource, offset_s: float):
@@ -144,8 +160,10 @@ def _recorded_states(telemetry: ReplayTelemetry, source: RecordedSource, offset_
     first_s = offset_s - LEAD_S
     if telemetry.start_s is None:  # synthetic: it answers any time, so the frames say how long to fly
         if end_s is None:
-            raise CliError(f"{source.source.name}: the frame count is unknown, so synthetic telemetry has no end "
-                           "for --vehicle sim to fly to")
+            raise CliError(
+                f"{source.source.name}: the frame count is unknown, so synthetic telemetry has no end "
+                "for --vehicle sim to fly to"
+            )
     else:
         end_s = telemetry.end_s if end_s is None else end_s
         first_s, end_s = (min(max(t, telemetry.start_s), telemetry.end_s) for t in (first_s, end_s))

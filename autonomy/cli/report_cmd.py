@@ -35,13 +35,18 @@ def _run(args: argparse.Namespace) -> int:
     started = time.perf_counter()
     try:
         with bar(None, "report video", say_empty=False) as stage:
-            files = write_report(Path(args.run_dir), args.out, video=True if args.video else None,
-                                 progress=lambda _: stage.update())
+            files = write_report(
+                Path(args.run_dir), args.out, video=True if args.video else None, progress=lambda _: stage.update()
+            )
     except (RunFolderError, ReportError) as exc:
         raise CliError(str(exc)) from None
     seconds = time.perf_counter() - started
-    written = {"report": str(files.html), "map": str(files.map_png),
-               "video": str(files.video) if files.video else None, "seconds": round(seconds, 2)}
+    written = {
+        "report": str(files.html),
+        "map": str(files.map_png),
+        "video": str(files.video) if files.video else None,
+        "seconds": round(seconds, 2),
+    }
     if args.json:
         print(json.dumps(written, indent=2))
     else:

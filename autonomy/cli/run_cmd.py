@@ -47,23 +47,36 @@ _LANDED_POLL_S = 0.5
 
 
 def register(commands: argparse._SubParsersAction) -> None:
-    parser = commands.add_parser("run", help="the onboard service: camera + detector + mission over MAVLink",
-                                 description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser = commands.add_parser(
+        "run",
+        help="the onboard service: camera + detector + mission over MAVLink",
+        description=__doc__,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
     parser.add_argument("--config", required=True, help="configuration YAML, e.g. configs/onboard.yaml")
     parser.add_argument("--source", help="override app.source (camera index, video, folder, rtsp:// URL)")
-    parser.add_argument("--mavlink", help="override app.mavlink_url (udpin://0.0.0.0:14540, serial:///dev/ttyACM0:57600)")
+    parser.add_argument(
+        "--mavlink", help="override app.mavlink_url (udpin://0.0.0.0:14540, serial:///dev/ttyACM0:57600)"
+    )
     parser.add_argument("--model", help="override detector.model (ONNX file)")
     parser.add_argument("--profile", help="override app.profile (mission profile YAML)")
     parser.add_argument("--out", type=Path, help="run folder (default <app.run_dir>/run-<timestamp>)")
-    parser.add_argument("--force", action="store_true",
-                        help="arm even when a preflight check FAILs (logged, and recorded in events.jsonl)")
+    parser.add_argument(
+        "--force",
+        action="store_true",
+        help="arm even when a preflight check FAILs (logged, and recorded in events.jsonl)",
+    )
     parser.set_defaults(func=run)
 
 
 def _resolved(args: argparse.Namespace) -> AppConfig:
     config = load_config(args.config)
-    flags = (("app.source", args.source), ("app.mavlink_url", args.mavlink), ("app.profile", args.profile),
-             ("detector.model", args.model))
+    flags = (
+        ("app.source", args.source),
+        ("app.mavlink_url", args.mavlink),
+        ("app.profile", args.profile),
+        ("detector.model", args.model),
+    )
     return override(config, {key: value for key, value in flags if value})
 
 
@@ -108,19 +121,22 @@ def _fly(args: argparse.Namespace, config: AppConfig, out: Path) -> int:
         return time.monotonic() - t0
 
     config, source = _open_camera(config, clock)
-    app = App(config, profile, source, detector, out, clock=clock, model=config.detector.model,
-              preflight_forced=forced)
+    app = App(config, profile, source, detector, out, clock=clock, model=config.detector.model, preflight_forced=forced)
     signed = "signed" if config.security.signing else "unsigned"
-    print(f"wildlive run: profile {profile.name}, camera {config.app.source} "
-          f"({config.camera.width}x{config.camera.height}), "
-          f"vehicle {config.app.mavlink_url} ({signed})")
+    print(
+        f"wildlive run: profile {profile.name}, camera {config.app.source} "
+        f"({config.camera.width}x{config.camera.height}), "
+        f"vehicle {config.app.mavlink_url} ({signed})"
+    )
     print(f"outputs in {out}/")
     try:
         summary = asyncio.run(_serve(app))
     except LinkError as exc:
         raise CliError(str(exc)) from None
-    print(f"stopped ({summary['stop_reason']}): {summary['frames_processed']} frames, "
-          f"{summary['tracks_geotagged']} tracks geotagged; summary in {out / 'summary.json'}")
+    print(
+        f"stopped ({summary['stop_reason']}): {summary['frames_processed']} frames, "
+        f"{summary['tracks_geotagged']} tracks geotagged; summary in {out / 'summary.json'}"
+    )
     return ExitCode.OK
 
 

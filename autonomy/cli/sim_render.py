@@ -19,15 +19,24 @@ def register(commands: argparse._SubParsersAction) -> None:
     parser = commands.add_parser(
         "render", help="render a scenario to video or frames with MOT ground truth, masks and telemetry"
     )
-    parser.add_argument("scenario", metavar="SCENARIO", help="scenario YAML file, or the name of a shipped scenario "
-                        f"({', '.join(shipped_names('scenarios'))})")
+    parser.add_argument(
+        "scenario",
+        metavar="SCENARIO",
+        help=f"scenario YAML file, or the name of a shipped scenario ({', '.join(shipped_names('scenarios'))})",
+    )
     parser.add_argument("--out", type=Path, required=True, metavar="DIR", help="output folder (created)")
-    parser.add_argument("--resolution", metavar="4k|hd", help="4k (3840x2160) or hd (1920x1080); "
-                        "the scenario's camera size when omitted")
-    parser.add_argument("--frames", type=int, metavar="N", help="number of frames; the scenario's duration when omitted")
+    parser.add_argument(
+        "--resolution",
+        metavar="4k|hd",
+        help="4k (3840x2160) or hd (1920x1080); the scenario's camera size when omitted",
+    )
+    parser.add_argument(
+        "--frames", type=int, metavar="N", help="number of frames; the scenario's duration when omitted"
+    )
     parser.add_argument("--seed", type=int, metavar="N", help="random seed; the scenario's seed when omitted")
-    parser.add_argument("--format", choices=("video", "frames"), default="video",
-                        help="H.264 video.mp4 (default) or frames/NNNNNN.png")
+    parser.add_argument(
+        "--format", choices=("video", "frames"), default="video", help="H.264 video.mp4 (default) or frames/NNNNNN.png"
+    )
     parser.set_defaults(func=run)
 
 

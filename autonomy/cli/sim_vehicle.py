@@ -37,8 +37,17 @@ def playback_from_states(states: Iterable[VehicleState]) -> Playback:
         if state.position_valid and state.attitude_valid:
             gimbal = _earth_gimbal(state)
             samples[state.time_s] = PlaybackSample(
-                state.time_s, state.lat_deg, state.lon_deg, state.alt_amsl_m, state.alt_rel_m,
-                tuple(state.vel_ned_mps), state.roll_deg, state.pitch_deg, state.yaw_deg, *gimbal)
+                state.time_s,
+                state.lat_deg,
+                state.lon_deg,
+                state.alt_amsl_m,
+                state.alt_rel_m,
+                tuple(state.vel_ned_mps),
+                state.roll_deg,
+                state.pitch_deg,
+                state.yaw_deg,
+                *gimbal,
+            )
     if not samples:
         raise ValueError("the recording has no state with a valid position and attitude")
     return Playback(samples[time_s] for time_s in sorted(samples))
@@ -58,8 +67,10 @@ def _playback(spec: str) -> Playback:
     except ConfigError as exc:
         raise CliError(str(exc)) from None
     if telemetry.start_s is None:
-        raise CliError(f"--playback {spec}: a recording is needed (a .tlog, a .ulg or a scene's telemetry.jsonl), "
-                       "not synthetic telemetry")
+        raise CliError(
+            f"--playback {spec}: a recording is needed (a .tlog, a .ulg or a scene's telemetry.jsonl), "
+            "not synthetic telemetry"
+        )
     try:
         return playback_from_states(telemetry.source.states)
     except ValueError as exc:
@@ -74,21 +85,29 @@ def register(commands: argparse._SubParsersAction) -> None:
         "connect MAVSDK with udpin://HOST:PORT or QGroundControl on that port.",
     )
     parser.add_argument("--autopilot", choices=["px4", "ardupilot"], default="px4", help="autopilot flavour")
-    parser.add_argument("--target", help="where the client listens (udp://HOST:PORT; default udp://127.0.0.1:14540, "
-                        "where PX4 SITL sends)")
     parser.add_argument(
-        "--home", type=_home, default=None, metavar="LAT,LON,ALT",
+        "--target",
+        help="where the client listens (udp://HOST:PORT; default udp://127.0.0.1:14540, where PX4 SITL sends)",
+    )
+    parser.add_argument(
+        "--home",
+        type=_home,
+        default=None,
+        metavar="LAT,LON,ALT",
         help="home position, degrees and metres AMSL; write --home=LAT,... when LAT is negative "
         "(default: the synthetic world's origin, or the ground under a playback's start)",
     )
     parser.add_argument(
-        "--playback", metavar="SPEC",
+        "--playback",
+        metavar="SPEC",
         help="fly a recorded trajectory instead of the physics: a .tlog, a .ulg, or a rendered scene's "
         "telemetry.jsonl or its folder; commands are answered but move nothing",
     )
     parser.add_argument("--gimbal", action="store_true", help="add a gimbal manager, gimbal and camera")
     parser.add_argument("--speedup", type=float, default=1.0, help="simulated seconds per wall-clock second")
-    parser.add_argument("--duration", type=float, default=0.0, help="stop after this many wall-clock seconds (0: run until Ctrl-C)")
+    parser.add_argument(
+        "--duration", type=float, default=0.0, help="stop after this many wall-clock seconds (0: run until Ctrl-C)"
+    )
     parser.set_defaults(func=run)
 
 
@@ -104,15 +123,20 @@ def run(args: argparse.Namespace) -> int:
     playback = _playback(args.playback) if args.playback is not None else None
     try:
         vehicle = SimVehicle(
-            flavour=args.autopilot, target=target, home=args.home,
-            gimbal=args.gimbal, speedup=args.speedup, playback=playback,
+            flavour=args.autopilot,
+            target=target,
+            home=args.home,
+            gimbal=args.gimbal,
+            speedup=args.speedup,
+            playback=playback,
         )
     except ValueError as exc:
         raise CliError(str(exc)) from None
     lat, lon, alt = vehicle.home
     print(
         f"sim vehicle: {args.autopilot} at {lat:.6f}, {lon:.6f}, {alt:.1f} m AMSL, sending to {target} "
-        f"from UDP port {vehicle.local_port}" + (" with gimbal and camera" if args.gimbal else "")
+        f"from UDP port {vehicle.local_port}"
+        + (" with gimbal and camera" if args.gimbal else "")
         + (f", flying {len(playback)} recorded poses ({playback.end_s - playback.start_s:.1f} s)" if playback else ""),
         flush=True,
     )

@@ -51,8 +51,10 @@ def register(commands: argparse._SubParsersAction) -> None:
     parser.add_argument(
         "source", nargs="?", help="video file (mp4/mov/mkv), folder of frames, camera index or RTSP URL"
     )
-    parser.add_argument("--model", help="ONNX model path, or sim-gt:SCENE_DIR[?miss_rate=0.1&...] (simulated detector); "
-                        "default: detector.model")
+    parser.add_argument(
+        "--model",
+        help="ONNX model path, or sim-gt:SCENE_DIR[?miss_rate=0.1&...] (simulated detector); default: detector.model",
+    )
     parser.add_argument("--tracker", choices=TRACKERS, default="wildlive", help="tracker (default wildlive)")
     parser.add_argument(
         "--windows", type=int, help="re-detection windows per frame: 1, 2, 4, 8, 16 or 24 (= full 4K frame)"

@@ -68,10 +68,14 @@ def cot_event(
     return ET.tostring(event, encoding="unicode")
 
 
-def run_cot_events(run: RunRecord, config: CotConfig, geoid_separation_m: float, now: datetime | None = None) -> list[str]:
+def run_cot_events(
+    run: RunRecord, config: CotConfig, geoid_separation_m: float, now: datetime | None = None
+) -> list[str]:
     now = now or datetime.now(timezone.utc)
     return [
-        cot_event(a.track, animal_uid(config, run.run_id, a.track.track_id), a.recorded_at, config, geoid_separation_m, now)
+        cot_event(
+            a.track, animal_uid(config, run.run_id, a.track.track_id), a.recorded_at, config, geoid_separation_m, now
+        )
         for a in run.animals
     ]
 

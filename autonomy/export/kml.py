@@ -40,8 +40,8 @@ def run_kml(run: RunRecord) -> str:
             ET.SubElement(item, f"{ns}value").text = str(value)
         point = ET.SubElement(placemark, f"{ns}Point")
         ET.SubElement(point, f"{ns}altitudeMode").text = "clampToGround"
-        ET.SubElement(point, f"{ns}coordinates").text = (
-            f"{track.lon_deg:.8f},{track.lat_deg:.8f},{track.alt_amsl_m:.3f}"
-        )
+        ET.SubElement(
+            point, f"{ns}coordinates"
+        ).text = f"{track.lon_deg:.8f},{track.lat_deg:.8f},{track.alt_amsl_m:.3f}"
     ET.indent(root)
     return ET.tostring(root, encoding="unicode", xml_declaration=True) + "\n"

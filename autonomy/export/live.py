@@ -34,7 +34,9 @@ class LiveExporter:
         self._time_origin = time_origin
         self._er = config.export.earthranger
         self._cot = (
-            CotPublisher(config.export.cot, config.outputs.geoid_separation_m, run_id) if config.export.cot.live else None
+            CotPublisher(config.export.cot, config.outputs.geoid_separation_m, run_id)
+            if config.export.cot.live
+            else None
         )
         self._queue = FileQueue(self._er.queue_dir) if self._er.live else None
         self._last_queued: dict[int, float] = {}

@@ -71,8 +71,7 @@ def read_token(path: str) -> str | None:
         raise ValueError(f"{path}: the EarthRanger token file is empty")
     if not _BEARER_TOKEN.fullmatch(token):
         raise ValueError(
-            f"{path}: the EarthRanger token file must hold one bearer token (letters, digits and -._~+/=), "
-            "nothing else"
+            f"{path}: the EarthRanger token file must hold one bearer token (letters, digits and -._~+/=), nothing else"
         )
     return token.decode("ascii")
 

@@ -47,10 +47,19 @@ class MissionPhase(str, Enum):
     LAND = "LAND"
 
 
-_BEHAVIOUR_PHASE = {Behaviour.OBSERVE: MissionPhase.OBSERVE, Behaviour.FOLLOW: MissionPhase.FOLLOW,
-                    Behaviour.ORBIT: MissionPhase.ORBIT}
-_AIRBORNE = {MissionPhase.TAKEOFF, MissionPhase.TRANSIT, MissionPhase.SEARCH, MissionPhase.OBSERVE,
-             MissionPhase.FOLLOW, MissionPhase.ORBIT}
+_BEHAVIOUR_PHASE = {
+    Behaviour.OBSERVE: MissionPhase.OBSERVE,
+    Behaviour.FOLLOW: MissionPhase.FOLLOW,
+    Behaviour.ORBIT: MissionPhase.ORBIT,
+}
+_AIRBORNE = {
+    MissionPhase.TAKEOFF,
+    MissionPhase.TRANSIT,
+    MissionPhase.SEARCH,
+    MissionPhase.OBSERVE,
+    MissionPhase.FOLLOW,
+    MissionPhase.ORBIT,
+}
 
 
 @dataclass(frozen=True)
@@ -108,8 +117,13 @@ class MissionStateMachine:
         self._transition(MissionPhase.RTL, time_s, reason)
         return self._events.pop()
 
-    def step(self, state: VehicleState, tracks: Sequence[GeoTrack], time_s: float | None = None,
-             keep_outs: Sequence[KeepOut] = ()) -> MissionStep:
+    def step(
+        self,
+        state: VehicleState,
+        tracks: Sequence[GeoTrack],
+        time_s: float | None = None,
+        keep_outs: Sequence[KeepOut] = (),
+    ) -> MissionStep:
         """``keep_outs``: circles the return home flies around (the other phases leave them to the governor)."""
         now = state.time_s if time_s is None else time_s
         self._events = []
@@ -285,5 +299,4 @@ class MissionStateMachine:
         # Aim along the first leg as far as the whole way home: the vehicle keeps its speed
         # through the path's corners and slows only as it nears home.
         remaining = float(np.sum(np.hypot(legs[:, 0], legs[:, 1])))
-        return self._position_setpoint(now, position[:2] + remaining * heading, self._return_agl,
-                                       bearing_deg(*heading))
+        return self._position_setpoint(now, position[:2] + remaining * heading, self._return_agl, bearing_deg(*heading))

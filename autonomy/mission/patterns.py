@@ -61,8 +61,9 @@ _CLEAR_M = 1e-6
 _MERGE_SLACK_M = 10.0  # merging overlapping circles may widen the path by this: a herd's many tracks become few
 
 
-def route_around(start_ne: np.ndarray, goal_ne: np.ndarray, keep_outs: Sequence[KeepOut],
-                 sides: int = 16) -> list[np.ndarray]:
+def route_around(
+    start_ne: np.ndarray, goal_ne: np.ndarray, keep_outs: Sequence[KeepOut], sides: int = 16
+) -> list[np.ndarray]:
     """The shortest path from ``start_ne`` to ``goal_ne`` outside every keep-out circle: its corners, goal last.
 
     The path runs along a visibility graph whose nodes are the corners of a
@@ -78,8 +79,9 @@ def route_around(start_ne: np.ndarray, goal_ne: np.ndarray, keep_outs: Sequence[
     start, goal = np.asarray(start_ne, float), np.asarray(goal_ne, float)
     if not keep_outs:
         return [goal]
-    centres, radii = _enclosing(np.array([[k.north_m, k.east_m] for k in keep_outs]),
-                                np.array([k.radius_m for k in keep_outs]))
+    centres, radii = _enclosing(
+        np.array([[k.north_m, k.east_m] for k in keep_outs]), np.array([k.radius_m for k in keep_outs])
+    )
     for point in (start, goal):
         radii = np.minimum(radii, np.hypot(*(point - centres).T) - _CLEAR_M)
     keep = radii > 0.0

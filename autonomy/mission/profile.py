@@ -77,9 +77,7 @@ class ObserveConfig(StrictModel):
     standoff_m: float = Field(150.0, ge=100.0, le=2000.0, description="horizontal distance kept from the herd")
     altitude_agl_m: float = Field(80.0, ge=60.0, le=120.0, description="observation height above home ground")
     duration_s: float = Field(120.0, gt=0.0, le=7200.0, description="how long to observe before returning")
-    restation_m: float = Field(
-        40.0, gt=0.0, le=1000.0, description="move the station when the herd has moved this far"
-    )
+    restation_m: float = Field(40.0, gt=0.0, le=1000.0, description="move the station when the herd has moved this far")
 
 
 class FollowConfig(StrictModel):

@@ -24,8 +24,18 @@ LOG_JSONL = "log.jsonl"
 GEOTAG_COLUMNS = ("time_s", "track_id", "species", "lat", "lon", "alt", "error_m", "confident")
 FRAME_COLUMNS = ("frame", "time_s", "latency_s")
 # The vehicle as the app saw it, once a control step: what the post-flight map draws as the flown path.
-VEHICLE_COLUMNS = ("time_s", "lat", "lon", "alt_amsl", "height_m", "yaw_deg", "gimbal_pitch_deg", "gimbal_yaw_deg",
-                   "flight_mode", "phase")
+VEHICLE_COLUMNS = (
+    "time_s",
+    "lat",
+    "lon",
+    "alt_amsl",
+    "height_m",
+    "yaw_deg",
+    "gimbal_pitch_deg",
+    "gimbal_yaw_deg",
+    "flight_mode",
+    "phase",
+)
 
 ALTITUDE_DATUM_MSL = "EGM96 mean sea level"
 ALTITUDE_DATUM_HAE = "WGS84 ellipsoid"

@@ -83,7 +83,16 @@ class RunWriter:
         self._windows = AppendFile(self.run_dir / layout.WINDOWS_CSV, header=",".join(layout.WINDOW_COLUMNS))
         self._events = AppendFile(self.run_dir / layout.EVENTS_JSONL)
         self._commands = AppendFile(self.run_dir / layout.COMMANDS_JSONL)
-        self._append_files = (self._geotags, self._frames, self._vehicle, self._frame_tracks, self._windows, self._mot, self._events, self._commands)
+        self._append_files = (
+            self._geotags,
+            self._frames,
+            self._vehicle,
+            self._frame_tracks,
+            self._windows,
+            self._mot,
+            self._events,
+            self._commands,
+        )
         self._last_flush = self._clock()
         self.flush()
 
@@ -155,7 +164,9 @@ class RunWriter:
             if track.confident:
                 self._mot.append(format_mot_row(frame, track.track_id, track.box, track.score))
             self._frame_tracks.append(
-                format_mot_row(frame, track.track_id, track.box, track.score, (int(track.confident), track.class_id, -1))
+                format_mot_row(
+                    frame, track.track_id, track.box, track.score, (int(track.confident), track.class_id, -1)
+                )
             )
         for window in windows:
             self._windows.append(f"{frame},{window.x},{window.y},{window.width},{window.height},{window.kind.value}")
@@ -214,9 +225,7 @@ class RunWriter:
 
     def geojson(self) -> dict:
         """The current ``tracks.geojson`` document: the latest position of every track seen."""
-        return feature_collection(
-            self._latest.values(), self._settings.geoid_separation_m, run_id=self.run_id
-        )
+        return feature_collection(self._latest.values(), self._settings.geoid_separation_m, run_id=self.run_id)
 
     def close(self) -> None:
         """Flush everything and stamp the end time into the manifest; safe to call twice."""
@@ -235,9 +244,7 @@ class RunWriter:
             raise errors[0]
 
     def _write_manifest(self, ended: datetime | None) -> None:
-        manifest = build_manifest(
-            self.run_id, self._config, self._model_path, self.started, self.time_origin, ended
-        )
+        manifest = build_manifest(self.run_id, self._config, self._model_path, self.started, self.time_origin, ended)
         atomic_write_json(self.run_dir / layout.MANIFEST_JSON, manifest)
 
     def _check_open(self) -> None:

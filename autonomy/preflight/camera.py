@@ -33,8 +33,9 @@ class CameraProbe:
 def probe_camera(source: str, timeout_s: float) -> CameraProbe:
     """Open ``source`` and read one frame, giving up after ``timeout_s``."""
     found: list[CameraProbe] = []
-    reader = threading.Thread(target=lambda: found.append(_read_first_frame(source)), daemon=True,
-                              name=f"preflight camera {source}")
+    reader = threading.Thread(
+        target=lambda: found.append(_read_first_frame(source)), daemon=True, name=f"preflight camera {source}"
+    )
     reader.start()
     reader.join(timeout_s)
     if not found:

@@ -44,7 +44,11 @@ def check_config(
         profile = load_profile(config.app.profile)
     except (ConfigError, OSError) as exc:
         return CheckResult.failed("config", str(exc)), None, None
-    return CheckResult.passed("config", f"{path}; mission profile {profile.name} ({config.app.profile})"), config, profile
+    return (
+        CheckResult.passed("config", f"{path}; mission profile {profile.name} ({config.app.profile})"),
+        config,
+        profile,
+    )
 
 
 def check_signing(config: AppConfig) -> CheckResult:
@@ -62,9 +66,10 @@ def check_signing(config: AppConfig) -> CheckResult:
         if security.allow_unsigned_remote:
             return CheckResult.warned("signing", f"{unsigned}, a network address (security.allow_unsigned_remote)")
         return CheckResult.failed(
-            "signing", f"{unsigned}, a network address: anyone who reaches it can command the vehicle; turn on "
-                       f"security.signing, use a serial link or loopback behind mavlink-router, or set "
-                       f"security.allow_unsigned_remote: true"
+            "signing",
+            f"{unsigned}, a network address: anyone who reaches it can command the vehicle; turn on "
+            f"security.signing, use a serial link or loopback behind mavlink-router, or set "
+            f"security.allow_unsigned_remote: true",
         )
     try:
         load_signing_key(security.key_file)
@@ -110,8 +115,10 @@ def check_model(config: AppConfig) -> CheckResult:
         elapsed_ms = (time.perf_counter() - started) * 1000.0
     except Exception as exc:  # onnxruntime raises its own error classes for a model that loads but cannot run
         return CheckResult.failed("model", f"{Path(detector_config.model).name} loads but inference fails: {exc}")
-    reason = (f"{Path(detector_config.model).name} ({detector.family}) on {detector.provider}: "
-              f"{elapsed_ms:.1f} ms per {size}x{size} window")
+    reason = (
+        f"{Path(detector_config.model).name} ({detector.family}) on {detector.provider}: "
+        f"{elapsed_ms:.1f} ms per {size}x{size} window"
+    )
     if elapsed_ms > config.preflight.max_inference_ms:
         return CheckResult.warned("model", f"{reason}, slower than {config.preflight.max_inference_ms:.0f} ms")
     return CheckResult.passed("model", reason)
@@ -140,8 +147,10 @@ def check_disk(config: AppConfig, profile: MissionProfile) -> CheckResult:
     existing = next(p for p in (folder, *folder.parents) if p.exists())
     free = shutil.disk_usage(existing).free
     needed = required_disk_bytes(config, profile)
-    plan = (f"{planned_mission_s(config, profile):.0f} s at {config.preflight.output_mb_per_s:g} MB/s "
-            f"x{config.preflight.disk_margin:g}")
+    plan = (
+        f"{planned_mission_s(config, profile):.0f} s at {config.preflight.output_mb_per_s:g} MB/s "
+        f"x{config.preflight.disk_margin:g}"
+    )
     reason = f"{_gb(free)} free at {existing}, {plan} needs {_gb(needed)}"
     if free < needed:
         return CheckResult.failed("disk", f"too little disk: {reason}")

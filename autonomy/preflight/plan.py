@@ -33,8 +33,11 @@ def check_plan(profile: MissionProfile, standoff: StandoffConfig, home: LocalFra
     can be checked.
     """
     if home is None and profile.uses_lat_lon():
-        return CheckResult.failed("plan", "the profile places things by lat/lon, and the vehicle reported no home "
-                                          "position to check them against the geofence")
+        return CheckResult.failed(
+            "plan",
+            "the profile places things by lat/lon, and the vehicle reported no home "
+            "position to check them against the geofence",
+        )
     frame = home or _ANY_HOME
     try:
         fence = SafetyGovernor(frame, standoff, profile.geofence_lat_lon(frame)).fence_ne
@@ -46,14 +49,16 @@ def check_plan(profile: MissionProfile, standoff: StandoffConfig, home: LocalFra
     key, distance = profile.herd_distance()
     heights = [value for _, value in profile.flown_altitudes()]
     return CheckResult.passed(
-        "plan", f"{profile.name}: home, {len(profile.transit.waypoints)} waypoint(s), the {profile.search.pattern.value} "
-                f"search and a {distance:g} m {profile.behaviour.value} ring around it inside the geofence; "
-                f"heights {min(heights):g}-{max(heights):g} m AGL; {key} {distance:g} m"
+        "plan",
+        f"{profile.name}: home, {len(profile.transit.waypoints)} waypoint(s), the {profile.search.pattern.value} "
+        f"search and a {distance:g} m {profile.behaviour.value} ring around it inside the geofence; "
+        f"heights {min(heights):g}-{max(heights):g} m AGL; {key} {distance:g} m",
     )
 
 
-def _fence_problems(profile: MissionProfile, standoff: StandoffConfig, frame: LocalFrame,
-                    fence: np.ndarray) -> list[str]:
+def _fence_problems(
+    profile: MissionProfile, standoff: StandoffConfig, frame: LocalFrame, fence: np.ndarray
+) -> list[str]:
     margin = standoff.margin_m
     stops = [("home", np.zeros(2))]
     stops += [(f"transit waypoint {i}", p.north_east(frame)) for i, p in enumerate(profile.transit.waypoints, 1)]
@@ -76,9 +81,11 @@ def _fence_problems(profile: MissionProfile, standoff: StandoffConfig, frame: Lo
     key, distance = profile.herd_distance()
     gap = _clearance(path, fence)
     if gap < distance + margin:
-        problems.append(f"a herd in the search area puts the {profile.behaviour.value} ({key} {distance:g} m) outside "
-                        f"the geofence: the search area is only {gap:.0f} m inside it, "
-                        f"{distance + margin:g} m needed (standoff.margin_m {margin:g} m included)")
+        problems.append(
+            f"a herd in the search area puts the {profile.behaviour.value} ({key} {distance:g} m) outside "
+            f"the geofence: the search area is only {gap:.0f} m inside it, "
+            f"{distance + margin:g} m needed (standoff.margin_m {margin:g} m included)"
+        )
     return problems
 
 
@@ -88,16 +95,22 @@ def _limit_problems(profile: MissionProfile, standoff: StandoffConfig) -> list[s
     problems = []
     for key, height in profile.flown_altitudes():
         if height < floor:
-            problems.append(f"{key} {height:g} m is below the governor's floor {floor:g} m "
-                            f"(standoff.min_agl_m {standoff.min_agl_m:g} + margin_m {standoff.margin_m:g})")
+            problems.append(
+                f"{key} {height:g} m is below the governor's floor {floor:g} m "
+                f"(standoff.min_agl_m {standoff.min_agl_m:g} + margin_m {standoff.margin_m:g})"
+            )
         elif height > ceiling:
-            problems.append(f"{key} {height:g} m is above the governor's ceiling {ceiling:g} m "
-                            f"(standoff.max_agl_m {standoff.max_agl_m:g} - margin_m {standoff.margin_m:g})")
+            problems.append(
+                f"{key} {height:g} m is above the governor's ceiling {ceiling:g} m "
+                f"(standoff.max_agl_m {standoff.max_agl_m:g} - margin_m {standoff.margin_m:g})"
+            )
     key, distance = profile.herd_distance()
     closest = standoff.min_distance_m + standoff.margin_m
     if distance < closest:
-        problems.append(f"{key} {distance:g} m is closer than the governor lets the vehicle go, {closest:g} m "
-                        f"(standoff.min_distance_m {standoff.min_distance_m:g} + margin_m {standoff.margin_m:g})")
+        problems.append(
+            f"{key} {distance:g} m is closer than the governor lets the vehicle go, {closest:g} m "
+            f"(standoff.min_distance_m {standoff.min_distance_m:g} + margin_m {standoff.margin_m:g})"
+        )
     return problems
 
 
@@ -122,8 +135,13 @@ def _clearance(path: np.ndarray, fence: np.ndarray) -> float | None:
         for c, d in edges:
             if _cross(b - a, c - a) * _cross(b - a, d - a) < 0 and _cross(d - c, a - c) * _cross(d - c, b - c) < 0:
                 return None
-            best = min(best, _point_to_segment(a, c, d), _point_to_segment(b, c, d),
-                       _point_to_segment(c, a, b), _point_to_segment(d, a, b))
+            best = min(
+                best,
+                _point_to_segment(a, c, d),
+                _point_to_segment(b, c, d),
+                _point_to_segment(c, a, b),
+                _point_to_segment(d, a, b),
+            )
     return best
 
 

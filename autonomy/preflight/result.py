@@ -59,8 +59,10 @@ class PreflightReport:
         lines += [f"{r.name:<{width}}  {r.status.value:<6}  {r.reason}" for r in self.results]
         counts = {status: sum(r.status is status for r in self.results) for status in CheckStatus}
         verdict = "READY" if self.ok else "NOT READY"
-        lines.append(f"{verdict}: {counts[CheckStatus.PASS]} pass, {counts[CheckStatus.WARN]} warn, "
-                     f"{counts[CheckStatus.FAIL]} fail")
+        lines.append(
+            f"{verdict}: {counts[CheckStatus.PASS]} pass, {counts[CheckStatus.WARN]} warn, "
+            f"{counts[CheckStatus.FAIL]} fail"
+        )
         return "\n".join(lines)
 
     def as_dict(self) -> dict[str, object]:

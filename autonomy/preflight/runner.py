@@ -22,8 +22,14 @@ async def run_preflight_async(config_path: Path | str, config: AppConfig | None 
     if config is None:
         return PreflightReport((config_result,))
     camera = probe_camera(config.app.source, config.preflight.camera_timeout_s)
-    local = [config_result, check_signing(config), check_model(config), check_camera(config, camera),
-             check_frame_size(config.camera, camera), check_disk(config, profile)]
+    local = [
+        config_result,
+        check_signing(config),
+        check_model(config),
+        check_camera(config, camera),
+        check_frame_size(config.camera, camera),
+        check_disk(config, profile),
+    ]
     vehicle = await check_vehicle(config.app.mavlink_url, config.security, config.preflight, config.standoff)
     plan = check_plan(profile, config.standoff, vehicle.home)
     clock = check_clock(vehicle.gps_unix_s, config.preflight.max_clock_skew_s)

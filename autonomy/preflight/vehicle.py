@@ -55,9 +55,7 @@ async def check_vehicle(
         return VehicleReport(_all_failed(f"{url}: cannot open the link ({exc})"), None, None)
 
 
-async def _check_through(
-    mavsdk_url: str, url: str, limits: PreflightConfig, standoff: StandoffConfig
-) -> VehicleReport:
+async def _check_through(mavsdk_url: str, url: str, limits: PreflightConfig, standoff: StandoffConfig) -> VehicleReport:
     mavsdk = Mavsdk(Configuration.create_with_component_type(ComponentType.COMPANION_COMPUTER))
     try:
         await mavsdk.add_any_connection(mavsdk_url)
@@ -67,7 +65,9 @@ async def _check_through(
             return VehicleReport(
                 _all_failed(f"no autopilot heartbeat on {url} within {limits.connect_timeout_s:g} s"), None, None
             )
-        heartbeat = CheckResult.passed("heartbeat", f"autopilot heard on {url} after {time.monotonic() - started:.1f} s")
+        heartbeat = CheckResult.passed(
+            "heartbeat", f"autopilot heard on {url} after {time.monotonic() - started:.1f} s"
+        )
         telemetry = TelemetryAsync(system)
         timeout = limits.telemetry_timeout_s
         gps, (home, frame), battery, gimbal, rtl, gps_time = await asyncio.gather(
@@ -116,8 +116,11 @@ async def _gps(telemetry: TelemetryAsync, limits: PreflightConfig, timeout_s: fl
 
 async def _home(telemetry: TelemetryAsync, timeout_s: float) -> tuple[CheckResult, LocalFrame | None]:
     def good(home) -> bool:
-        return math.isfinite(home.latitude_deg) and math.isfinite(home.longitude_deg) \
+        return (
+            math.isfinite(home.latitude_deg)
+            and math.isfinite(home.longitude_deg)
             and (home.latitude_deg, home.longitude_deg) != (0.0, 0.0)
+        )
 
     home, ok = await _first(telemetry.subscribe_home(), good, timeout_s)
     if not ok:
@@ -146,8 +149,11 @@ async def _gimbal(gimbal: GimbalAsync, limits: PreflightConfig, timeout_s: float
         reason = f"no gimbal discovered within {timeout_s:g} s"
         return CheckResult.failed("gimbal", reason) if limits.require_gimbal else CheckResult.warned("gimbal", reason)
     first = listing.gimbals[0]
-    return CheckResult.passed("gimbal", f"{len(listing.gimbals)} gimbal(s); first id {first.gimbal_id} "
-                                        f"({first.vendor_name} {first.model_name})".replace("  ", " "))
+    return CheckResult.passed(
+        "gimbal",
+        f"{len(listing.gimbals)} gimbal(s); first id {first.gimbal_id} "
+        f"({first.vendor_name} {first.model_name})".replace("  ", " "),
+    )
 
 
 async def _rtl(system: System, standoff: StandoffConfig) -> CheckResult:
@@ -169,9 +175,10 @@ async def _rtl(system: System, standoff: StandoffConfig) -> CheckResult:
     value = f"{spec.param} {raw:g} {spec.unit}" + ("" if spec.unit == "m" else f" ({metres:g} m)")
     if metres < floor:
         return CheckResult.failed(
-            "rtl", f"{value}: a return-to-launch would fly below {floor:g} m AGL (standoff.min_agl_m "
-                   f"{standoff.min_agl_m:g} + margin_m {standoff.margin_m:g}); set it to at least "
-                   f"{floor / spec.metres_per_unit:g} {spec.unit}"
+            "rtl",
+            f"{value}: a return-to-launch would fly below {floor:g} m AGL (standoff.min_agl_m "
+            f"{standoff.min_agl_m:g} + margin_m {standoff.margin_m:g}); set it to at least "
+            f"{floor / spec.metres_per_unit:g} {spec.unit}",
         )
     return CheckResult.passed("rtl", f"{value}, at or above {floor:g} m AGL")
 
@@ -187,5 +194,6 @@ async def _read_param(params: ParamAsync, name: str) -> float:
 
 
 def _all_failed(reason: str) -> tuple[CheckResult, ...]:
-    return tuple(CheckResult.failed(name, reason if name == "heartbeat" else "no vehicle link")
-                 for name in VEHICLE_CHECKS)
+    return tuple(
+        CheckResult.failed(name, reason if name == "heartbeat" else "no vehicle link") for name in VEHICLE_CHECKS
+    )

@@ -82,7 +82,9 @@ class DryLink(CommandLink):
 class RecordedFeed:
     """The recording as app telemetry: ``state_at(t)`` is the recording at ``t + offset_s``, on the app clock."""
 
-    def __init__(self, source: TimedTelemetry, link: DryLink, clock: Callable[[], float], offset_s: float = 0.0) -> None:
+    def __init__(
+        self, source: TimedTelemetry, link: DryLink, clock: Callable[[], float], offset_s: float = 0.0
+    ) -> None:
         self.source = source
         self.link = link
         self.clock = clock
@@ -104,7 +106,8 @@ class RecordedFeed:
         state = self.source.state_at(time_s + self.offset_s)
         link = self.link
         return dataclasses.replace(
-            state, time_s=time_s,
+            state,
+            time_s=time_s,
             flight_mode=state.flight_mode if link.mode is None else link.mode,
             armed=state.armed if link.armed is None else link.armed,
         )

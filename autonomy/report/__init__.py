@@ -21,6 +21,7 @@ SECTION_SUMMARY = "Summary"
 SECTION_MAP = "Map"
 SECTION_ANIMALS = "Confirmed animals"
 
+
 @dataclass(frozen=True)
 class ReportFiles:
     html: Path
@@ -28,8 +29,9 @@ class ReportFiles:
     video: Path | None
 
 
-def write_report(run_dir: Path | str, html_path: Path | str | None = None, video: bool | None = None,
-                 progress=None) -> ReportFiles:
+def write_report(
+    run_dir: Path | str, html_path: Path | str | None = None, video: bool | None = None, progress=None
+) -> ReportFiles:
     """Build ``report.html`` (default in the run folder) and ``map.png`` for the run folder ``run_dir``.
 
     ``video``: True writes ``annotated.mp4`` (an error where the run kept no video), False does not, None (the

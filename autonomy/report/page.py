@@ -24,7 +24,8 @@ def image_tag(png: bytes, alt: str) -> str:
 
 def summary_table(summary: dict[str, object]) -> str:
     rows = "".join(
-        f"<tr><th>{html.escape(str(key))}</th><td>{html.escape(_value(value))}</td></tr>" for key, value in summary.items()
+        f"<tr><th>{html.escape(str(key))}</th><td>{html.escape(_value(value))}</td></tr>"
+        for key, value in summary.items()
     )
     return f"<table>{rows}</table>"
 
@@ -32,13 +33,31 @@ def summary_table(summary: dict[str, object]) -> str:
 def animals_table(animals: list[AnimalRow]) -> str:
     if not animals:
         return '<p class="note">No animal was confirmed in this run.</p>'
-    head = ("id", "species", "first seen (s)", "last seen (s)", "last position", "north (m)", "east (m)",
-            "error (m)", "geotags")
+    head = (
+        "id",
+        "species",
+        "first seen (s)",
+        "last seen (s)",
+        "last position",
+        "north (m)",
+        "east (m)",
+        "error (m)",
+        "geotags",
+    )
     body = []
     for a in animals:
         where = "" if a.last_lat_lon is None else f"{a.last_lat_lon[0]:.6f}, {a.last_lat_lon[1]:.6f}"
-        cells = (str(a.track_id), a.species, f"{a.first_seen_s:.1f}", f"{a.last_seen_s:.1f}", where,
-                 f"{a.last_north_m:.1f}", f"{a.last_east_m:.1f}", f"{a.last_error_m:.1f}", str(a.geotags))
+        cells = (
+            str(a.track_id),
+            a.species,
+            f"{a.first_seen_s:.1f}",
+            f"{a.last_seen_s:.1f}",
+            where,
+            f"{a.last_north_m:.1f}",
+            f"{a.last_east_m:.1f}",
+            f"{a.last_error_m:.1f}",
+            str(a.geotags),
+        )
         body.append("<tr>" + "".join(f'<td class="n">{html.escape(c)}</td>' for c in cells) + "</tr>")
     return "<table><tr>" + "".join(f"<th>{h}</th>" for h in head) + "</tr>" + "".join(body) + "</table>"
 
@@ -50,7 +69,7 @@ def page(title: str, sections: list[tuple[str, str]], notes: tuple[str, ...]) ->
     for heading, body in sections:
         parts.append(f'<h2 id="{_anchor(heading)}">{html.escape(heading)}</h2>\n{body}')
     return (
-        "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\">"
+        '<!DOCTYPE html>\n<html lang="en"><head><meta charset="utf-8">'
         f"<title>{html.escape(title)}</title><style>{STYLE}</style></head><body>\n"
         + "\n".join(parts)
         + "\n</body></html>\n"

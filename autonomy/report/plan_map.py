@@ -36,11 +36,23 @@ def draw_map(record: RunRecord):
         fence = np.vstack([record.geofence_ne, record.geofence_ne[:1]])
         ax.plot(fence[:, 1], fence[:, 0], color="crimson", lw=1.2, ls="-.", label="geofence")
     for animal, path in record.truth_animals.items():
-        ax.plot(path.east_m, path.north_m, color="0.55", lw=0.8, ls="--",
-                label="true animal paths" if animal == next(iter(record.truth_animals)) else None)
+        ax.plot(
+            path.east_m,
+            path.north_m,
+            color="0.55",
+            lw=0.8,
+            ls="--",
+            label="true animal paths" if animal == next(iter(record.truth_animals)) else None,
+        )
     if record.truth_vehicle is not None:
-        ax.plot(record.truth_vehicle.east_m, record.truth_vehicle.north_m, color="0.3", lw=1.0, ls="--",
-                label="true vehicle path")
+        ax.plot(
+            record.truth_vehicle.east_m,
+            record.truth_vehicle.north_m,
+            color="0.3",
+            lw=1.0,
+            ls="--",
+            label="true vehicle path",
+        )
     _flown(ax, record)
     _animals(ax, record)
     _marks(ax, record)
@@ -72,9 +84,14 @@ def _flown(ax, record: RunRecord) -> None:
             continue
         phase = str(labels[start])
         stop = min(end + 1, len(labels))
-        ax.plot(vehicle.east_m[start:stop], vehicle.north_m[start:stop], lw=2.2,
-                color=PHASE_COLOURS.get(phase, "black"), label=f"flown: {phase}" if phase not in seen else None,
-                zorder=7)
+        ax.plot(
+            vehicle.east_m[start:stop],
+            vehicle.north_m[start:stop],
+            lw=2.2,
+            color=PHASE_COLOURS.get(phase, "black"),
+            label=f"flown: {phase}" if phase not in seen else None,
+            zorder=7,
+        )
         seen.add(phase)
         start = end
 
@@ -91,8 +108,18 @@ def _animals(ax, record: RunRecord) -> None:
         ax.plot(east[-1:], north[-1:], marker="o", ms=4, color=colour, zorder=5)
         ax.add_patch(plt.Circle((east[-1], north[-1]), error[-1], fill=False, color=colour, lw=0.8, zorder=3))
         if record.standoff_m is not None:
-            ax.add_patch(plt.Circle((east[-1], north[-1]), record.standoff_m, fill=False, color="tab:red",
-                                    lw=0.6, alpha=0.5, ls=":", zorder=2))
+            ax.add_patch(
+                plt.Circle(
+                    (east[-1], north[-1]),
+                    record.standoff_m,
+                    fill=False,
+                    color="tab:red",
+                    lw=0.6,
+                    alpha=0.5,
+                    ls=":",
+                    zorder=2,
+                )
+            )
         ax.annotate(str(track_id), (east[-1], north[-1]), fontsize=7, xytext=(3, 3), textcoords="offset points")
     if record.standoff_m is not None and confirmed_ids(record):
         ax.plot([], [], color="tab:red", lw=0.6, ls=":", label=f"standoff {record.standoff_m:g} m")
@@ -103,12 +130,21 @@ def _marks(ax, record: RunRecord) -> None:
     vehicle = record.vehicle or record.truth_vehicle
     if vehicle is None:
         return
-    for marks, style, label in ((record.interventions, dict(marker="x", color="tab:orange", ms=3, alpha=0.6), "governor intervention"),
-                                (record.failsafes, dict(marker="X", color="red", ms=10, mec="black"), "failsafe")):
+    for marks, style, label in (
+        (record.interventions, dict(marker="x", color="tab:orange", ms=3, alpha=0.6), "governor intervention"),
+        (record.failsafes, dict(marker="X", color="red", ms=10, mec="black"), "failsafe"),
+    ):
         where = [p for p in (vehicle.at(m.time_s) for m in marks) if p is not None]
         if where:
             north, east = np.array(where).T
-            ax.plot(east, north, ls="none", label=f"{label} ({len(where)})", zorder=3.5 if marks is record.interventions else 5, **style)
+            ax.plot(
+                east,
+                north,
+                ls="none",
+                label=f"{label} ({len(where)})",
+                zorder=3.5 if marks is record.interventions else 5,
+                **style,
+            )
 
 
 def _frame_view(ax, record: RunRecord) -> None:

@@ -215,15 +215,20 @@ def _geofence(config: dict, home: LocalFrame, notes: list[str]) -> np.ndarray | 
     return ned[:, :2]
 
 
-def _path(rows: list[dict], home: LocalFrame, time_key: str, lat: str, lon: str, alt: str, height: str,
-          label: str) -> Path2D | None:
+def _path(
+    rows: list[dict], home: LocalFrame, time_key: str, lat: str, lon: str, alt: str, height: str, label: str
+) -> Path2D | None:
     if not rows:
         return None
     times = np.array([float(r[time_key]) for r in rows])
-    ned = home.to_ned_many([float(r[lat]) for r in rows], [float(r[lon]) for r in rows],
-                           [float(r[alt]) for r in rows])
-    return Path2D(times, ned[:, 0], ned[:, 1], np.array([float(r[height]) for r in rows]),
-                  tuple(str(r.get(label, "")) for r in rows))
+    ned = home.to_ned_many([float(r[lat]) for r in rows], [float(r[lon]) for r in rows], [float(r[alt]) for r in rows])
+    return Path2D(
+        times,
+        ned[:, 0],
+        ned[:, 1],
+        np.array([float(r[height]) for r in rows]),
+        tuple(str(r.get(label, "")) for r in rows),
+    )
 
 
 def _vehicle_csv(path: Path, home: LocalFrame) -> Path2D | None:
@@ -249,8 +254,9 @@ def _truth_animals(path: Path, home: LocalFrame) -> dict[int, Path2D]:
 def _geotags(path: Path, home: LocalFrame | None) -> Geotags:
     rows = _csv_rows(path)
     if home is not None and rows:
-        ned = home.to_ned_many([float(r["lat"]) for r in rows], [float(r["lon"]) for r in rows],
-                               [float(r["alt"]) for r in rows])
+        ned = home.to_ned_many(
+            [float(r["lat"]) for r in rows], [float(r["lon"]) for r in rows], [float(r["alt"]) for r in rows]
+        )
     else:
         ned = np.zeros((len(rows), 3))
     return Geotags(
@@ -269,8 +275,9 @@ def _frames(path: Path) -> FrameTimes:
     latency = None
     if rows and "latency_s" in rows[0]:
         latency = np.array([float(r["latency_s"]) for r in rows])
-    return FrameTimes(np.array([int(r["frame"]) for r in rows], dtype=np.int64),
-                      np.array([float(r["time_s"]) for r in rows]), latency)
+    return FrameTimes(
+        np.array([int(r["frame"]) for r in rows], dtype=np.int64), np.array([float(r["time_s"]) for r in rows]), latency
+    )
 
 
 def _interventions(path: Path) -> tuple[TimedMark, ...]:

@@ -38,8 +38,11 @@ def distance_panel(record: RunRecord, title: str):
         for t in times:
             where = vehicle.at(float(t))
             rows = tags.time_s == t
-            nearest.append(np.nan if where is None else
-                           float(np.hypot(tags.north_m[rows] - where[0], tags.east_m[rows] - where[1]).min()))
+            nearest.append(
+                np.nan
+                if where is None
+                else float(np.hypot(tags.north_m[rows] - where[0], tags.east_m[rows] - where[1]).min())
+            )
         ax.plot(times, nearest, label="nearest animal")
     if record.standoff_m is not None:
         ax.axhline(record.standoff_m, color="tab:red", ls="--", label=f"standoff {record.standoff_m:g} m")
@@ -54,8 +57,14 @@ def height_panel(record: RunRecord, title: str):
     if record.vehicle is not None:
         ax.plot(record.vehicle.time_s, record.vehicle.height_m, label="height (app)")
     if record.truth_vehicle is not None:
-        ax.plot(record.truth_vehicle.time_s, record.truth_vehicle.height_m, color="0.4", ls="--", lw=0.8,
-                label="true height above ground")
+        ax.plot(
+            record.truth_vehicle.time_s,
+            record.truth_vehicle.height_m,
+            color="0.4",
+            ls="--",
+            lw=0.8,
+            label="true height above ground",
+        )
     if record.min_height_m is not None:
         ax.axhline(record.min_height_m, color="tab:red", ls="--", label=f"minimum {record.min_height_m:g} m")
     ax.set_ylabel("height (m)")
@@ -70,8 +79,7 @@ def interventions_panel(record: RunRecord, title: str):
     if len(times):
         bins = np.arange(np.floor(times.min()), np.ceil(times.max()) + 2.0)
         counts, edges = np.histogram(times, bins)
-        ax.step(edges[:-1], counts, where="post", color="tab:orange",
-                label=f"governor interventions ({len(times)})")
+        ax.step(edges[:-1], counts, where="post", color="tab:orange", label=f"governor interventions ({len(times)})")
     for k, mark in enumerate(record.failsafes):
         ax.axvline(mark.time_s, color="red", lw=1.2, label="failsafe" if k == 0 else None)
     ax.set_ylabel("per second")

@@ -72,8 +72,16 @@ def _tracks_by_frame(path: Path) -> dict[int, list[Track]]:
         name = COCO_NAMES[class_id] if 0 <= class_id < len(COCO_NAMES) else ""
         box = (row[2], row[3], row[2] + row[4], row[3] + row[5])
         by_frame[int(row[0])].append(
-            Track(track_id=int(row[1]), box=box, class_id=class_id, class_name=name, points=np.zeros((0, 2)),
-                  score=float(row[6]), confident=bool(row[7] == 1), age=0)
+            Track(
+                track_id=int(row[1]),
+                box=box,
+                class_id=class_id,
+                class_name=name,
+                points=np.zeros((0, 2)),
+                score=float(row[6]),
+                confident=bool(row[7] == 1),
+                age=0,
+            )
         )
     return by_frame
 

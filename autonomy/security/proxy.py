@@ -75,7 +75,12 @@ class SigningProxy:
             raise RuntimeError("signing proxy already started")
         self._thread = threading.Thread(target=self._run, name="mavlink-signing-proxy", daemon=True)
         self._thread.start()
-        log.info("MAVLink signing on %s (link id %d); MAVSDK connects to %s", self.vehicle_url, self._link_id, self.mavsdk_url)
+        log.info(
+            "MAVLink signing on %s (link id %d); MAVSDK connects to %s",
+            self.vehicle_url,
+            self._link_id,
+            self.mavsdk_url,
+        )
         return self
 
     def stop(self) -> None:

@@ -69,9 +69,9 @@ class VerifyingParser(mavlink.MAVLink):
         signing = self.signing
         if signing.secret_key is None or not signature_valid(signing.secret_key, bytes(msgbuf)):
             return False
-        signature_block = msgbuf[-(1 + _TIMESTAMP_BYTES + _SIGNATURE_BYTES):]
+        signature_block = msgbuf[-(1 + _TIMESTAMP_BYTES + _SIGNATURE_BYTES) :]
         link_id = signature_block[0]
-        timestamp = int.from_bytes(signature_block[1:1 + _TIMESTAMP_BYTES], "little")
+        timestamp = int.from_bytes(signature_block[1 : 1 + _TIMESTAMP_BYTES], "little")
         stream = (link_id, srcSystem, srcComponent)
         newest = signing.stream_timestamps.get(stream)
         fresh = timestamp > newest if newest is not None else timestamp + _NEW_STREAM_LAG >= signing.timestamp

@@ -41,7 +41,8 @@ def interpolate(before: VehicleState, after: VehicleState, time_s: float) -> Veh
         alt_amsl_m=_lerp(before.alt_amsl_m, after.alt_amsl_m, w) if position else nan,
         alt_rel_m=_lerp(before.alt_rel_m, after.alt_rel_m, w) if position else nan,
         vel_ned_mps=tuple(_lerp(a, b, w) for a, b in zip(before.vel_ned_mps, after.vel_ned_mps))
-        if position else (nan, nan, nan),
+        if position
+        else (nan, nan, nan),
         roll_deg=_lerp_angle(before.roll_deg, after.roll_deg, w) if attitude else nan,
         pitch_deg=_lerp(before.pitch_deg, after.pitch_deg, w) if attitude else nan,
         yaw_deg=_lerp_angle(before.yaw_deg, after.yaw_deg, w) if attitude else nan,

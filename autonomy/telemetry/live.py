@@ -115,8 +115,12 @@ class MavsdkTelemetry:
         if self._attitude_history:
             attitude = self._attitude_history.state_at(time_s)
             state = dataclasses.replace(
-                state, roll_deg=attitude.roll_deg, pitch_deg=attitude.pitch_deg, yaw_deg=attitude.yaw_deg,
-                attitude_valid=attitude.attitude_valid, stale=state.stale or attitude.stale,
+                state,
+                roll_deg=attitude.roll_deg,
+                pitch_deg=attitude.pitch_deg,
+                yaw_deg=attitude.yaw_deg,
+                attitude_valid=attitude.attitude_valid,
+                stale=state.stale or attitude.stale,
             )
         if self._gimbal is not None:
             state = dataclasses.replace(state, **self._gimbal_fields_at(time_s))
@@ -126,9 +130,13 @@ class MavsdkTelemetry:
         if self._gimbal_history:
             gimbal = self._gimbal_history.state_at(time_s)
             if gimbal.gimbal_valid and not gimbal.stale:
-                return {"gimbal_roll_deg": gimbal.gimbal_roll_deg, "gimbal_pitch_deg": gimbal.gimbal_pitch_deg,
-                        "gimbal_yaw_deg": gimbal.gimbal_yaw_deg, "gimbal_frame": gimbal.gimbal_frame,
-                        "gimbal_valid": True}
+                return {
+                    "gimbal_roll_deg": gimbal.gimbal_roll_deg,
+                    "gimbal_pitch_deg": gimbal.gimbal_pitch_deg,
+                    "gimbal_yaw_deg": gimbal.gimbal_yaw_deg,
+                    "gimbal_frame": gimbal.gimbal_frame,
+                    "gimbal_valid": True,
+                }
         return {"gimbal_roll_deg": NAN, "gimbal_pitch_deg": NAN, "gimbal_yaw_deg": NAN, "gimbal_valid": False}
 
     async def _pump(self, feed: AsyncIterator, handler: Callable[[object], None]) -> None:

@@ -25,7 +25,9 @@ from autonomy.types import VehicleState
 TelemetryKind = Literal["synthetic", "tlog", "ulog", "scene"]
 SCENE_TELEMETRY = "telemetry.jsonl"
 SCENE_TRUTH = "animals.csv"
-ACCEPTED = f"synthetic:lat=…,lon=…,alt=…,heading=…,pitch=…, a .tlog, a .ulg, or a scene's {SCENE_TELEMETRY} or its folder"
+ACCEPTED = (
+    f"synthetic:lat=…,lon=…,alt=…,heading=…,pitch=…, a .tlog, a .ulg, or a scene's {SCENE_TELEMETRY} or its folder"
+)
 
 
 class TimedTelemetry(Protocol):
@@ -84,7 +86,8 @@ def _rendered_hfov(path: Path) -> float | None:
     return float(hfov) if isinstance(hfov, (int, float)) and not isinstance(hfov, bool) else None
 
 
-def _recorded(kind: TelemetryKind, source: TlogReplay | UlogReplay | SyntheticTelemetry,
-              scene_dir: Path | None = None) -> ReplayTelemetry:
+def _recorded(
+    kind: TelemetryKind, source: TlogReplay | UlogReplay | SyntheticTelemetry, scene_dir: Path | None = None
+) -> ReplayTelemetry:
     history = source.history
     return ReplayTelemetry(kind, source, history.start_s, history.end_s, scene_dir=scene_dir)

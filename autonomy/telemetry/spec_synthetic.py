@@ -34,15 +34,22 @@ class SyntheticSpec(StrictModel):
     lon: float = Field(ge=-180.0, le=180.0, allow_inf_nan=False, description="longitude at t = 0, degrees")
     alt: float = Field(gt=0.0, le=1000.0, allow_inf_nan=False, description="height above the ground, metres")
     heading: float = _angle("where the nose points, degrees clockwise from north")
-    pitch: float = Field(ge=-90.0, le=30.0, allow_inf_nan=False,
-                         description="gimbal pitch, degrees, negative down (-90 straight down)")
+    pitch: float = Field(
+        ge=-90.0, le=30.0, allow_inf_nan=False, description="gimbal pitch, degrees, negative down (-90 straight down)"
+    )
     yaw: float = _angle("gimbal yaw relative to the nose, degrees clockwise", 0.0)
     speed: float = Field(0.0, ge=0.0, le=40.0, allow_inf_nan=False, description="ground speed, m/s (0: hovering)")
     course: float | None = _angle("direction of travel, degrees clockwise from north (default: heading)", None)
-    hfov: float | None = Field(None, ge=1.0, le=179.0, allow_inf_nan=False,
-                               description="horizontal field of view, degrees; overrides camera.hfov_deg")
-    ground: float = Field(0.0, ge=-500.0, le=9000.0, allow_inf_nan=False,
-                          description="height of the ground above mean sea level, metres")
+    hfov: float | None = Field(
+        None,
+        ge=1.0,
+        le=179.0,
+        allow_inf_nan=False,
+        description="horizontal field of view, degrees; overrides camera.hfov_deg",
+    )
+    ground: float = Field(
+        0.0, ge=-500.0, le=9000.0, allow_inf_nan=False, description="height of the ground above mean sea level, metres"
+    )
 
 
 def parse_synthetic_spec(spec: str) -> SyntheticSpec:
@@ -50,7 +57,7 @@ def parse_synthetic_spec(spec: str) -> SyntheticSpec:
     if not spec.startswith(SYNTHETIC_PREFIX):
         raise ConfigError(f"{spec!r}: a synthetic SPEC starts with {SYNTHETIC_PREFIX!r}")
     values: dict[str, str] = {}
-    for part in spec[len(SYNTHETIC_PREFIX):].split(","):
+    for part in spec[len(SYNTHETIC_PREFIX) :].split(","):
         key, equals, value = (text.strip() for text in part.partition("="))
         if not part.strip():
             raise ConfigError(f"{spec}: an empty entry between commas; write key=value,key=value")
@@ -85,21 +92,23 @@ class SpecTelemetry:
         spec = self.spec
         north, east = (v * time_s for v in self._velocity_ne)
         lat, lon, _ = self._origin.to_geodetic(north, east, 0.0)
-        return build_state(RawFields(
-            time_s=time_s,
-            lat_deg=lat,
-            lon_deg=lon,
-            # level flight at a constant height: not the tangent plane's, which rises off the curved Earth
-            alt_amsl_m=spec.ground + spec.alt,
-            alt_rel_m=spec.alt,
-            vel_ned_mps=(*self._velocity_ne, 0.0),
-            roll_deg=0.0,
-            pitch_deg=0.0,
-            yaw_deg=spec.heading,
-            gimbal_roll_deg=0.0,
-            gimbal_pitch_deg=spec.pitch,
-            gimbal_yaw_deg=spec.yaw,
-            gimbal_frame=GimbalFrame.VEHICLE,
-            flight_mode=FLIGHT_MODE,
-            armed=True,
-        ))
+        return build_state(
+            RawFields(
+                time_s=time_s,
+                lat_deg=lat,
+                lon_deg=lon,
+                # level flight at a constant height: not the tangent plane's, which rises off the curved Earth
+                alt_amsl_m=spec.ground + spec.alt,
+                alt_rel_m=spec.alt,
+                vel_ned_mps=(*self._velocity_ne, 0.0),
+                roll_deg=0.0,
+                pitch_deg=0.0,
+                yaw_deg=spec.heading,
+                gimbal_roll_deg=0.0,
+                gimbal_pitch_deg=spec.pitch,
+                gimbal_yaw_deg=spec.yaw,
+                gimbal_frame=GimbalFrame.VEHICLE,
+                flight_mode=FLIGHT_MODE,
+                armed=True,
+            )
+        )

@@ -20,8 +20,18 @@ from autonomy.types import GimbalFrame, VehicleState
 
 # the renderer calls a body-fixed gimbal "body"
 _GIMBAL_FRAMES = {"earth": GimbalFrame.EARTH, "body": GimbalFrame.VEHICLE, "vehicle": GimbalFrame.VEHICLE}
-_REQUIRED = ("time_s", "lat", "lon", "alt_amsl_m", "alt_rel_m", "roll_deg", "pitch_deg", "yaw_deg",
-             "gimbal_pitch_deg", "gimbal_yaw_deg")
+_REQUIRED = (
+    "time_s",
+    "lat",
+    "lon",
+    "alt_amsl_m",
+    "alt_rel_m",
+    "roll_deg",
+    "pitch_deg",
+    "yaw_deg",
+    "gimbal_pitch_deg",
+    "gimbal_yaw_deg",
+)
 
 
 def _number(record: dict, key: str) -> float:
@@ -64,24 +74,28 @@ class SyntheticTelemetry(RecordedTelemetry):
         states = []
         for index, record in enumerate(records):
             frame = _GIMBAL_FRAMES[record.get("gimbal_frame", "vehicle")]
-            states.append(build_state(RawFields(
-                time_s=_number(record, "time_s"),
-                lat_deg=_number(record, "lat"),
-                lon_deg=_number(record, "lon"),
-                alt_amsl_m=_number(record, "alt_amsl_m"),
-                alt_rel_m=_number(record, "alt_rel_m"),
-                vel_ned_mps=_velocity(records, index),
-                roll_deg=_number(record, "roll_deg"),
-                pitch_deg=_number(record, "pitch_deg"),
-                yaw_deg=_number(record, "yaw_deg"),
-                gimbal_roll_deg=_number(record, "gimbal_roll_deg") if "gimbal_roll_deg" in record else 0.0,
-                gimbal_pitch_deg=_number(record, "gimbal_pitch_deg"),
-                gimbal_yaw_deg=_number(record, "gimbal_yaw_deg"),
-                gimbal_frame=frame,
-                battery_pct=_number(record, "battery_pct"),
-                flight_mode=str(record.get("flight_mode", "SIMULATED")),
-                armed=bool(record.get("armed", True)),
-            )))
+            states.append(
+                build_state(
+                    RawFields(
+                        time_s=_number(record, "time_s"),
+                        lat_deg=_number(record, "lat"),
+                        lon_deg=_number(record, "lon"),
+                        alt_amsl_m=_number(record, "alt_amsl_m"),
+                        alt_rel_m=_number(record, "alt_rel_m"),
+                        vel_ned_mps=_velocity(records, index),
+                        roll_deg=_number(record, "roll_deg"),
+                        pitch_deg=_number(record, "pitch_deg"),
+                        yaw_deg=_number(record, "yaw_deg"),
+                        gimbal_roll_deg=_number(record, "gimbal_roll_deg") if "gimbal_roll_deg" in record else 0.0,
+                        gimbal_pitch_deg=_number(record, "gimbal_pitch_deg"),
+                        gimbal_yaw_deg=_number(record, "gimbal_yaw_deg"),
+                        gimbal_frame=frame,
+                        battery_pct=_number(record, "battery_pct"),
+                        flight_mode=str(record.get("flight_mode", "SIMULATED")),
+                        armed=bool(record.get("armed", True)),
+                    )
+                )
+            )
         return states
 
 
@@ -93,7 +107,11 @@ def _velocity(records: list[dict], index: int) -> tuple[float, float, float]:
     if not span > 0:
         return (0.0, 0.0, 0.0) if len(records) == 1 else (math.nan,) * 3
     north, east, down = pymap3d.geodetic2ned(
-        _number(after, "lat"), _number(after, "lon"), _number(after, "alt_amsl_m"),
-        _number(before, "lat"), _number(before, "lon"), _number(before, "alt_amsl_m"),
+        _number(after, "lat"),
+        _number(after, "lon"),
+        _number(after, "alt_amsl_m"),
+        _number(before, "lat"),
+        _number(before, "lon"),
+        _number(before, "alt_amsl_m"),
     )
     return (float(north) / span, float(east) / span, float(down) / span)

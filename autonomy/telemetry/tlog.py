@@ -131,7 +131,7 @@ def _read_record(parser, data: bytes, offset: int, last_us: int):
         return f"bad MAVLink start byte 0x{magic:02x}", 0, None
     if start + length > len(data):
         return "truncated MAVLink packet", 0, None
-    packet = bytearray(data[start:start + length])
+    packet = bytearray(data[start : start + length])
     size = _TIMESTAMP.size + length
     try:
         message = parser.decode(packet)
@@ -193,22 +193,26 @@ class TlogReplay(RecordedTelemetry):
             elif kind == "GLOBAL_POSITION_INT":
                 fresh = attitude is not None and time_s - attitude[0] <= _ATTITUDE_MAX_AGE_S
                 roll, pitch, yaw = attitude[1:] if fresh else (math.nan, math.nan, math.nan)
-                states.append(build_state(RawFields(
-                    time_s=time_s,
-                    lat_deg=message.lat / 1e7,
-                    lon_deg=message.lon / 1e7,
-                    alt_amsl_m=message.alt / 1000.0,
-                    alt_rel_m=message.relative_alt / 1000.0,
-                    vel_ned_mps=(message.vx / 100.0, message.vy / 100.0, message.vz / 100.0),
-                    roll_deg=roll,
-                    pitch_deg=pitch,
-                    yaw_deg=yaw,
-                    gimbal_roll_deg=0.0,
-                    gimbal_pitch_deg=camera.pitch_deg,
-                    gimbal_yaw_deg=camera.yaw_deg,
-                    gimbal_frame=GimbalFrame.VEHICLE,
-                    battery_pct=battery,
-                    flight_mode=mode,
-                    armed=armed,
-                )))
+                states.append(
+                    build_state(
+                        RawFields(
+                            time_s=time_s,
+                            lat_deg=message.lat / 1e7,
+                            lon_deg=message.lon / 1e7,
+                            alt_amsl_m=message.alt / 1000.0,
+                            alt_rel_m=message.relative_alt / 1000.0,
+                            vel_ned_mps=(message.vx / 100.0, message.vy / 100.0, message.vz / 100.0),
+                            roll_deg=roll,
+                            pitch_deg=pitch,
+                            yaw_deg=yaw,
+                            gimbal_roll_deg=0.0,
+                            gimbal_pitch_deg=camera.pitch_deg,
+                            gimbal_yaw_deg=camera.yaw_deg,
+                            gimbal_frame=GimbalFrame.VEHICLE,
+                            battery_pct=battery,
+                            flight_mode=mode,
+                            armed=armed,
+                        )
+                    )
+                )
         return states

@@ -39,9 +39,23 @@ _TOPICS = [
 ]
 # PX4 vehicle_status.nav_state values, named as MAVSDK and QGroundControl name them
 _NAV_STATES = {
-    0: "MANUAL", 1: "ALTCTL", 2: "POSCTL", 3: "MISSION", 4: "HOLD", 5: "RTL", 10: "ACRO",
-    12: "DESCEND", 13: "TERMINATION", 14: "OFFBOARD", 15: "STABILIZED", 17: "TAKEOFF",
-    18: "LAND", 19: "FOLLOW_TARGET", 20: "PRECLAND", 21: "ORBIT", 22: "VTOL_TAKEOFF",
+    0: "MANUAL",
+    1: "ALTCTL",
+    2: "POSCTL",
+    3: "MISSION",
+    4: "HOLD",
+    5: "RTL",
+    10: "ACRO",
+    12: "DESCEND",
+    13: "TERMINATION",
+    14: "OFFBOARD",
+    15: "STABILIZED",
+    17: "TAKEOFF",
+    18: "LAND",
+    19: "FOLLOW_TARGET",
+    20: "PRECLAND",
+    21: "ORBIT",
+    22: "VTOL_TAKEOFF",
 }
 _ARMING_STATE_ARMED = 2
 _GPS_FIX_3D = 3
@@ -133,16 +147,28 @@ class UlogReplay(RecordedTelemetry):
                 mode = _NAV_STATES.get(int(status["nav_state"][j]), f"NAV_STATE({int(status['nav_state'][j])})")
                 armed = int(status["arming_state"][j]) == _ARMING_STATE_ARMED
             battery_pct = float(battery["remaining"][i_batt[k]]) * 100.0 if i_batt[k] >= 0 else math.nan
-            states.append(build_state(RawFields(
-                time_s=float(time_s),
-                lat_deg=float(lat[k]), lon_deg=float(lon[k]), alt_amsl_m=float(alt[k]),
-                alt_rel_m=float(alt[k]) - home_alt if math.isfinite(home_alt) else math.nan,
-                vel_ned_mps=velocity,
-                roll_deg=roll, pitch_deg=pitch, yaw_deg=yaw,
-                gimbal_roll_deg=0.0, gimbal_pitch_deg=camera.pitch_deg, gimbal_yaw_deg=camera.yaw_deg,
-                gimbal_frame=GimbalFrame.VEHICLE,
-                battery_pct=battery_pct, flight_mode=mode, armed=armed,
-            )))
+            states.append(
+                build_state(
+                    RawFields(
+                        time_s=float(time_s),
+                        lat_deg=float(lat[k]),
+                        lon_deg=float(lon[k]),
+                        alt_amsl_m=float(alt[k]),
+                        alt_rel_m=float(alt[k]) - home_alt if math.isfinite(home_alt) else math.nan,
+                        vel_ned_mps=velocity,
+                        roll_deg=roll,
+                        pitch_deg=pitch,
+                        yaw_deg=yaw,
+                        gimbal_roll_deg=0.0,
+                        gimbal_pitch_deg=camera.pitch_deg,
+                        gimbal_yaw_deg=camera.yaw_deg,
+                        gimbal_frame=GimbalFrame.VEHICLE,
+                        battery_pct=battery_pct,
+                        flight_mode=mode,
+                        armed=armed,
+                    )
+                )
+            )
         return states
 
     def _home_alt(self) -> float:

@@ -63,4 +63,3 @@ class BaselineAdapter:
 
     def take_spurious(self) -> list[int]:
         return []
-

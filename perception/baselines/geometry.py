@@ -15,9 +15,7 @@ def check_detections(detections: np.ndarray) -> np.ndarray:
     if dets.size == 0:
         return np.zeros((0, 5))
     if dets.ndim != 2 or dets.shape[1] != 5:
-        raise ValueError(
-            f"detections must be an (N, 5) array of x1, y1, x2, y2, score, got shape {dets.shape}"
-        )
+        raise ValueError(f"detections must be an (N, 5) array of x1, y1, x2, y2, score, got shape {dets.shape}")
     bad = ~np.all(np.isfinite(dets), axis=1)
     if bad.any():
         raise ValueError(f"detection {int(np.argmax(bad))} has a non-finite value: {dets[bad][0].tolist()}")

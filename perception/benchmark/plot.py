@@ -77,7 +77,7 @@ def _axes(canvas: np.ndarray, to_px, x_lo: int, x_hi: int, y_lo: float, y_hi: fl
                 break
             x, _ = to_px(value, y_lo)
             cv2.line(canvas, (x, TOP), (x, HEIGHT - BOTTOM), grey, 1)
-            label = f"{step * 10.0 ** decade:g}"
+            label = f"{step * 10.0**decade:g}"
             cv2.putText(canvas, label, (x - 12, HEIGHT - BOTTOM + 22), FONT, 0.45, black, 1, cv2.LINE_AA)
     ticks = np.arange(y_lo, y_hi + 1e-9, 0.1)
     for value in ticks:

@@ -118,11 +118,23 @@ def detail_table(rows: Sequence[BenchRow]) -> str:
     lines = [_line(header), _line(["---"] * 4 + ["---:"] * 7 + ["---"] + ["---:"] * 5)]
     for r in rows:
         lines.append(
-            _line([
-                r.sequence, r.resolution, r.model, r.tracker, str(r.frames), _number(r.fps, 2),
-                _number(r.decode_s, 1), _number(r.detect_s, 1), _number(r.track_s, 1), _number(r.windows_per_frame, 1),
-                str(r.full_scans), r.scored_against, *(_percent(getattr(r, s)) for s in SCORES),
-            ])  # fmt: skip
+            _line(
+                [
+                    r.sequence,
+                    r.resolution,
+                    r.model,
+                    r.tracker,
+                    str(r.frames),
+                    _number(r.fps, 2),
+                    _number(r.decode_s, 1),
+                    _number(r.detect_s, 1),
+                    _number(r.track_s, 1),
+                    _number(r.windows_per_frame, 1),
+                    str(r.full_scans),
+                    r.scored_against,
+                    *(_percent(getattr(r, s)) for s in SCORES),
+                ]
+            )  # fmt: skip
         )
     return "\n".join(lines)
 

@@ -53,7 +53,9 @@ class DetectorConfig(StrictModel):
     max_batch: int = Field(8, ge=1, le=64, description="most windows per inference call on dynamic-batch models")
     threads: int = Field(1, ge=1, le=64, description="onnxruntime intra-op threads")
     concurrent_runs: int = Field(
-        2, ge=1, le=16,
+        2,
+        ge=1,
+        le=16,
         description="inference calls run at once when one request has several (a sliced scan); each uses "
         "`threads` threads, so 2 x 1 thread puts a 4K scan on two cores without slowing single windows "
         "(4K: 490 ms against 584 with 2 intra-op threads and 906 with one)",

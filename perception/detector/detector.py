@@ -124,8 +124,7 @@ class OnnxDetector:
             tensors.append(self._adapter.prepare(image))
         outputs = self._infer(tensors)
         return [
-            self._detections(out, placement, region)
-            for out, placement, region in zip(outputs, placements, regions)
+            self._detections(out, placement, region) for out, placement, region in zip(outputs, placements, regions)
         ]
 
     def detect_sliced(self, frame: np.ndarray, context: FrameContext | None = None) -> list[Detection]:
@@ -148,7 +147,11 @@ class OnnxDetector:
                 outputs = list(pool.map(self._run, batches))
         else:
             outputs = [self._run(batch) for batch in batches]
-        return [[out[i] for out in batch_outputs] for batch_outputs, batch in zip(outputs, batches) for i in range(len(batch))]
+        return [
+            [out[i] for out in batch_outputs]
+            for batch_outputs, batch in zip(outputs, batches)
+            for i in range(len(batch))
+        ]
 
     def _run(self, batch: np.ndarray) -> list[np.ndarray]:
         return self._session.run(None, {self._info.input_name: batch})
@@ -161,7 +164,9 @@ class OnnxDetector:
         candidates = candidates.take(np.flatnonzero(keep))
         if not len(candidates.scores):
             return []
-        candidates = candidates.take(nms(candidates.boxes, candidates.scores, candidates.class_ids, self.config.nms_iou))
+        candidates = candidates.take(
+            nms(candidates.boxes, candidates.scores, candidates.class_ids, self.config.nms_iou)
+        )
         boxes = placement.to_crop(candidates.boxes)
         boxes[:, [0, 2]] = np.clip(boxes[:, [0, 2]] + region.x0, region.x0, region.x1)
         boxes[:, [1, 3]] = np.clip(boxes[:, [1, 3]] + region.y0, region.y0, region.y1)
@@ -217,8 +222,7 @@ def _input_hw(info: ModelInfo, path: Path) -> tuple[int, int]:
     size = info.image_size()
     if size is None:
         raise ModelError(
-            f"{path}: input size {info.input_shape} is dynamic and the model has no imgsz metadata; "
-            f"{EXPECTED_LAYOUTS}"
+            f"{path}: input size {info.input_shape} is dynamic and the model has no imgsz metadata; {EXPECTED_LAYOUTS}"
         )
     return size
 

@@ -66,9 +66,7 @@ def hota_curves(frames: list[FramePair]) -> HotaCurves:
 
     gt_index = _IdIndex([f.gt_ids for f in frames])
     pred_index = _IdIndex([f.pred_ids for f in frames])
-    steps = [
-        (gt_index(f.gt_ids), pred_index(f.pred_ids), box_iou(f.gt_boxes, f.pred_boxes)) for f in frames
-    ]
+    steps = [(gt_index(f.gt_ids), pred_index(f.pred_ids), box_iou(f.gt_boxes, f.pred_boxes)) for f in frames]
     alignment, gt_count, pred_count = _global_alignment(steps, gt_index.size, pred_index.size)
 
     tp, fn, fp, loca_sum = zeros.copy(), zeros.copy(), zeros.copy(), zeros.copy()

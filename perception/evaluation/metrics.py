@@ -69,9 +69,7 @@ def mean_metrics(sequences: list[SequenceMetrics]) -> MeanMetrics:
     """The mean over sequences; NaN where any sequence has NaN."""
     if not sequences:
         raise EvaluationError("the mean over sequences needs at least one sequence")
-    means = {
-        f.name: math.fsum(getattr(s, f.name) for s in sequences) / len(sequences) for f in fields(SequenceMetrics)
-    }
+    means = {f.name: math.fsum(getattr(s, f.name) for s in sequences) / len(sequences) for f in fields(SequenceMetrics)}
     return MeanMetrics(**means, num_sequences=len(sequences))
 
 

@@ -89,7 +89,7 @@ def pair_sequences(gt_path: Path | str, pred_path: Path | str) -> list[SequenceF
                 f"{pred_path}: one prediction file for {len(gt_files)} ground-truth sequences; "
                 "pass a folder with one SEQ.txt per sequence"
             )
-        (name, gt_file), = gt_files.items()
+        ((name, gt_file),) = gt_files.items()
         return [SequenceFiles(name, gt_file, pred_path)]
     pairs = []
     for name, gt_file in gt_files.items():

@@ -17,27 +17,37 @@ class PipelineConfig(StrictModel):
         "detection_lag_frames later (reproducible); false: detect whenever the detector is free, apply when ready",
     )
     detection_lag_frames: int = Field(
-        1, ge=0, le=120, description="deterministic mode: frames between a detection's frame and the frame it is applied on"
+        1,
+        ge=0,
+        le=120,
+        description="deterministic mode: frames between a detection's frame and the frame it is applied on",
     )
     detect_every_frames: int = Field(1, ge=1, le=1000, description="deterministic mode: detect on every n-th frame")
     max_frames_per_detection: int = Field(
-        2, ge=1, le=120,
+        2,
+        ge=1,
+        le=120,
         description="free-running: wait for the detector once its job is this many frames old; 1 detects every frame "
         "and applies it on its own frame before the next is planned, with decoding and LK beside detection; "
         "2 with min_frames_per_detection 2 detects on every other frame (3 let HD fall to one in 2.9)",
     )
     min_frames_per_detection: int = Field(
-        2, ge=1, le=120,
+        2,
+        ge=1,
+        le=120,
         description="free-running: start a detection job at most every this many frames, even when the detector "
         "is idle, leaving the cores to decoding and LK in between (1 = whenever idle; with 3 decoder threads, 2 gave "
         "4K 28 fps against 27 at 1 here, and on the real clip the same MOTA and IDF1 within 0.01 as --sync)",
     )
     decode_thread: bool = Field(
-        False, description="threaded: decode in a thread of its own (false: in the tracking thread, beside the decoder's own threads)"
+        False,
+        description="threaded: decode in a thread of its own (false: in the tracking thread, beside the decoder's own threads)",
     )
     prefetch_frames: int = Field(1, ge=1, le=64, description="decoded frames buffered ahead of tracking")
     decoder_threads: int = Field(
-        3, ge=0, le=16,
+        3,
+        ge=0,
+        le=16,
         description="video decoder frame threads (0 = PyAV's default); 3 keeps the 2 cores busy while the "
         "tracking thread waits (4K: 27 fps against 24 with 2)",
     )

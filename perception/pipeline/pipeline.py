@@ -214,7 +214,9 @@ class TrackingPipeline:
         if self.config.threaded and self.config.deterministic:
             lag, limit = self.config.detection_lag_frames, self.tracker_config.max_detection_lag_frames
             if lag > limit:
-                raise ValueError(f"detection_lag_frames ({lag}) exceeds the tracker's max_detection_lag_frames ({limit})")
+                raise ValueError(
+                    f"detection_lag_frames ({lag}) exceeds the tracker's max_detection_lag_frames ({limit})"
+                )
         self.make_tracker = make_tracker or (lambda frame_size: WildLiveTracker(frame_size, self.tracker_config))
         self.tracker: Tracker | None = None
         self.stats = PipelineStats()
@@ -302,7 +304,9 @@ class TrackingPipeline:
             # The tracker plans by its own frame count: source indices skip where a frame failed to decode.
             number = tracker.frame_number + 1
             windows = tracker.plan_windows(number)
-            job = _Job(number, FrameContext(index, seconds), windows, paint(frame, windows, self._pool.take()), _full(windows))
+            job = _Job(
+                number, FrameContext(index, seconds), windows, paint(frame, windows, self._pool.take()), _full(windows)
+            )
             t = self._timed("convert", t)
             pairs = self._detect(job)
             self._pool.give(job.canvas)
@@ -387,7 +391,9 @@ class TrackingPipeline:
         if submit:
             t = time.perf_counter()
             windows = tracker.plan_windows(number)
-            job = _Job(number, FrameContext(index, seconds), windows, paint(frame, windows, self._pool.take()), _full(windows))
+            job = _Job(
+                number, FrameContext(index, seconds), windows, paint(frame, windows, self._pool.take()), _full(windows)
+            )
             self._timed("convert", t)
             jobs.put(job)
             pending.append(job)

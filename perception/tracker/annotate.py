@@ -113,7 +113,10 @@ def _label(image: np.ndarray, rect: Rect, text: str, font_scale: float, colour) 
 
 def _legend_lines(windows: Sequence[Window], frame_number: int | None, time_s: float | None) -> list[tuple[str, tuple]]:
     lines = []
-    stamp = [f"frame {frame_number}" if frame_number is not None else "", f"{time_s:.2f} s" if time_s is not None else ""]
+    stamp = [
+        f"frame {frame_number}" if frame_number is not None else "",
+        f"{time_s:.2f} s" if time_s is not None else "",
+    ]
     if any(stamp):
         lines.append(("  ".join(p for p in stamp if p), LABEL_TEXT))
     lines += [("confirmed", CONFIDENT), ("tentative ?", TENTATIVE)]

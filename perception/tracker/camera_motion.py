@@ -88,8 +88,9 @@ class CameraMotionEstimator:
         self._up = np.diag([self.scale, self.scale, 1.0])
         self._down = np.diag([1.0 / self.scale, 1.0 / self.scale, 1.0])
         # The frame's corners and centre: a homography moves some of them farthest.
-        self._outline = np.array([[0, 0], [width, 0], [0, height], [width, height], [width / 2, height / 2]],
-                                 np.float32)
+        self._outline = np.array(
+            [[0, 0], [width, 0], [0, height], [width, height], [width / 2, height / 2]], np.float32
+        )
 
     def update(self, gray: np.ndarray, animals: Sequence[Box] = ()) -> CameraMotion:
         """The motion since the previous frame; ``animals`` are the boxes of the animals tracked on that frame."""
@@ -102,23 +103,23 @@ class CameraMotionEstimator:
     def _estimate(self, previous: np.ndarray, small: np.ndarray, animals: Sequence[Box]) -> CameraMotion:
         cfg = self.config
         spacing = max(self.small_size) / _CORNERS_ACROSS
-        corners = cv2.goodFeaturesToTrack(previous, cfg.camera_motion_corners, _CORNER_QUALITY, spacing,
-                                          mask=self._ground_mask(animals))
+        corners = cv2.goodFeaturesToTrack(
+            previous, cfg.camera_motion_corners, _CORNER_QUALITY, spacing, mask=self._ground_mask(animals)
+        )
         if corners is None or len(corners) < cfg.camera_motion_min_inliers:
             return STILL
         start = corners.reshape(-1, 2).astype(np.float32)
         # The last motion is the best first guess; the phase correlation (a few ms) only where it fails.
         homography = self._fit(previous, small, start, self._last_shift)
         if homography is None:
-            (dx, dy), response = cv2.phaseCorrelate(previous.astype(np.float32), small.astype(np.float32),
-                                                    self._window)
+            (dx, dy), response = cv2.phaseCorrelate(previous.astype(np.float32), small.astype(np.float32), self._window)
             homography = self._fit(previous, small, start, np.array([dx, dy], np.float32))
             if homography is None:
                 self._last_shift = np.zeros(2, np.float32)
                 return CameraMotion(cut=response < cfg.camera_motion_cut_response)
         motion = CameraMotion(self._up @ homography @ self._down)
         centre = np.float32([[self.small_size[0] / 2, self.small_size[1] / 2]])
-        self._last_shift = (cv2.perspectiveTransform(centre.reshape(-1, 1, 2), homography).reshape(2) - centre[0])
+        self._last_shift = cv2.perspectiveTransform(centre.reshape(-1, 1, 2), homography).reshape(2) - centre[0]
         if np.abs(motion.moved(self._outline) - self._outline).max() < cfg.camera_motion_min_px:
             return STILL
         return motion
@@ -126,12 +127,16 @@ class CameraMotionEstimator:
     def _fit(self, previous: np.ndarray, small: np.ndarray, start: np.ndarray, shift: np.ndarray) -> np.ndarray | None:
         """The shrunk frames' homography, LK started ``shift`` away; None unless enough corners agree on it."""
         cfg = self.config
-        params = {"winSize": (cfg.lk_window, cfg.lk_window), "maxLevel": cfg.lk_max_level,
-                  "flags": cv2.OPTFLOW_USE_INITIAL_FLOW}
+        params = {
+            "winSize": (cfg.lk_window, cfg.lk_window),
+            "maxLevel": cfg.lk_max_level,
+            "flags": cv2.OPTFLOW_USE_INITIAL_FLOW,
+        }
         moved, status, _ = cv2.calcOpticalFlowPyrLK(previous, small, start, start + shift, **params)
         back, back_status, _ = cv2.calcOpticalFlowPyrLK(small, previous, moved, moved - shift, **params)
         followed = (
-            (status.ravel() == 1) & (back_status.ravel() == 1)
+            (status.ravel() == 1)
+            & (back_status.ravel() == 1)
             & (np.linalg.norm(back - start, axis=1) <= cfg.camera_motion_fit_px)
         )
         if followed.sum() < cfg.camera_motion_min_inliers:

@@ -28,7 +28,9 @@ from perception.configuration import StrictModel
 class TrackerConfig(StrictModel):
     points_per_track: int = Field(5, ge=1, le=100, description="Harris corners per animal (N)")
     point_mask_erosion_px: int = Field(
-        5, ge=0, le=50,
+        5,
+        ge=0,
+        le=50,
         description="points are taken inside the mask eroded by this many pixels, or by a quarter of the animal's "
         "width where that is less (1 px on a zebra 5 px wide)",
     )
@@ -42,12 +44,16 @@ class TrackerConfig(StrictModel):
     )
     lk_max_level: int = Field(5, ge=0, le=8, description="pyramidal LK maximum level")
     lk_window: int = Field(
-        21, ge=5, le=101,
+        21,
+        ge=5,
+        le=101,
         description="LK window size in pixels; with lk_fit_levels an animal narrower than it gets a window across it "
         "plus a pixel each side (7 px for a zebra 5 px wide), as a window of mostly ground holds the points still",
     )
     lk_max_iterations: int = Field(
-        10, ge=1, le=1000,
+        10,
+        ge=1,
+        le=1000,
         description="LK iterations per pyramid level; started from the motion prior LK needs few, and more let it "
         "wander along the stripes (synthetic herd, 4K and HD: MOTA and IDF1 no lower than at 30)",
     )
@@ -58,34 +64,48 @@ class TrackerConfig(StrictModel):
     lk_fit_levels: bool = Field(
         True,
         description="use only pyramid levels at which the LK window still fits inside the animal, and shrink the "
-        "window to an animal narrower than it (false: lk_window and lk_max_level for every animal, as in the paper)"
+        "window to an animal narrower than it (false: lk_window and lk_max_level for every animal, as in the paper)",
     )
     motion_init_search_px: int = Field(
-        24, ge=0, le=512,
+        24,
+        ge=0,
+        le=512,
         description="a new tracklet's first motion is found by matching its masked appearance this far (0 = off)",
     )
     lk_max_deviation_px: float = Field(
-        4.0, gt=0.0, le=1000.0, description="reject a point whose motion differs from its animal's median motion by more"
+        4.0,
+        gt=0.0,
+        le=1000.0,
+        description="reject a point whose motion differs from its animal's median motion by more",
     )
     lk_motion_prior: bool = Field(True, description="start LK from each animal's last motion instead of zero")
     velocity_gain_frames: float = Field(
-        8.0, ge=0.0, le=1000.0,
+        8.0,
+        ge=0.0,
+        le=1000.0,
         description="a trusted re-detection d frames after the last corrects the motion prior by d/(d + this) of its miss",
     )
     velocity_lk_weight: float = Field(
-        0.5, ge=0.0, le=1.0, description="weight of each frame's LK median motion in the motion prior (0 = detections only)"
+        0.5,
+        ge=0.0,
+        le=1.0,
+        description="weight of each frame's LK median motion in the motion prior (0 = detections only)",
     )
     lk_use_crops: bool = Field(True, description="run LK on crops around the tracks instead of the whole frame")
     lk_crop_margin_px: int = Field(
         128, ge=16, le=2048, description="crop margin around a track's points; bounds the motion LK can follow"
     )
     max_coast_frames: int = Field(
-        20, ge=0, le=1000,
+        20,
+        ge=0,
+        le=1000,
         description="frames a tracklet whose points LK lost all at once moves on its motion prior, waiting for a "
         "re-detection to give it new points (0 = it ends at once)",
     )
     coast_velocity_decay: float = Field(
-        0.8, ge=0.0, le=1.0,
+        0.8,
+        ge=0.0,
+        le=1.0,
         description="a coasting tracklet's own motion shrinks by this factor every frame: an animal LK loses has as "
         "often stopped (a walker that turns to graze) as walked on, and a prediction that walks on leaves it behind",
     )
@@ -102,7 +122,9 @@ class TrackerConfig(StrictModel):
         100, ge=8, le=2000, description="corners followed across the shrunk frames to fit the camera's motion"
     )
     camera_motion_fit_px: float = Field(
-        1.0, gt=0.0, le=20.0,
+        1.0,
+        gt=0.0,
+        le=20.0,
         description="a corner whose forward-backward LK error or homography residual exceeds this (shrunk-frame "
         "pixels) is left out of the camera's motion",
     )
@@ -110,12 +132,16 @@ class TrackerConfig(StrictModel):
         20, ge=4, le=2000, description="fewest corners that must agree on the camera's motion for it to be used"
     )
     camera_motion_min_px: float = Field(
-        2.0, ge=0.0, le=1000.0,
+        2.0,
+        ge=0.0,
+        le=1000.0,
         description="a camera motion that moves no part of the frame this far is taken as none: the animals' own "
         "motion prior follows a camera that slow, and the fit's sub-pixel errors would cost more than they gain",
     )
     camera_motion_cut_response: float = Field(
-        0.1, ge=0.0, le=1.0,
+        0.1,
+        ge=0.0,
+        le=1.0,
         description="a frame whose corners cannot be followed and whose phase-correlation peak against the frame "
         "before is below this shares no ground with it (a cut, glare, a turn past the field of view): every "
         "tracklet coasts (static ground gives about 1, real drone video 0.95, frames 20 degrees of gimbal apart 0.03)",
@@ -126,14 +152,14 @@ class TrackerConfig(StrictModel):
         "rectangle (a turning animal changes its box's shape); false moves the box only, as in the paper",
     )
     box_rotation_min_spread_px: float = Field(
-        8.0, ge=0.0, le=1000.0,
+        8.0,
+        ge=0.0,
+        le=1000.0,
         description="points closer than this (RMS distance from their centroid) give no rotation: its angle would be noise",
     )
     windows_per_frame: int = Field(1, ge=1, le=64, description="re-detection windows per frame (24 = full 4K frame)")
     window_size: int = Field(640, ge=64, le=4096, description="re-detection window size in pixels")
-    border_slots: int = Field(
-        2, ge=0, le=32, description="border windows in each round-robin cycle of the scheduler"
-    )
+    border_slots: int = Field(2, ge=0, le=32, description="border windows in each round-robin cycle of the scheduler")
     track_slots: int = Field(
         2, ge=0, le=32, description="track-centred windows in each round-robin cycle of the scheduler"
     )
@@ -141,11 +167,15 @@ class TrackerConfig(StrictModel):
         1, ge=0, le=32, description="interior windows in each round-robin cycle of the scheduler"
     )
     unconfirmed_probe_boost: float = Field(
-        4.0, ge=1.0, le=100.0,
+        4.0,
+        ge=1.0,
+        le=100.0,
         description="unconfirmed tracklets wait this many times less for a track window",
     )
     single_sighting_probe_boost: float = Field(
-        2.0, ge=1.0, le=100.0,
+        2.0,
+        ge=1.0,
+        le=100.0,
         description="confident tracklets seen only once (a strong false positive confirms itself) wait this many "
         "times less for a track window",
     )
@@ -176,17 +206,23 @@ class TrackerConfig(StrictModel):
         0.2, ge=0.0, le=1.0, description="an unmatched detection starts a tracklet from this confidence"
     )
     new_track_min_area: float = Field(
-        16.0, ge=0.0, le=1e7,
+        16.0,
+        ge=0.0,
+        le=1e7,
         description="an unmatched detection starts a tracklet from this box area (px^2): 4 x 4 px, as a zebra seen "
         "straight down from 400 m at 4K is 5 x 15 px; false detections end through the score, not their size",
     )
     new_track_max_overlap: float = Field(
-        0.5, ge=0.0, le=1.0,
+        0.5,
+        ge=0.0,
+        le=1.0,
         description="a new box overlapping a track's box by more than this (intersection over the smaller box) sees that animal; when the track has its own whole detection in the same window, only the new box's "
-        "share inside the track's box counts (a neighbour in tight file)"
+        "share inside the track's box counts (a neighbour in tight file)",
     )
     new_track_max_containment: float = Field(
-        0.9, gt=0.0, le=1.0,
+        0.9,
+        gt=0.0,
+        le=1.0,
         description="a new box that takes in this much of a track's box sees that animal, even when the track has its "
         "own detection in the same window (a loose box over it and the ground beside; a neighbour in tight file "
         "overlaps the track's box only in part)",
@@ -197,18 +233,24 @@ class TrackerConfig(StrictModel):
         "sights the track it matches but does not reset its box, shape or points",
     )
     slid_min_iou: float = Field(
-        0.3, gt=0.0, le=1.0,
+        0.3,
+        gt=0.0,
+        le=1.0,
         description="a track and a whole detection that point-over-area leaves unmatched are matched when their "
         "boxes overlap by this IoU (1 = PoA alone, as in the paper)",
     )
     reid_frames: int = Field(
-        25, ge=0, le=100_000,
+        25,
+        ge=0,
+        le=100_000,
         description="a confirmed tracklet that ends is remembered this many frames, its box carried by the camera's "
         "motion and its own, and a new detection over that prediction takes its id back (0 = every new "
         "detection starts a new id)",
     )
     reid_max_distance: float = Field(
-        1.0, gt=0.0, le=10.0,
+        1.0,
+        gt=0.0,
+        le=10.0,
         description="a new detection takes a lost track's id when their centres are at most this many mean box "
         "sides apart and their areas within a factor of two",
     )
@@ -222,7 +264,9 @@ class TrackerConfig(StrictModel):
         2, ge=1, le=100, description="M: a point outside its own mask for this many matches in a row is dropped"
     )
     max_detection_lag_frames: int = Field(
-        8, ge=0, le=120,
+        8,
+        ge=0,
+        le=120,
         description="detections may be applied this many frames after the frame they were computed on (threaded pipeline)",
     )
     blank_frame_std: float = Field(

@@ -92,7 +92,12 @@ def _merge(rects: list[Rect]) -> list[tuple[Rect, list[int]]]:
         for rect, members in groups:
             for k, (other, other_members) in enumerate(out):
                 if rect[0] < other[2] and other[0] < rect[2] and rect[1] < other[3] and other[1] < rect[3]:
-                    union = (min(rect[0], other[0]), min(rect[1], other[1]), max(rect[2], other[2]), max(rect[3], other[3]))
+                    union = (
+                        min(rect[0], other[0]),
+                        min(rect[1], other[1]),
+                        max(rect[2], other[2]),
+                        max(rect[3], other[3]),
+                    )
                     out[k] = (union, other_members + members)
                     merged = True
                     break

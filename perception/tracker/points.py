@@ -80,7 +80,7 @@ def select_points(
     if np.isfinite(strongest) and strongest > 0:
         rows, cols = np.nonzero(response >= max(config.harris_quality * strongest, np.finfo(np.float32).tiny))
         order = np.lexsort((cols, rows, -response[rows, cols]))
-        spacing2 = config.point_min_distance_px ** 2
+        spacing2 = config.point_min_distance_px**2
         for row, col in zip(rows[order], cols[order]):
             point = (float(col + ox), float(row + oy))
             if all((point[0] - q[0]) ** 2 + (point[1] - q[1]) ** 2 >= spacing2 for q in taken):

@@ -232,7 +232,10 @@ class WildLiveTracker:
         # schedule's instead of its slots: the grid's coverage period holds, and no sighting waits a cycle.
         # A region just served is not chased again within a cycle, which bounds the extra windows.
         self._plans += 1
-        serve, self._cut_sightings = self._cut_sightings[: cfg.windows_per_frame], self._cut_sightings[cfg.windows_per_frame :]
+        serve, self._cut_sightings = (
+            self._cut_sightings[: cfg.windows_per_frame],
+            self._cut_sightings[cfg.windows_per_frame :],
+        )
         for box in serve:
             if all(coverage(box, w) < 1.0 for w in windows):
                 windows.append(track_window(box, self.width, self.height, cfg.window_size))
@@ -479,10 +482,14 @@ class WildLiveTracker:
         taken_views, taken = {vi for vi, _ in pairs}, {dj for _, dj in pairs}
         rest_views = [i for i in range(len(views)) if i not in taken_views]
         rest = [j for j, (_, det) in enumerate(detections) if j not in taken and not det.at_window_edge]
-        found = overlap_pairs([views[i].box for i in rest_views], [detections[j][1] for j in rest], self.config.slid_min_iou)
+        found = overlap_pairs(
+            [views[i].box for i in rest_views], [detections[j][1] for j in rest], self.config.slid_min_iou
+        )
         return [(rest_views[a], rest[b]) for a, b in found]
 
-    def _refresh(self, frame_number: int, gray: np.ndarray, view: _View, det: Detection, others: list[Detection]) -> None:
+    def _refresh(
+        self, frame_number: int, gray: np.ndarray, view: _View, det: Detection, others: list[Detection]
+    ) -> None:
         """Point upkeep after a trusted match, then reset the anchor to the detection (on its own frame)."""
         cfg = self.config
         t, points, present = view.tracklet, view.points, view.present
@@ -543,7 +550,10 @@ class WildLiveTracker:
                 common, at_ref, at_k = np.intersect1d(reference[0], old_ids, return_indices=True)
                 if len(common):
                     motion = (old_points[at_k] - reference[1][at_ref]).mean(axis=0)
-            t.trail[k] = (np.concatenate([old_ids, ids]), np.concatenate([old_points, points + motion]).astype(np.float32))
+            t.trail[k] = (
+                np.concatenate([old_ids, ids]),
+                np.concatenate([old_points, points + motion]).astype(np.float32),
+            )
 
     def _shape(self, det: Detection) -> OrientedShape | None:
         return oriented_shape(det, self.config.box_rotation_min_spread_px) if self.config.box_rotation else None
@@ -554,7 +564,9 @@ class WildLiveTracker:
         mask, x0, y0 = detection_mask(det, shape)
         return (mask, (x0, y0)) if mask.size else None
 
-    def _penalise_unfound(self, frame_number: int, views: list[_View], windows: list[Window], matched: dict[int, int]) -> None:
+    def _penalise_unfound(
+        self, frame_number: int, views: list[_View], windows: list[Window], matched: dict[int, int]
+    ) -> None:
         if not windows:
             return
         for i, view in enumerate(views):
@@ -591,8 +603,11 @@ class WildLiveTracker:
             # it holds a neighbour's points. A view that reaches its window's centre is of an animal too big for
             # a centred window to see whole.
             self._cut_sightings += [
-                det.box for window, det in detections
-                if det.at_window_edge and window.kind is not WindowKind.FULL and not _holds_centre(det.box, window)
+                det.box
+                for window, det in detections
+                if det.at_window_edge
+                and window.kind is not WindowKind.FULL
+                and not _holds_centre(det.box, window)
                 and det.score >= cfg.new_track_min_score
                 and not any(intersection_over_smaller(det.box, b) > cfg.new_track_max_overlap for b in boxes)
                 and not any(
@@ -664,7 +679,8 @@ class WildLiveTracker:
             return True
         contained = self.config.new_track_max_containment
         return any(
-            (_covered(det.box, [box]) > limit or _covered(box, [det.box]) >= contained) if own_here
+            (_covered(det.box, [box]) > limit or _covered(box, [det.box]) >= contained)
+            if own_here
             else intersection_over_smaller(det.box, box) > limit
             for box, own_here in zip(boxes, has_own)
         )

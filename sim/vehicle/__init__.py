@@ -63,6 +63,12 @@ from sim.vehicle.playback import Playback, PlaybackSample
 from sim.vehicle.vehicle import DEFAULT_HOME, DEFAULT_TARGET, ReceivedCommand, SimVehicle, VehicleTruth
 
 __all__ = [
-    "DEFAULT_HOME", "DEFAULT_TARGET", "Playback", "PlaybackSample", "ReceivedCommand", "SimVehicle",
-    "VehicleFlavour", "VehicleTruth",
+    "DEFAULT_HOME",
+    "DEFAULT_TARGET",
+    "Playback",
+    "PlaybackSample",
+    "ReceivedCommand",
+    "SimVehicle",
+    "VehicleFlavour",
+    "VehicleTruth",
 ]

@@ -32,8 +32,9 @@ class StatusText:
 
 
 class FlightController:
-    def __init__(self, spec: FlavourSpec, params: ParamStore, gimbal: Gimbal | None,
-                 model: VehicleModel | None = None) -> None:
+    def __init__(
+        self, spec: FlavourSpec, params: ParamStore, gimbal: Gimbal | None, model: VehicleModel | None = None
+    ) -> None:
         self.spec = spec
         self.params = params
         self.gimbal = gimbal
@@ -229,7 +230,11 @@ class FlightController:
         if self.time_s - self._setpoint_time_s <= timeout:
             return
         action_param = self.spec.offboard_loss_action_param
-        behaviour = self.spec.loss_actions.get(int(self.params[action_param]), Behaviour.HOLD) if action_param else Behaviour.HOLD
+        behaviour = (
+            self.spec.loss_actions.get(int(self.params[action_param]), Behaviour.HOLD)
+            if action_param
+            else Behaviour.HOLD
+        )
         self._setpoint = None
         self._failsafe(behaviour, "Offboard lost")
 

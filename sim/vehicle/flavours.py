@@ -129,7 +129,9 @@ PX4 = FlavourSpec(
         ParamSpec("COM_OF_LOSS_T", 1.0, 0.0, 60.0),
         ParamSpec("COM_OBL_RC_ACT", 5, 0, 7, is_int=True),
         ParamSpec("MIS_TAKEOFF_ALT", 2.5, 0.0, 100.0),
-        ParamSpec("RTL_RETURN_ALT", 80.0, 0.0, 150.0),  # metres; wildlive preflight needs 65 (standoff floor 60 + margin 5)
+        ParamSpec(
+            "RTL_RETURN_ALT", 80.0, 0.0, 150.0
+        ),  # metres; wildlive preflight needs 65 (standoff floor 60 + margin 5)
         ParamSpec("MPC_XY_VEL_MAX", 12.0, 0.0, 20.0),
         ParamSpec("MPC_Z_VEL_MAX_UP", 3.0, 0.5, 8.0),
         ParamSpec("MPC_Z_VEL_MAX_DN", 1.5, 0.5, 4.0),

@@ -92,7 +92,9 @@ class Gimbal:
         yaw_earth = math.degrees(math.atan2(offset[1], offset[0])) if horizontal > 0.01 else vehicle_yaw_deg
         return pitch, wrap_deg(yaw_earth - vehicle_yaw_deg)
 
-    def configure_control(self, sender_sysid: int, sender_compid: int, params: tuple[float, float, float, float]) -> None:
+    def configure_control(
+        self, sender_sysid: int, sender_compid: int, params: tuple[float, float, float, float]
+    ) -> None:
         """MAV_CMD_DO_GIMBAL_MANAGER_CONFIGURE: -1 leaves an owner, -2 names the sender, -3 releases."""
         sysid_primary, compid_primary, sysid_secondary, compid_secondary = params
         _configure(self.primary, sysid_primary, compid_primary, sender_sysid, sender_compid)

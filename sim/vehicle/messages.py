@@ -108,8 +108,19 @@ class MessageFactory:
     def sys_status(self) -> mavlink.MAVLink_sys_status_message:
         fc = self._fc
         return mavlink.MAVLink_sys_status_message(
-            _SENSORS, _SENSORS, _SENSORS, 250, int(self._voltage_v() * 1000),
-            int(self._current_a() * 100), int(round(fc.battery_pct)), 0, 0, 0, 0, 0, 0,
+            _SENSORS,
+            _SENSORS,
+            _SENSORS,
+            250,
+            int(self._voltage_v() * 1000),
+            int(self._current_a() * 100),
+            int(round(fc.battery_pct)),
+            0,
+            0,
+            0,
+            0,
+            0,
+            0,
         )
 
     def battery_status(self) -> mavlink.MAVLink_battery_status_message:
@@ -118,9 +129,20 @@ class MessageFactory:
         drain_s = self._fc.params["SIM_BAT_DRAIN"]
         remaining_s = int(drain_s * self._fc.battery_pct / 100.0)
         return mavlink.MAVLink_battery_status_message(
-            0, mavlink.MAV_BATTERY_FUNCTION_ALL, mavlink.MAV_BATTERY_TYPE_LIPO, 2500, voltages,
-            int(self._current_a() * 100), -1, -1, int(round(self._fc.battery_pct)), remaining_s,
-            mavlink.MAV_BATTERY_CHARGE_STATE_OK, [0, 0, 0, 0], 0, 0,
+            0,
+            mavlink.MAV_BATTERY_FUNCTION_ALL,
+            mavlink.MAV_BATTERY_TYPE_LIPO,
+            2500,
+            voltages,
+            int(self._current_a() * 100),
+            -1,
+            -1,
+            int(round(self._fc.battery_pct)),
+            remaining_s,
+            mavlink.MAV_BATTERY_CHARGE_STATE_OK,
+            [0, 0, 0, 0],
+            0,
+            0,
         )
 
     def gps_raw_int(self) -> mavlink.MAVLink_gps_raw_int_message:
@@ -130,8 +152,16 @@ class MessageFactory:
         course = (math.degrees(math.atan2(v[1], v[0])) % 360.0) if ground_speed > 0.2 else 0.0
         fix, satellites = (mavlink.GPS_FIX_TYPE_3D_FIX, 16) if self.gps_fix else (mavlink.GPS_FIX_TYPE_NO_FIX, 0)
         return mavlink.MAVLink_gps_raw_int_message(
-            int(self._fc.time_s * 1e6), fix, int(lat * 1e7), int(lon * 1e7),
-            int(alt * 1000), 80, 120, int(ground_speed * 100), int(course * 100), satellites,
+            int(self._fc.time_s * 1e6),
+            fix,
+            int(lat * 1e7),
+            int(lon * 1e7),
+            int(alt * 1000),
+            80,
+            120,
+            int(ground_speed * 100),
+            int(course * 100),
+            satellites,
         )
 
     def system_time(self) -> mavlink.MAVLink_system_time_message:
@@ -144,8 +174,15 @@ class MessageFactory:
         v = self._fc.model.velocity_ned
         heading = int((self._fc.model.yaw_deg % 360.0) * 100)
         return mavlink.MAVLink_global_position_int_message(
-            self.time_boot_ms, int(lat * 1e7), int(lon * 1e7), int(alt * 1000),
-            int(self._fc.model.height_m * 1000), int(v[0] * 100), int(v[1] * 100), int(v[2] * 100), heading,
+            self.time_boot_ms,
+            int(lat * 1e7),
+            int(lon * 1e7),
+            int(alt * 1000),
+            int(self._fc.model.height_m * 1000),
+            int(v[0] * 100),
+            int(v[1] * 100),
+            int(v[2] * 100),
+            heading,
         )
 
     def local_position_ned(self) -> mavlink.MAVLink_local_position_ned_message:
@@ -175,7 +212,16 @@ class MessageFactory:
     def home_position(self) -> mavlink.MAVLink_home_position_message:
         lat, lon, alt = self.home
         return mavlink.MAVLink_home_position_message(
-            int(lat * 1e7), int(lon * 1e7), int(alt * 1000), 0, 0, 0, [1, 0, 0, 0], 0, 0, 0,
+            int(lat * 1e7),
+            int(lon * 1e7),
+            int(alt * 1000),
+            0,
+            0,
+            0,
+            [1, 0, 0, 0],
+            0,
+            0,
+            0,
             int(self._fc.time_s * 1e6),
         )
 
@@ -219,24 +265,48 @@ class MessageFactory:
 
     def gimbal_manager_information(self) -> mavlink.MAVLink_gimbal_manager_information_message:
         return mavlink.MAVLink_gimbal_manager_information_message(
-            self.time_boot_ms, _GIMBAL_CAPS, GIMBAL_DEVICE_ID, 0.0, 0.0,
-            math.radians(PITCH_MIN_DEG), math.radians(PITCH_MAX_DEG),
-            math.radians(YAW_MIN_DEG), math.radians(YAW_MAX_DEG),
+            self.time_boot_ms,
+            _GIMBAL_CAPS,
+            GIMBAL_DEVICE_ID,
+            0.0,
+            0.0,
+            math.radians(PITCH_MIN_DEG),
+            math.radians(PITCH_MAX_DEG),
+            math.radians(YAW_MIN_DEG),
+            math.radians(YAW_MAX_DEG),
         )
 
     def gimbal_device_information(self) -> mavlink.MAVLink_gimbal_device_information_message:
         return mavlink.MAVLink_gimbal_device_information_message(
-            self.time_boot_ms, b"WildLive", b"SimGimbal", b"", 1, 1, 1, _GIMBAL_CAPS & 0xFFFF, 0,
-            0.0, 0.0, math.radians(PITCH_MIN_DEG), math.radians(PITCH_MAX_DEG),
-            math.radians(YAW_MIN_DEG), math.radians(YAW_MAX_DEG), GIMBAL_DEVICE_ID, 0,
+            self.time_boot_ms,
+            b"WildLive",
+            b"SimGimbal",
+            b"",
+            1,
+            1,
+            1,
+            _GIMBAL_CAPS & 0xFFFF,
+            0,
+            0.0,
+            0.0,
+            math.radians(PITCH_MIN_DEG),
+            math.radians(PITCH_MAX_DEG),
+            math.radians(YAW_MIN_DEG),
+            math.radians(YAW_MAX_DEG),
+            GIMBAL_DEVICE_ID,
+            0,
         )
 
     def gimbal_manager_status(self) -> mavlink.MAVLink_gimbal_manager_status_message:
         gimbal = self._fc.gimbal
         return mavlink.MAVLink_gimbal_manager_status_message(
-            self.time_boot_ms, mavlink.GIMBAL_MANAGER_FLAGS_ROLL_LOCK | mavlink.GIMBAL_MANAGER_FLAGS_PITCH_LOCK,
-            GIMBAL_DEVICE_ID, gimbal.primary.sysid, gimbal.primary.compid,
-            gimbal.secondary.sysid, gimbal.secondary.compid,
+            self.time_boot_ms,
+            mavlink.GIMBAL_MANAGER_FLAGS_ROLL_LOCK | mavlink.GIMBAL_MANAGER_FLAGS_PITCH_LOCK,
+            GIMBAL_DEVICE_ID,
+            gimbal.primary.sysid,
+            gimbal.primary.compid,
+            gimbal.secondary.sysid,
+            gimbal.secondary.compid,
         )
 
     def gimbal_device_attitude_status(self) -> mavlink.MAVLink_gimbal_device_attitude_status_message:
@@ -248,8 +318,18 @@ class MessageFactory:
             | mavlink.GIMBAL_DEVICE_FLAGS_YAW_IN_EARTH_FRAME
         )
         return mavlink.MAVLink_gimbal_device_attitude_status_message(
-            0, 0, self.time_boot_ms, flags, euler_to_quaternion(0.0, gimbal.pitch_deg, yaw_earth),
-            math.nan, math.nan, math.nan, 0, math.radians(gimbal.yaw_vehicle_deg), math.nan, GIMBAL_DEVICE_ID,
+            0,
+            0,
+            self.time_boot_ms,
+            flags,
+            euler_to_quaternion(0.0, gimbal.pitch_deg, yaw_earth),
+            math.nan,
+            math.nan,
+            math.nan,
+            0,
+            math.radians(gimbal.yaw_vehicle_deg),
+            math.nan,
+            GIMBAL_DEVICE_ID,
         )
 
     def _voltage_v(self) -> float:

@@ -66,8 +66,9 @@ class VehicleModel(Protocol):
     @property
     def height_m(self) -> float: ...
 
-    def step(self, dt: float, guidance: Guidance | None, limits: MotionLimits, wind_ned: np.ndarray,
-             thrust: bool) -> None: ...
+    def step(
+        self, dt: float, guidance: Guidance | None, limits: MotionLimits, wind_ned: np.ndarray, thrust: bool
+    ) -> None: ...
 
 
 class MulticopterModel:

@@ -54,8 +54,10 @@ class Playback:
         for index, sample in enumerate(self.samples):
             _check(index, sample)
             if index and not sample.time_s > self.samples[index - 1].time_s:
-                raise ValueError(f"playback sample {index}: time_s {sample.time_s} is not after "
-                                 f"the previous sample's {self.samples[index - 1].time_s}")
+                raise ValueError(
+                    f"playback sample {index}: time_s {sample.time_s} is not after "
+                    f"the previous sample's {self.samples[index - 1].time_s}"
+                )
         self._times = [sample.time_s for sample in self.samples]
 
     def __len__(self) -> int:
@@ -129,8 +131,9 @@ class PlaybackModel:
 
     def _place(self, sample: PlaybackSample) -> None:
         self.sample = sample
-        self.position_ned = np.array(pymap3d.geodetic2ned(sample.lat_deg, sample.lon_deg, sample.alt_amsl_m,
-                                                          *self.home), dtype=float)
+        self.position_ned = np.array(
+            pymap3d.geodetic2ned(sample.lat_deg, sample.lon_deg, sample.alt_amsl_m, *self.home), dtype=float
+        )
         self.velocity_ned = np.array(sample.vel_ned_mps, dtype=float)
         self.roll_deg = sample.roll_deg
         self.pitch_deg = sample.pitch_deg
@@ -146,7 +149,8 @@ def _check(index: int, sample: PlaybackSample) -> None:
             continue
         values = value if isinstance(value, tuple) else (value,)
         if len(values) != (3 if field.name == "vel_ned_mps" else 1) or not all(
-                isinstance(v, (int, float)) and math.isfinite(v) for v in values):
+            isinstance(v, (int, float)) and math.isfinite(v) for v in values
+        ):
             raise ValueError(f"playback sample {index}: {field.name} must be finite, got {value!r}")
     if not -90.0 <= sample.lat_deg <= 90.0 or not -180.0 <= sample.lon_deg <= 180.0:
         raise ValueError(f"playback sample {index}: lat_deg, lon_deg {sample.lat_deg}, {sample.lon_deg} out of range")

@@ -68,7 +68,8 @@ class VehicleEndpoint:
         self.factory = MessageFactory(controller, home)
         # the newest messages of each type from the ground, for inspection (what a GCS would have seen pass)
         self.heard: defaultdict[str, deque[mavlink.MAVLink_message]] = defaultdict(
-            lambda: deque(maxlen=_HEARD_PER_TYPE))
+            lambda: deque(maxlen=_HEARD_PER_TYPE)
+        )
         rates = dict(_DEFAULT_RATES_HZ)
         if controller.gimbal is not None:
             rates.update(_GIMBAL_RATES_HZ)
@@ -91,12 +92,14 @@ class VehicleEndpoint:
             mavlink.MAVLINK_MSG_ID_AUTOPILOT_VERSION: self.factory.autopilot_version,
         }
         if controller.gimbal is not None:
-            self._builders.update({
-                mavlink.MAVLINK_MSG_ID_GIMBAL_DEVICE_ATTITUDE_STATUS: self.factory.gimbal_device_attitude_status,
-                mavlink.MAVLINK_MSG_ID_GIMBAL_MANAGER_STATUS: self.factory.gimbal_manager_status,
-                mavlink.MAVLINK_MSG_ID_GIMBAL_MANAGER_INFORMATION: self.factory.gimbal_manager_information,
-                mavlink.MAVLINK_MSG_ID_GIMBAL_DEVICE_INFORMATION: self.factory.gimbal_device_information,
-            })
+            self._builders.update(
+                {
+                    mavlink.MAVLINK_MSG_ID_GIMBAL_DEVICE_ATTITUDE_STATUS: self.factory.gimbal_device_attitude_status,
+                    mavlink.MAVLINK_MSG_ID_GIMBAL_MANAGER_STATUS: self.factory.gimbal_manager_status,
+                    mavlink.MAVLINK_MSG_ID_GIMBAL_MANAGER_INFORMATION: self.factory.gimbal_manager_information,
+                    mavlink.MAVLINK_MSG_ID_GIMBAL_DEVICE_INFORMATION: self.factory.gimbal_device_information,
+                }
+            )
         self._commands: dict[int, Callable[[mavlink.MAVLink_message, list[float]], int]] = {
             mavlink.MAV_CMD_COMPONENT_ARM_DISARM: self._cmd_arm_disarm,
             mavlink.MAV_CMD_NAV_TAKEOFF: self._cmd_takeoff,
@@ -162,7 +165,9 @@ class VehicleEndpoint:
         elif kind == "GIMBAL_MANAGER_SET_ATTITUDE":
             self._handle_gimbal_attitude(message)
         elif kind == "GIMBAL_MANAGER_SET_PITCHYAW":
-            self._set_pitch_yaw(message.pitch, message.yaw, message.pitch_rate, message.yaw_rate, message.flags, radians=True)
+            self._set_pitch_yaw(
+                message.pitch, message.yaw, message.pitch_rate, message.yaw_rate, message.flags, radians=True
+            )
         elif kind == "TIMESYNC" and message.tc1 == 0:
             self.send(mavlink.MAVLink_timesync_message(int(self._fc.time_s * 1e9), message.ts1))
 
@@ -179,8 +184,11 @@ class VehicleEndpoint:
         result = handler(message, params) if handler else mavlink.MAV_RESULT_UNSUPPORTED
         self._ack(message, result, AUTOPILOT_COMPONENT_ID)
         requested = int(params[0]) if math.isfinite(params[0]) else -1
-        if message.command == mavlink.MAV_CMD_REQUEST_MESSAGE and result == mavlink.MAV_RESULT_ACCEPTED \
-                and requested in self._builders:
+        if (
+            message.command == mavlink.MAV_CMD_REQUEST_MESSAGE
+            and result == mavlink.MAV_RESULT_ACCEPTED
+            and requested in self._builders
+        ):
             self.send(self._builders[requested]())
 
     def _ack(self, message: mavlink.MAVLink_message, result: int, component_id: int) -> None:
@@ -201,7 +209,8 @@ class VehicleEndpoint:
             return mavlink.MAV_RESULT_UNSUPPORTED
         wants_info = (
             command == mavlink.MAV_CMD_REQUEST_CAMERA_INFORMATION
-            or command == mavlink.MAV_CMD_REQUEST_MESSAGE and int(params[0]) == mavlink.MAVLINK_MSG_ID_CAMERA_INFORMATION
+            or command == mavlink.MAV_CMD_REQUEST_MESSAGE
+            and int(params[0]) == mavlink.MAVLINK_MSG_ID_CAMERA_INFORMATION
         )
         if not wants_info:
             return mavlink.MAV_RESULT_UNSUPPORTED
@@ -287,7 +296,9 @@ class VehicleEndpoint:
             return mavlink.MAV_RESULT_UNSUPPORTED
         return self._set_pitch_yaw(params[0], params[1], params[2], params[3], int(params[4]), radians=False)
 
-    def _set_pitch_yaw(self, pitch: float, yaw: float, pitch_rate: float, yaw_rate: float, flags: int, radians: bool) -> int:
+    def _set_pitch_yaw(
+        self, pitch: float, yaw: float, pitch_rate: float, yaw_rate: float, flags: int, radians: bool
+    ) -> int:
         gimbal = self._fc.gimbal
         if gimbal is None:
             return mavlink.MAV_RESULT_UNSUPPORTED
@@ -305,12 +316,16 @@ class VehicleEndpoint:
         gimbal = self._fc.gimbal
         if gimbal is None or not _addresses_our_gimbal(message.gimbal_device_id):
             return
-        earth = bool(message.flags & (mavlink.GIMBAL_MANAGER_FLAGS_YAW_LOCK | mavlink.GIMBAL_MANAGER_FLAGS_YAW_IN_EARTH_FRAME))
+        earth = bool(
+            message.flags & (mavlink.GIMBAL_MANAGER_FLAGS_YAW_LOCK | mavlink.GIMBAL_MANAGER_FLAGS_YAW_IN_EARTH_FRAME)
+        )
         if all(math.isfinite(v) for v in message.q):
             _, pitch, yaw = quaternion_to_euler(list(message.q))
             gimbal.target = AngleTarget(pitch, yaw, yaw_in_earth_frame=earth)
         elif math.isfinite(message.angular_velocity_y) and math.isfinite(message.angular_velocity_z):
-            gimbal.target = RateTarget(math.degrees(message.angular_velocity_y), math.degrees(message.angular_velocity_z))
+            gimbal.target = RateTarget(
+                math.degrees(message.angular_velocity_y), math.degrees(message.angular_velocity_z)
+            )
 
     def _handle_local_setpoint(self, message: mavlink.MAVLink_message) -> None:
         if message.coordinate_frame != mavlink.MAV_FRAME_LOCAL_NED:
@@ -331,11 +346,13 @@ class VehicleEndpoint:
         use_yaw = not mask & _IGNORE_MASK_YAW and math.isfinite(message.yaw)
         if not (use_position or use_velocity):
             return
-        self._fc.offboard_setpoint(Guidance(
-            position_ned=position if use_position else None,
-            velocity_ned=velocity if use_velocity else None,
-            yaw_deg=math.degrees(message.yaw) if use_yaw else None,
-        ))
+        self._fc.offboard_setpoint(
+            Guidance(
+                position_ned=position if use_position else None,
+                velocity_ned=velocity if use_velocity else None,
+                yaw_deg=math.degrees(message.yaw) if use_yaw else None,
+            )
+        )
 
     def _handle_param_read(self, message: mavlink.MAVLink_message) -> None:
         params = self._fc.params
@@ -359,10 +376,24 @@ class VehicleEndpoint:
 
 def _command_params(message: mavlink.MAVLink_message) -> list[float]:
     if message.get_type() == "COMMAND_INT":
-        return [message.param1, message.param2, message.param3, message.param4,
-                float(message.x), float(message.y), float(message.z)]
-    return [message.param1, message.param2, message.param3, message.param4,
-            message.param5, message.param6, message.param7]
+        return [
+            message.param1,
+            message.param2,
+            message.param3,
+            message.param4,
+            float(message.x),
+            float(message.y),
+            float(message.z),
+        ]
+    return [
+        message.param1,
+        message.param2,
+        message.param3,
+        message.param4,
+        message.param5,
+        message.param6,
+        message.param7,
+    ]
 
 
 def _addresses_our_gimbal(device_id: float) -> bool:

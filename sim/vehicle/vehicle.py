@@ -83,7 +83,7 @@ class ReceivedCommand:
 
 
 def command_kind(message: mavlink.MAVLink_message) -> str | None:
-    """"setpoint", "gimbal" or "mode" for the messages that command the vehicle; None for the rest."""
+    """ "setpoint", "gimbal" or "mode" for the messages that command the vehicle; None for the rest."""
     kind = message.get_type()
     if kind in _SETPOINT_MESSAGES:
         return "setpoint"

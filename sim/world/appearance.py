@@ -66,13 +66,13 @@ class CutOut:
 class Cycle:
     name: str
     species: str
-    source: str                 # the file under ../shared/data it was cut from
-    gait: str                   # walk, trot, run, graze, browse, stand, groom or still
-    azimuth_deg: float          # camera bearing from the animal minus the animal's heading, [0, 360)
-    depression_deg: float       # camera ray below the horizon
-    head_known: bool            # False: the heading is known only up to 180 deg (which end is the head)
-    m_per_px: float             # metres per level-0 pixel, from the species' body size
-    metres_per_frame: float     # distance the animal walks from one frame of the cycle to the next
+    source: str  # the file under ../shared/data it was cut from
+    gait: str  # walk, trot, run, graze, browse, stand, groom or still
+    azimuth_deg: float  # camera bearing from the animal minus the animal's heading, [0, 360)
+    depression_deg: float  # camera ray below the horizon
+    head_known: bool  # False: the heading is known only up to 180 deg (which end is the head)
+    m_per_px: float  # metres per level-0 pixel, from the species' body size
+    metres_per_frame: float  # distance the animal walks from one frame of the cycle to the next
     frames: tuple[CutOut, ...]
 
     def frame_at(self, distance_m: float) -> int:
@@ -88,7 +88,7 @@ class Cycle:
 class ViewChoice:
     cycle: Cycle
     mirrored: bool
-    azimuth_deg: float   # the view's azimuth after mirroring (and turning, where the head is unknown)
+    azimuth_deg: float  # the view's azimuth after mirroring (and turning, where the head is unknown)
     distance_deg: float  # angular distance of that view from the requested one
 
 
@@ -122,8 +122,15 @@ class AppearanceLibrary:
         """Each cycle of ``species`` as every view it can stand for: as cut, mirrored, and turned where ambiguous."""
         return list(self._views.get(species, []))
 
-    def choose(self, species: str, azimuth_deg: float, depression_deg: float, moving: bool,
-               individual: int, keep: str | None = None) -> ViewChoice | None:
+    def choose(
+        self,
+        species: str,
+        azimuth_deg: float,
+        depression_deg: float,
+        moving: bool,
+        individual: int,
+        keep: str | None = None,
+    ) -> ViewChoice | None:
         """The view nearest (azimuth, depression) among cycles of a fitting gait, or None without any.
 
         Views within :data:`VIEW_TOLERANCE_DEG` of the nearest are alike; each
@@ -141,8 +148,11 @@ class AppearanceLibrary:
         scored = [self._scored(v, azimuth_deg, depression_deg) for v in fitting]
         nearest = min(v.distance_deg for v in scored)
         keeps_gait = wanted | {STILL_GAIT} | (set() if moving else MOVING_GAITS)
-        kept = [self._scored(v, azimuth_deg, depression_deg) for v in views
-                if v.cycle.name == keep and v.cycle.gait in keeps_gait]
+        kept = [
+            self._scored(v, azimuth_deg, depression_deg)
+            for v in views
+            if v.cycle.name == keep and v.cycle.gait in keeps_gait
+        ]
         if kept:
             best = min(kept, key=lambda v: v.distance_deg)
             if best.distance_deg <= nearest + KEEP_TOLERANCE_DEG:
@@ -152,8 +162,12 @@ class AppearanceLibrary:
 
     @staticmethod
     def _scored(view: ViewChoice, azimuth_deg: float, depression_deg: float) -> ViewChoice:
-        return ViewChoice(view.cycle, view.mirrored, view.azimuth_deg,
-                          view_distance(view.azimuth_deg, view.cycle.depression_deg, azimuth_deg, depression_deg))
+        return ViewChoice(
+            view.cycle,
+            view.mirrored,
+            view.azimuth_deg,
+            view_distance(view.azimuth_deg, view.cycle.depression_deg, azimuth_deg, depression_deg),
+        )
 
 
 def _preference(individual: int, cycle: Cycle) -> bytes:
@@ -201,9 +215,20 @@ def load_library(folder: Path) -> AppearanceLibrary:
             if bgra is None or bgra.ndim != 3 or bgra.shape[2] != 4:
                 raise ValueError(f"{folder / 'cutouts' / frame['file']}: missing or not a BGRA PNG")
             frames.append(CutOut(mip_levels(bgra, _MIP_LEVELS), tuple(frame["anchor"])))
-        cycles.append(Cycle(meta["name"], meta["species"], meta["source"], meta["gait"], meta["azimuth_deg"],
-                            meta["depression_deg"], meta["head_known"], meta["m_per_px"], meta["metres_per_frame"],
-                            tuple(frames)))
+        cycles.append(
+            Cycle(
+                meta["name"],
+                meta["species"],
+                meta["source"],
+                meta["gait"],
+                meta["azimuth_deg"],
+                meta["depression_deg"],
+                meta["head_known"],
+                meta["m_per_px"],
+                meta["metres_per_frame"],
+                tuple(frames),
+            )
+        )
     return AppearanceLibrary(cycles)
 
 

@@ -40,8 +40,9 @@ def level_for(cycle: Cycle, cutout: CutOut, view: PinholeView, animal: AnimalSta
     return int(min(level, len(cutout.levels) - 1))
 
 
-def image_from_cutout(view: PinholeView, animal: AnimalState, cycle: Cycle, cutout: CutOut, level: int,
-                      mirrored: bool) -> np.ndarray:
+def image_from_cutout(
+    view: PinholeView, animal: AnimalState, cycle: Cycle, cutout: CutOut, level: int, mirrored: bool
+) -> np.ndarray:
     """3x3 affine map from level-``level`` cut-out pixels to image pixels."""
     foot = _foot(animal)
     origin = view.project(foot)[0]
@@ -56,8 +57,15 @@ def image_from_cutout(view: PinholeView, animal: AnimalState, cycle: Cycle, cuto
     return np.array([[*linear[0], offset[0]], [*linear[1], offset[1]], [0.0, 0.0, 1.0]])
 
 
-def ground_from_cutout(view: PinholeView, animal: AnimalState, cycle: Cycle, cutout: CutOut, level: int,
-                       mirrored: bool, shadow_en: np.ndarray) -> np.ndarray:
+def ground_from_cutout(
+    view: PinholeView,
+    animal: AnimalState,
+    cycle: Cycle,
+    cutout: CutOut,
+    level: int,
+    mirrored: bool,
+    shadow_en: np.ndarray,
+) -> np.ndarray:
     """3x3 affine map from level-``level`` cut-out pixels to the (east, north) of their shadow on the ground."""
     spec = SPECIES[animal.species]
     pose = view.pose

@@ -65,31 +65,37 @@ DJI_FRAMES = "wildlive-dji0117/frames"
 STILLS = {"kabr/mixed_herd.png": 45.0, "kabr/im_mini-scenes.jpg": 50.0, "kabr/grevys.png": 35.0}  # depression, by eye
 MINISCENES = "kabr/miniscenes"
 _DJI_DEPRESSION_DEG = 40.0
-_DJI_FPS = 30.0             # the clip's frame rate (DJI 4K video) ...
-_DJI_STEP = 4               # ... of which every fourth frame is kept: 4 per stride of a walk, as the GIFs give
-_STILL_UPSCALE = 2.0        # KABR stills show small animals: the model finds them better twice as large
-_MINISCENE_STEP = 2         # every other GIF frame: 4 per stride of a walk, and half the model runs
+_DJI_FPS = 30.0  # the clip's frame rate (DJI 4K video) ...
+_DJI_STEP = 4  # ... of which every fourth frame is kept: 4 per stride of a walk, as the GIFs give
+_STILL_UPSCALE = 2.0  # KABR stills show small animals: the model finds them better twice as large
+_MINISCENE_STEP = 2  # every other GIF frame: 4 per stride of a walk, and half the model runs
 _MINISCENE_DEPRESSION_DEG = 40.0
 # Occluded mini-scenes are left out (a bush hides part of the animal), and so is grooming (head turned back).
 _GAITS = {"Walk": "walk", "Trot": "trot", "Run": "run", "Graze": "graze", "Browse": "browse", "Head_Up": "stand"}
 _CLASSES = tuple(sorted({SPECIES[name].coco_class for name in CUTOUT_SPECIES}))
 # Which zebra each source shows (README and stripes: Grevy's are narrow and end in a white belly).
-_ZEBRA_OF = {DJI_FRAMES: "zebra", "kabr/mixed_herd.png": "grevys_zebra", "kabr/grevys.png": "grevys_zebra",
-             "kabr/im_mini-scenes.jpg": "zebra", "ZG": "grevys_zebra", "ZP": "zebra"}
+_ZEBRA_OF = {
+    DJI_FRAMES: "zebra",
+    "kabr/mixed_herd.png": "grevys_zebra",
+    "kabr/grevys.png": "grevys_zebra",
+    "kabr/im_mini-scenes.jpg": "zebra",
+    "ZG": "grevys_zebra",
+    "ZP": "zebra",
+}
 _MODEL_SIDE = 320
-_MAX_SIDE_PX = 256          # cut-outs larger than this are stored downscaled: renders seldom need more
-_FIND_SCORE = 0.3           # an animal found at this score is looked at closer ...
-_CUT_SCORE = 0.5            # ... and cut out where the close look scores this
+_MAX_SIDE_PX = 256  # cut-outs larger than this are stored downscaled: renders seldom need more
+_FIND_SCORE = 0.3  # an animal found at this score is looked at closer ...
+_CUT_SCORE = 0.5  # ... and cut out where the close look scores this
 _MIN_CYCLE_FRAMES = 3
-_DRAWN_WHITE = 250          # im_mini-scenes.jpg has its tracks' labels drawn over some animals in pure white
+_DRAWN_WHITE = 250  # im_mini-scenes.jpg has its tracks' labels drawn over some animals in pure white
 _DRAWN_FRACTION = 0.003
-_SHADOW_GREY = 60           # shadows and black stripes are this dark; only a shadow is broad ...
-_SHADOW_BREADTH = 0.08      # ... a twelfth of the crop across (a stripe is a twentieth of the body) ...
-_SHADOW_SHARE = 0.1         # ... and over this share of the mask
+_SHADOW_GREY = 60  # shadows and black stripes are this dark; only a shadow is broad ...
+_SHADOW_BREADTH = 0.08  # ... a twelfth of the crop across (a stripe is a twentieth of the body) ...
+_SHADOW_SHARE = 0.1  # ... and over this share of the mask
 _SAME_ANIMAL_IOS = 0.6
-_CROWDED = 0.06             # a cut-out whose box shares this fraction of its area with another animal's is left out
+_CROWDED = 0.06  # a cut-out whose box shares this fraction of its area with another animal's is left out
 _MOVING_BODY_LENGTHS = 0.25  # total motion below this (in body lengths) leaves the head end unknown
-_BUILDER_VERSION = 5        # bump when what the builder makes changes, so caches rebuild
+_BUILDER_VERSION = 5  # bump when what the builder makes changes, so caches rebuild
 
 
 @dataclass
@@ -98,16 +104,16 @@ class _Cut:
 
     bgra: np.ndarray
     anchor: tuple[float, float]
-    box: np.ndarray          # x1, y1, x2, y2 in the source image
+    box: np.ndarray  # x1, y1, x2, y2 in the source image
     axis: tuple[float, float]  # principal axis of the body above the legs, image (dx, dy), dx >= 0
-    width_px: float           # horizontal extent of the solid mask
+    width_px: float  # horizontal extent of the solid mask
 
 
 @dataclass
 class _Track:
     coco_class: int
     cuts: list[_Cut]
-    motion: np.ndarray        # summed image motion relative to the ground, source pixels
+    motion: np.ndarray  # summed image motion relative to the ground, source pixels
 
 
 def missing_sources(data: Path) -> str | None:
@@ -118,8 +124,11 @@ def missing_sources(data: Path) -> str | None:
 
 
 def _source_files(data: Path) -> list[Path]:
-    return [*sorted((data / DJI_FRAMES).glob("*.jpg")), *(data / s for s in STILLS),
-            *sorted((data / MINISCENES).glob("*.gif"))]
+    return [
+        *sorted((data / DJI_FRAMES).glob("*.jpg")),
+        *(data / s for s in STILLS),
+        *sorted((data / MINISCENES).glob("*.gif")),
+    ]
 
 
 def fingerprint(data: Path) -> str:
@@ -136,8 +145,9 @@ def build_library(data: Path, out: Path, progress: TextIO | None = None) -> None
     started = time.perf_counter()
     detector = load_detector(data.parent / MODEL, class_filter=_CLASSES, score_threshold=0.25)
     # Small animals are searched for in slices of the model's own size, which it does not shrink.
-    close = load_detector(data.parent / MODEL, class_filter=_CLASSES, score_threshold=0.25, slice_size=_MODEL_SIDE,
-                          slice_overlap=0.25)
+    close = load_detector(
+        data.parent / MODEL, class_filter=_CLASSES, score_threshold=0.25, slice_size=_MODEL_SIDE, slice_overlap=0.25
+    )
     gifs = [p for p in sorted((data / MINISCENES).glob("*.gif")) if _gait_of(p) is not None]
     jobs = [(DJI_FRAMES, lambda: _dji_tracks(detector, data / DJI_FRAMES))]
     jobs += [(still, lambda s=still: _still_tracks(close, data / s)) for still in STILLS]
@@ -151,8 +161,12 @@ def build_library(data: Path, out: Path, progress: TextIO | None = None) -> None
             for index, track in enumerate(tracks):
                 _add_cycle(metas, images, track, source, index, depression, gait, fps)
             if progress is not None:
-                print(f"appearance library: {number}/{len(jobs)} {source}: {len(tracks)} animal(s), "
-                      f"{len(metas)} cycles so far, {time.perf_counter() - started:.0f} s", file=progress, flush=True)
+                print(
+                    f"appearance library: {number}/{len(jobs)} {source}: {len(tracks)} animal(s), "
+                    f"{len(metas)} cycles so far, {time.perf_counter() - started:.0f} s",
+                    file=progress,
+                    flush=True,
+                )
     staging = out.parent / f".{out.name}.building-{os.getpid()}"
     shutil.rmtree(staging, ignore_errors=True)
     save_library(metas, images, fingerprint(data), staging)
@@ -163,8 +177,12 @@ def build_library(data: Path, out: Path, progress: TextIO | None = None) -> None
     staging.rename(out)
     shutil.rmtree(retired, ignore_errors=True)
     if progress is not None:
-        print(f"appearance library: {len(metas)} cycles, {len(images)} cut-outs in {out} "
-              f"({time.perf_counter() - started:.0f} s)", file=progress, flush=True)
+        print(
+            f"appearance library: {len(metas)} cycles, {len(images)} cut-outs in {out} "
+            f"({time.perf_counter() - started:.0f} s)",
+            file=progress,
+            flush=True,
+        )
 
 
 def _gait_of(path: Path) -> str | None:
@@ -177,8 +195,16 @@ def _species_of(track: _Track, source: str) -> str:
     return _ZEBRA_OF.get(source) or _ZEBRA_OF[Path(source).stem.split("0", 1)[0]]
 
 
-def _add_cycle(metas: list[dict], images: dict[str, np.ndarray], track: _Track, source: str, index: int,
-               depression: float, gait: str, fps: float) -> None:
+def _add_cycle(
+    metas: list[dict],
+    images: dict[str, np.ndarray],
+    track: _Track,
+    source: str,
+    index: int,
+    depression: float,
+    gait: str,
+    fps: float,
+) -> None:
     species = _species_of(track, source)
     spec = SPECIES[species]
     body_px = np.median([max(c.bgra.shape[:2]) for c in track.cuts])
@@ -198,21 +224,34 @@ def _add_cycle(metas: list[dict], images: dict[str, np.ndarray], track: _Track, 
     stored = min(1.0, _MAX_SIDE_PX / max(max(c.bgra.shape[:2]) for c in track.cuts))
     m_per_px = float(extent_m / np.median([c.width_px for c in track.cuts]) / stored)
     name = f"{Path(source).stem if Path(source).suffix else Path(source).parts[0]}-{index:02d}"
-    speed = {"walk": spec.walk_speed_m_s, "trot": 0.5 * (spec.walk_speed_m_s + spec.run_speed_m_s),
-             "run": spec.run_speed_m_s}.get(gait, spec.graze_speed_m_s)
+    speed = {
+        "walk": spec.walk_speed_m_s,
+        "trot": 0.5 * (spec.walk_speed_m_s + spec.run_speed_m_s),
+        "run": spec.run_speed_m_s,
+    }.get(gait, spec.graze_speed_m_s)
     frames = []
     for number, cut in enumerate(track.cuts):
         file = f"{name}-{number:02d}.png"
-        images[file] = cut.bgra if stored == 1.0 else cv2.resize(cut.bgra, _size(cut.bgra, stored),
-                                                                 interpolation=cv2.INTER_AREA)
+        images[file] = (
+            cut.bgra if stored == 1.0 else cv2.resize(cut.bgra, _size(cut.bgra, stored), interpolation=cv2.INTER_AREA)
+        )
         # Pixel centres: source (u, v) lands at stored (u + 0.5) * stored - 0.5.
         anchor = [round((c + 0.5) * stored - 0.5, 2) for c in cut.anchor]
         frames.append({"file": file, "anchor": anchor})
-    metas.append({
-        "name": name, "species": species, "source": source, "gait": gait,
-        "azimuth_deg": round(azimuth, 2), "depression_deg": depression, "head_known": bool(moving),
-        "m_per_px": round(m_per_px, 6), "metres_per_frame": round(max(speed, 0.05) / fps, 4), "frames": frames,
-    })
+    metas.append(
+        {
+            "name": name,
+            "species": species,
+            "source": source,
+            "gait": gait,
+            "azimuth_deg": round(azimuth, 2),
+            "depression_deg": depression,
+            "head_known": bool(moving),
+            "m_per_px": round(m_per_px, 6),
+            "metres_per_frame": round(max(speed, 0.05) / fps, 4),
+            "frames": frames,
+        }
+    )
 
 
 def _detect_whole(detector: OnnxDetector, image: np.ndarray, scale: float = 1.0) -> list[Detection]:
@@ -278,7 +317,9 @@ def _at_edge(box: np.ndarray, image: np.ndarray, margin: float = 3.0) -> bool:
     return bool(box[0] < margin or box[1] < margin or box[2] > width - margin or box[3] > height - margin)
 
 
-def _cut(detector: OnnxDetector, image: np.ndarray, box: np.ndarray, class_id: int) -> tuple[_Cut | None, list[np.ndarray]]:
+def _cut(
+    detector: OnnxDetector, image: np.ndarray, box: np.ndarray, class_id: int
+) -> tuple[_Cut | None, list[np.ndarray]]:
     """Segment the animal in ``box`` from a crop around it scaled to the model input.
 
     Returns the cut-out (None if the model does not find it there) and the
@@ -292,8 +333,11 @@ def _cut(detector: OnnxDetector, image: np.ndarray, box: np.ndarray, class_id: i
     crop = image[y0:y1, x0:x1]
     scale = _MODEL_SIDE / max(crop.shape[:2])
     scaled = _resize(crop, scale)
-    found = [d for d in detector.detect_windows(scaled, [Window(0, 0, scaled.shape[1], scaled.shape[0])])[0]
-             if d.score >= _FIND_SCORE]
+    found = [
+        d
+        for d in detector.detect_windows(scaled, [Window(0, 0, scaled.shape[1], scaled.shape[0])])[0]
+        if d.score >= _FIND_SCORE
+    ]
     origin = np.array([x0, y0, x0, y0], float)
     target = (box - origin) * scale
     candidates = [d for d in found if d.class_id == class_id and d.mask is not None and d.score >= _CUT_SCORE]

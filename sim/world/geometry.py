@@ -33,15 +33,11 @@ class GeodeticFrame:
 
     def to_geodetic(self, east_m, north_m, up_m):
         """ENU metres to (lat_deg, lon_deg, alt_amsl_m); accepts arrays."""
-        return pymap3d.enu2geodetic(
-            east_m, north_m, up_m, self.lat_deg, self.lon_deg, self.ground_alt_amsl_m
-        )
+        return pymap3d.enu2geodetic(east_m, north_m, up_m, self.lat_deg, self.lon_deg, self.ground_alt_amsl_m)
 
     def to_enu(self, lat_deg, lon_deg, alt_amsl_m):
         """(lat_deg, lon_deg, alt_amsl_m) to ENU metres; accepts arrays."""
-        return pymap3d.geodetic2enu(
-            lat_deg, lon_deg, alt_amsl_m, self.lat_deg, self.lon_deg, self.ground_alt_amsl_m
-        )
+        return pymap3d.geodetic2enu(lat_deg, lon_deg, alt_amsl_m, self.lat_deg, self.lon_deg, self.ground_alt_amsl_m)
 
 
 def ned_rotation(roll_deg: float, pitch_deg: float, yaw_deg: float) -> np.ndarray:
@@ -138,7 +134,13 @@ class PinholeView:
     def ground_rays_hit(self, margin_px: float = 0.0) -> bool:
         """Whether every image corner looks down onto the ground plane."""
         w, h = self.camera.width, self.camera.height
-        corners = np.array([[-margin_px, -margin_px, 1.0], [w + margin_px, -margin_px, 1.0],
-                            [-margin_px, h + margin_px, 1.0], [w + margin_px, h + margin_px, 1.0]])
+        corners = np.array(
+            [
+                [-margin_px, -margin_px, 1.0],
+                [w + margin_px, -margin_px, 1.0],
+                [-margin_px, h + margin_px, 1.0],
+                [w + margin_px, h + margin_px, 1.0],
+            ]
+        )
         rays = (np.linalg.inv(self._k) @ corners.T).T @ self._rotation
         return bool(np.all(rays[:, 2] < -1e-3))

@@ -23,10 +23,10 @@ from sim.scenario import GroundConfig
 from sim.world.geometry import PinholeView
 from sim.world.noise import blob_polygons, fill_wrapped, fractal_noise, tiling_noise, wrap_offsets
 
-_MACRO = (1024, 1.0, 0.31)   # size px, metres per texel, rotation rad
+_MACRO = (1024, 1.0, 0.31)  # size px, metres per texel, rotation rad
 _MESO = (3072, 0.05, 0.19)
 _MICRO = (1152, 0.012, 0.83)
-_MACRO_SUBSAMPLE = 8         # the macro tint is smooth, so it is warped at 1/8 resolution
+_MACRO_SUBSAMPLE = 8  # the macro tint is smooth, so it is warped at 1/8 resolution
 
 # BGR colours of the Laikipia plateau in the dry season.
 _DRY_GRASS = np.array([92, 152, 172], np.float32)
@@ -45,7 +45,7 @@ def sun_shadow_vector(config: GroundConfig) -> np.ndarray:
 @dataclass(frozen=True)
 class _Layer:
     texture: tuple[np.ndarray, ...]  # mip levels; level k has texels 2**k times larger
-    ground_from_texel: np.ndarray    # 3x3, level 0 texel (u, v, 1) -> (east, north, 1)
+    ground_from_texel: np.ndarray  # 3x3, level 0 texel (u, v, 1) -> (east, north, 1)
     texel_m: float
 
     @classmethod
@@ -154,8 +154,13 @@ def _meso_texture(rng: np.random.Generator, config: GroundConfig, rotation: floa
     shadow_en = sun_shadow_vector(config)
     shadow_uv = np.array([c * shadow_en[0] + s * shadow_en[1], s * shadow_en[0] - c * shadow_en[1]]) * px_per_m
 
-    _draw_spots(rng, image, count=int(size * size * texel**2 * 1.5), radius_px=(1.0, 3.5),
-                colours=[(40, 60, 75), (60, 95, 105), (45, 80, 90), (140, 170, 185)])
+    _draw_spots(
+        rng,
+        image,
+        count=int(size * size * texel**2 * 1.5),
+        radius_px=(1.0, 3.5),
+        colours=[(40, 60, 75), (60, 95, 105), (45, 80, 90), (140, 170, 185)],
+    )
     area_ha = (size * texel) ** 2 / 1e4
     _draw_bushes(rng, image, int(config.bush_density_per_ha * area_ha), px_per_m, shadow_uv)
     return image
@@ -191,12 +196,19 @@ def _draw_bushes(rng, image, count: int, px_per_m: float, shadow_uv: np.ndarray)
         centre = outline.mean(axis=0) / 16.0
         clumps = int(4 + radius * 6)
         sunward = -shadow_uv / max(np.linalg.norm(shadow_uv), 1e-6)
-        spots = (centre + sunward * radius * px_per_m * rng.uniform(0.0, 0.5, size=(clumps, 1))
-                 + rng.normal(0.0, radius * px_per_m * 0.35, size=(clumps, 2)))
+        spots = (
+            centre
+            + sunward * radius * px_per_m * rng.uniform(0.0, 0.5, size=(clumps, 1))
+            + rng.normal(0.0, radius * px_per_m * 0.35, size=(clumps, 2))
+        )
         light = np.clip(shade * rng.uniform(1.1, 1.35), 0, 255)
         sizes = radius * px_per_m * rng.uniform(0.12, 0.3, size=clumps)
-        fill_wrapped(image, blob_polygons(rng, spots, sizes, roughness=0.3, points=10), tuple(float(v) for v in light),
-                     separate=True)
+        fill_wrapped(
+            image,
+            blob_polygons(rng, spots, sizes, roughness=0.3, points=10),
+            tuple(float(v) for v in light),
+            separate=True,
+        )
 
 
 def _micro_texture(rng: np.random.Generator) -> np.ndarray:

@@ -128,7 +128,11 @@ class HerdSimulation:
                     heading = np.array([math.sin(wander), math.cos(wander)])
                 else:
                     heading = direction
-                cohesion = to_centre * min(1.0, 0.6 * np.linalg.norm(to_centre) / spread) / max(np.linalg.norm(to_centre), 1e-6)
+                cohesion = (
+                    to_centre
+                    * min(1.0, 0.6 * np.linalg.norm(to_centre) / spread)
+                    / max(np.linalg.norm(to_centre), 1e-6)
+                )
                 desired[animal] = heading * speed + cohesion * max(speed, spec.walk_speed_m_s * 0.5)
             desired[members] += self._separation(np.nonzero(members)[0], spec.spacing_m)
 

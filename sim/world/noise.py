@@ -77,8 +77,14 @@ def fill_wrapped(canvas: np.ndarray, polygons, color, shift: int = 4, separate: 
             cv2.fillPoly(canvas, list(moved), color, lineType=cv2.LINE_AA, shift=shift)
 
 
-def blob_polygons(rng: np.random.Generator, centres: np.ndarray, radii: np.ndarray,
-                  roughness: float = 0.3, points: int = 24, shift: int = 4) -> np.ndarray:
+def blob_polygons(
+    rng: np.random.Generator,
+    centres: np.ndarray,
+    radii: np.ndarray,
+    roughness: float = 0.3,
+    points: int = 24,
+    shift: int = 4,
+) -> np.ndarray:
     """Irregular closed outlines, shape (N, points, 2), in fixed-point pixel units."""
     centres = np.atleast_2d(np.asarray(centres, float))
     radii = np.atleast_1d(np.asarray(radii, float))

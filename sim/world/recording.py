@@ -63,8 +63,9 @@ def bitrate_for(camera: CameraConfig) -> int:
     return max(_MIN_BITRATE_BPS, round(_BITRATE_4K_BPS * pixels / (3840 * 2160)))
 
 
-def resolve_scenario(scenario: Scenario, resolution: str | None = None, frames: int | None = None,
-                     seed: int | None = None) -> Scenario:
+def resolve_scenario(
+    scenario: Scenario, resolution: str | None = None, frames: int | None = None, seed: int | None = None
+) -> Scenario:
     """The scenario with command-line overrides applied (what ``scenario.yaml`` records)."""
     camera = scenario.camera
     if resolution is not None:
@@ -98,8 +99,13 @@ class _MediaWriter:
             stream.bit_rate = bitrate_for(camera)
             # Constant bitrate, as drone cameras record: x264 pads easy (hovering) scenes up to it.
             rate = str(stream.bit_rate)
-            stream.options = {"preset": "veryfast", "minrate": rate, "maxrate": rate,
-                              "bufsize": str(stream.bit_rate // 2), "x264-params": "nal-hrd=cbr"}
+            stream.options = {
+                "preset": "veryfast",
+                "minrate": rate,
+                "maxrate": rate,
+                "bufsize": str(stream.bit_rate // 2),
+                "x264-params": "nal-hrd=cbr",
+            }
             self._stream = stream
         else:
             (out_dir / "frames").mkdir(exist_ok=True)
@@ -155,36 +161,56 @@ def _write_png(path: Path, image: np.ndarray) -> None:
     path.write_bytes(data.tobytes())
 
 
-def telemetry_record(frame_number: int, time_s: float, sample: TrajectorySample, camera: CameraConfig,
-                     geo: GeodeticFrame) -> dict:
+def telemetry_record(
+    frame_number: int, time_s: float, sample: TrajectorySample, camera: CameraConfig, geo: GeodeticFrame
+) -> dict:
     pose = sample.pose
     lat, lon, alt = geo.to_geodetic(pose.east_m, pose.north_m, pose.up_m)
     k = camera.matrix
     return {
-        "frame": frame_number, "time_s": round(time_s, 6),
-        "lat": round(float(lat), 9), "lon": round(float(lon), 9), "alt_amsl_m": round(float(alt), 4),
+        "frame": frame_number,
+        "time_s": round(time_s, 6),
+        "lat": round(float(lat), 9),
+        "lon": round(float(lon), 9),
+        "alt_amsl_m": round(float(alt), 4),
         "alt_rel_m": round(pose.up_m, 4),
-        "roll_deg": round(pose.roll_deg, 4), "pitch_deg": round(pose.pitch_deg, 4), "yaw_deg": round(pose.yaw_deg % 360.0, 4),
-        "gimbal_roll_deg": round(pose.gimbal_roll_deg, 4), "gimbal_pitch_deg": round(pose.gimbal_pitch_deg, 4),
-        "gimbal_yaw_deg": round(pose.gimbal_yaw_deg % 360.0, 4), "gimbal_frame": pose.gimbal_frame,
+        "roll_deg": round(pose.roll_deg, 4),
+        "pitch_deg": round(pose.pitch_deg, 4),
+        "yaw_deg": round(pose.yaw_deg % 360.0, 4),
+        "gimbal_roll_deg": round(pose.gimbal_roll_deg, 4),
+        "gimbal_pitch_deg": round(pose.gimbal_pitch_deg, 4),
+        "gimbal_yaw_deg": round(pose.gimbal_yaw_deg % 360.0, 4),
+        "gimbal_frame": pose.gimbal_frame,
         "camera": {
-            "width": camera.width, "height": camera.height,
-            "fx": round(float(k[0, 0]), 6), "fy": round(float(k[1, 1]), 6),
-            "cx": round(float(k[0, 2]), 6), "cy": round(float(k[1, 2]), 6),
-            "hfov_deg": camera.hfov_deg, "distortion": list(camera.distortion),
+            "width": camera.width,
+            "height": camera.height,
+            "fx": round(float(k[0, 0]), 6),
+            "fy": round(float(k[1, 1]), 6),
+            "cx": round(float(k[0, 2]), 6),
+            "cy": round(float(k[1, 2]), 6),
+            "hfov_deg": camera.hfov_deg,
+            "distortion": list(camera.distortion),
         },
     }
 
 
 def _remove_previous_media(out: Path) -> None:
     """Delete what an earlier render into ``out`` left, so no stale frame outlives this one."""
-    stale = [out / "video.mp4", *(out / "masks").glob("[0-9]" * 6 + ".png"), *(out / "frames").glob("[0-9]" * 6 + ".png")]
+    stale = [
+        out / "video.mp4",
+        *(out / "masks").glob("[0-9]" * 6 + ".png"),
+        *(out / "frames").glob("[0-9]" * 6 + ".png"),
+    ]
     for path in stale:
         path.unlink(missing_ok=True)
 
 
-def render_sequence(scenario: Scenario, out_dir: Path | str, fmt: Literal["video", "frames"] = "video",
-                    progress: Callable[[int], None] | None = None) -> RenderSummary:
+def render_sequence(
+    scenario: Scenario,
+    out_dir: Path | str,
+    fmt: Literal["video", "frames"] = "video",
+    progress: Callable[[int], None] | None = None,
+) -> RenderSummary:
     """Render the (resolved) ``scenario`` into ``out_dir``; see the module docstring for the layout.
 
     ``progress``, when given, is called with the number of frames written after each one.
@@ -205,9 +231,11 @@ def render_sequence(scenario: Scenario, out_dir: Path | str, fmt: Literal["video
     gt_rows = 0
     drawn_as = {"cutout": 0, "sprite": 0}
     try:
-        with open(out / "gt" / "gt.txt", "w", newline="\n") as gt, \
-                open(out / "animals.csv", "w", newline="\n") as animals_csv, \
-                open(out / "telemetry.jsonl", "w", newline="\n") as telemetry:
+        with (
+            open(out / "gt" / "gt.txt", "w", newline="\n") as gt,
+            open(out / "animals.csv", "w", newline="\n") as animals_csv,
+            open(out / "telemetry.jsonl", "w", newline="\n") as telemetry,
+        ):
             animals_csv.write("frame,time_s,animal_id,species,lat,lon,alt_amsl_m,east_m,north_m,heading_deg,in_view\n")
             for number in range(1, total + 1):
                 time_s = (number - 1) * dt
@@ -216,7 +244,9 @@ def render_sequence(scenario: Scenario, out_dir: Path | str, fmt: Literal["video
                 writer.put(number, rendered)
                 visible = {box.animal_id for box in rendered.boxes}
                 for box in rendered.boxes:
-                    gt.write(f"{number},{box.animal_id},{box.x},{box.y},{box.w},{box.h},1,{box.coco_class},{box.visibility:.4f}\n")
+                    gt.write(
+                        f"{number},{box.animal_id},{box.x},{box.y},{box.w},{box.h},1,{box.coco_class},{box.visibility:.4f}\n"
+                    )
                 gt_rows += len(rendered.boxes)
                 for kind, count in rendered.appearance_counts.items():
                     drawn_as[kind] += count
@@ -224,7 +254,8 @@ def render_sequence(scenario: Scenario, out_dir: Path | str, fmt: Literal["video
                     animals_csv.write(
                         f"{number},{time_s:.6f},{a.animal_id},{a.species},{a.lat_deg:.9f},{a.lon_deg:.9f},"
                         f"{a.alt_amsl_m:.4f},{a.east_m:.4f},{a.north_m:.4f},{a.heading_deg % 360.0:.3f},"
-                        f"{int(a.animal_id in visible)}\n")
+                        f"{int(a.animal_id in visible)}\n"
+                    )
                 telemetry.write(json.dumps(telemetry_record(number, time_s, sample, camera, world.frame)) + "\n")
                 world.step(dt)
                 if progress is not None:
@@ -232,5 +263,15 @@ def render_sequence(scenario: Scenario, out_dir: Path | str, fmt: Literal["video
     finally:
         writer.close()
     files = sorted(str(p.relative_to(out)) for p in out.iterdir())
-    return RenderSummary(out, total, camera.width, camera.height, camera.fps, len(world.animals), gt_rows,
-                         time.perf_counter() - started, tuple(files), drawn_as)
+    return RenderSummary(
+        out,
+        total,
+        camera.width,
+        camera.height,
+        camera.fps,
+        len(world.animals),
+        gt_rows,
+        time.perf_counter() - started,
+        tuple(files),
+        drawn_as,
+    )

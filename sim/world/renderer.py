@@ -53,7 +53,7 @@ class GroundTruthBox:
 class DrawnAs:
     """How one animal was drawn: a real cut-out (which cycle, frame, mirrored or not) or a top-down sprite."""
 
-    kind: str                # "cutout" or "sprite"
+    kind: str  # "cutout" or "sprite"
     cycle: str | None = None
     frame: int | None = None
     mirrored: bool = False
@@ -64,7 +64,7 @@ SPRITE = DrawnAs("sprite")
 
 @dataclass(frozen=True)
 class RenderedFrame:
-    image: np.ndarray   # H x W x 3 BGR uint8
+    image: np.ndarray  # H x W x 3 BGR uint8
     id_map: np.ndarray  # H x W uint16, 0 = ground, else the animal id
     boxes: tuple[GroundTruthBox, ...]
     appearance: dict[int, DrawnAs] = field(default_factory=dict)  # every animal drawn, by id
@@ -83,8 +83,8 @@ class _Placed:
     animal: AnimalState
     x0: int
     y0: int
-    mask: np.ndarray      # full (unclipped) footprint in the ROI at (x0, y0)
-    colour: np.ndarray    # warped BGRA in the same ROI
+    mask: np.ndarray  # full (unclipped) footprint in the ROI at (x0, y0)
+    colour: np.ndarray  # warped BGRA in the same ROI
 
 
 def body_to_ground(animal: AnimalState, sprite: Sprite) -> np.ndarray:
@@ -112,9 +112,9 @@ def _corners_px(image: np.ndarray) -> np.ndarray:
     return np.array([[0, 0], [width, 0], [0, height], [width, height]], float)
 
 
-
-def _placed(animal: AnimalState, bgra: np.ndarray, matrix: np.ndarray, corners: np.ndarray,
-            affine: bool = False) -> _Placed | None:
+def _placed(
+    animal: AnimalState, bgra: np.ndarray, matrix: np.ndarray, corners: np.ndarray, affine: bool = False
+) -> _Placed | None:
     """``bgra`` warped by ``matrix`` into the image region its ``corners`` span; None where nothing solid lands."""
     roi = _warp_into_roi(bgra, matrix, corners, None, affine=affine)
     if roi is None:
@@ -125,8 +125,10 @@ def _placed(animal: AnimalState, bgra: np.ndarray, matrix: np.ndarray, corners: 
         return None
     return _Placed(animal, x0, y0, mask, colour)
 
-def _warp_into_roi(image: np.ndarray, matrix: np.ndarray, corners_px: np.ndarray, limit: tuple[int, int] | None,
-                   affine: bool = False):
+
+def _warp_into_roi(
+    image: np.ndarray, matrix: np.ndarray, corners_px: np.ndarray, limit: tuple[int, int] | None, affine: bool = False
+):
     """Warp ``image`` by ``matrix`` into the pixel box around ``corners_px``.
 
     Returns (x0, y0, warped) or None when the box is empty. With ``limit``
@@ -142,11 +144,13 @@ def _warp_into_roi(image: np.ndarray, matrix: np.ndarray, corners_px: np.ndarray
     shift = np.array([[1.0, 0, -x0], [0, 1.0, -y0], [0, 0, 1]])
     size = (int(x1 - x0), int(y1 - y0))
     if affine:
-        warped = cv2.warpAffine(image, (shift @ matrix)[:2], size, flags=cv2.INTER_LINEAR,
-                                borderMode=cv2.BORDER_CONSTANT, borderValue=0)
+        warped = cv2.warpAffine(
+            image, (shift @ matrix)[:2], size, flags=cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT, borderValue=0
+        )
     else:
-        warped = cv2.warpPerspective(image, shift @ matrix, size, flags=cv2.INTER_LINEAR,
-                                     borderMode=cv2.BORDER_CONSTANT, borderValue=0)
+        warped = cv2.warpPerspective(
+            image, shift @ matrix, size, flags=cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT, borderValue=0
+        )
     return int(x0), int(y0), warped
 
 
@@ -166,8 +170,14 @@ class SceneRenderer:
         self._shadow = np.asarray(shadow_vector_en, float)
         self._library_source = library
 
-    def render(self, view: PinholeView, animals: list[AnimalState], sprites: dict[int, Sprite],
-               shadow_heights: dict[int, float], cycles: Mapping[int, str] | None = None) -> RenderedFrame:
+    def render(
+        self,
+        view: PinholeView,
+        animals: list[AnimalState],
+        sprites: dict[int, Sprite],
+        shadow_heights: dict[int, float],
+        cycles: Mapping[int, str] | None = None,
+    ) -> RenderedFrame:
         """``cycles``: the cycle each animal was drawn with before, which it keeps while its view allows."""
         camera = view.camera
         if not view.ground_rays_hit():
@@ -209,8 +219,9 @@ class SceneRenderer:
         library = self._library_source()
         if library is None:
             return None
-        return library.choose(animal.species, azimuth, depression, animal.behaviour in _MOVING_BEHAVIOURS,
-                              animal.animal_id, keep)
+        return library.choose(
+            animal.species, azimuth, depression, animal.behaviour in _MOVING_BEHAVIOURS, animal.animal_id, keep
+        )
 
     def _place_standing(self, view: PinholeView, animal: AnimalState, choice: ViewChoice, frame: int) -> _Placed | None:
         cutout = choice.cycle.frames[frame]
@@ -223,14 +234,16 @@ class SceneRenderer:
             return None
         return _placed(animal, cutout.levels[level], matrix, corners, affine=True)
 
-    def _draw_standing_shadow(self, image: np.ndarray, view: PinholeView, animal: AnimalState, choice: ViewChoice,
-                              frame: int) -> None:
+    def _draw_standing_shadow(
+        self, image: np.ndarray, view: PinholeView, animal: AnimalState, choice: ViewChoice, frame: int
+    ) -> None:
         cutout = choice.cycle.frames[frame]
         # One mip level coarser than drawn gives the shadow a soft penumbra.
         level = min(billboards.level_for(choice.cycle, cutout, view, animal) + 1, len(cutout.levels) - 1)
         alpha = cutout.levels[level][..., 3]
-        to_ground = billboards.ground_from_cutout(view, animal, choice.cycle, cutout, level, choice.mirrored,
-                                                  self._shadow)
+        to_ground = billboards.ground_from_cutout(
+            view, animal, choice.cycle, cutout, level, choice.mirrored, self._shadow
+        )
         ground = _project(to_ground, _corners_px(alpha))
         if np.any(view.depth(np.column_stack([ground, np.zeros(4)])) <= _MIN_DEPTH_M):
             return
@@ -254,7 +267,9 @@ class SceneRenderer:
         matrix = to_image @ _level_matrix(level)
         return _placed(animal, sprite.levels[level], matrix, corners)
 
-    def _draw_shadow(self, image: np.ndarray, view: PinholeView, animal: AnimalState, sprite: Sprite, height: float) -> None:
+    def _draw_shadow(
+        self, image: np.ndarray, view: PinholeView, animal: AnimalState, sprite: Sprite, height: float
+    ) -> None:
         offset = np.array([[1.0, 0, self._shadow[0] * height], [0, 1.0, self._shadow[1] * height], [0, 0, 1]])
         to_image = view.plane_homography(0.0) @ offset @ body_to_ground(animal, sprite)
         width, h = sprite.size_px
@@ -264,8 +279,9 @@ class SceneRenderer:
         self._darken(image, sprite.levels[level][..., 3], to_image @ _level_matrix(level), corners, view)
 
     @staticmethod
-    def _darken(image: np.ndarray, alpha: np.ndarray, to_image: np.ndarray, corners: np.ndarray,
-                view: PinholeView) -> None:
+    def _darken(
+        image: np.ndarray, alpha: np.ndarray, to_image: np.ndarray, corners: np.ndarray, view: PinholeView
+    ) -> None:
         """Darken the ground under ``alpha`` mapped by ``to_image``: a cast shadow."""
         roi = _warp_into_roi(alpha, to_image, corners, (view.camera.width, view.camera.height))
         if roi is None:
@@ -294,8 +310,12 @@ class SceneRenderer:
 
 def _outside(corners: np.ndarray, camera: CameraConfig, margin: float = 4.0) -> bool:
     """Whether the box around image points ``corners`` misses the image."""
-    return bool(corners[:, 0].max() < -margin or corners[:, 1].max() < -margin
-                or corners[:, 0].min() > camera.width + margin or corners[:, 1].min() > camera.height + margin)
+    return bool(
+        corners[:, 0].max() < -margin
+        or corners[:, 1].max() < -margin
+        or corners[:, 0].min() > camera.width + margin
+        or corners[:, 1].min() > camera.height + margin
+    )
 
 
 def _project(matrix: np.ndarray, points: np.ndarray) -> np.ndarray:
@@ -309,7 +329,9 @@ def _metres_per_pixel(sprite: Sprite, corners: np.ndarray) -> float:
     return math.hypot(width, height) * sprite.m_per_px / diagonal_px
 
 
-def _boxes_from_id_map(id_map: np.ndarray, placed: list[_Placed], full_area: dict[int, int]) -> tuple[GroundTruthBox, ...]:
+def _boxes_from_id_map(
+    id_map: np.ndarray, placed: list[_Placed], full_area: dict[int, int]
+) -> tuple[GroundTruthBox, ...]:
     height, width = id_map.shape
     boxes = []
     for item in sorted(placed, key=lambda p: p.animal.animal_id):
@@ -322,8 +344,17 @@ def _boxes_from_id_map(id_map: np.ndarray, placed: list[_Placed], full_area: dic
         if len(xs) == 0:
             continue
         visibility = len(xs) / full_area[item.animal.animal_id]
-        boxes.append(GroundTruthBox(item.animal.animal_id, item.animal.coco_class, int(x0 + xs.min()), int(y0 + ys.min()),
-                                    int(xs.max() - xs.min() + 1), int(ys.max() - ys.min() + 1), round(min(visibility, 1.0), 4)))
+        boxes.append(
+            GroundTruthBox(
+                item.animal.animal_id,
+                item.animal.coco_class,
+                int(x0 + xs.min()),
+                int(y0 + ys.min()),
+                int(xs.max() - xs.min() + 1),
+                int(ys.max() - ys.min() + 1),
+                round(min(visibility, 1.0), 4),
+            )
+        )
     return tuple(boxes)
 
 
@@ -351,6 +382,15 @@ def _distort(image: np.ndarray, id_map: np.ndarray, boxes, camera: CameraConfig)
     for box in boxes:
         ys, xs = np.nonzero(id_map == box.animal_id)
         if len(xs):
-            distorted.append(GroundTruthBox(box.animal_id, box.coco_class, int(xs.min()), int(ys.min()),
-                                            int(xs.max() - xs.min() + 1), int(ys.max() - ys.min() + 1), box.visibility))
+            distorted.append(
+                GroundTruthBox(
+                    box.animal_id,
+                    box.coco_class,
+                    int(xs.min()),
+                    int(ys.min()),
+                    int(xs.max() - xs.min() + 1),
+                    int(ys.max() - ys.min() + 1),
+                    box.visibility,
+                )
+            )
     return image, id_map, tuple(distorted)

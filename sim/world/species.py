@@ -9,16 +9,16 @@ from dataclasses import dataclass
 class SpeciesSpec:
     name: str
     coco_class: int
-    length_m: float          # nose (or trunk) to tail tip, seen from above
-    back_height_m: float     # height of the drawn top-down silhouette above the ground
-    shadow_height_m: float   # effective height of the body for its cast shadow
+    length_m: float  # nose (or trunk) to tail tip, seen from above
+    back_height_m: float  # height of the drawn top-down silhouette above the ground
+    shadow_height_m: float  # effective height of the body for its cast shadow
     graze_speed_m_s: float
     walk_speed_m_s: float
     run_speed_m_s: float
     turn_rate_deg_s: float
-    spacing_m: float         # preferred distance to the nearest herd mate
+    spacing_m: float  # preferred distance to the nearest herd mate
     profile_length_m: float  # nose to rump of the standing animal seen side-on (the tail hangs)
-    width_m: float           # across the body, legs and ears included, seen head-on
+    width_m: float  # across the body, legs and ears included, seen head-on
 
 
 SPECIES: dict[str, SpeciesSpec] = {

@@ -99,8 +99,9 @@ def _centre_on_box_centres(bgra: np.ndarray, angles: int = 24) -> np.ndarray:
         box_centre = np.array([(xs.min() + xs.max()) / 2.0, (ys.min() + ys.max()) / 2.0]) - (size - 1) / 2.0
         offsets.append(matrix[:, :2].T @ box_centre)
     dx, dy = np.round(np.mean(offsets, axis=0)).astype(int)
-    return cv2.copyMakeBorder(bgra, max(0, -2 * dy), max(0, 2 * dy), max(0, -2 * dx), max(0, 2 * dx),
-                              cv2.BORDER_CONSTANT, value=(0, 0, 0, 0))
+    return cv2.copyMakeBorder(
+        bgra, max(0, -2 * dy), max(0, 2 * dy), max(0, -2 * dx), max(0, 2 * dx), cv2.BORDER_CONSTANT, value=(0, 0, 0, 0)
+    )
 
 
 class _Canvas:
@@ -111,8 +112,15 @@ class _Canvas:
         self.colour = np.zeros((height, width, 3), np.float32)
         self.cx = width / 2.0
 
-    def ellipse(self, centre_y: float, half_width: float, half_length: float, value: float = 255, x: float | None = None,
-                angle: float = 0.0) -> np.ndarray:
+    def ellipse(
+        self,
+        centre_y: float,
+        half_width: float,
+        half_length: float,
+        value: float = 255,
+        x: float | None = None,
+        angle: float = 0.0,
+    ) -> np.ndarray:
         layer = np.zeros_like(self.alpha)
         cx = self.cx if x is None else x
         cv2.ellipse(layer, ((cx, centre_y), (2 * half_width, 2 * half_length), angle), int(value), -1, cv2.LINE_AA)
@@ -147,16 +155,30 @@ def _zebra(rng: np.random.Generator, length_px: float) -> np.ndarray:
     black = np.array([28, 26, 25], np.float32)
     tail = np.zeros_like(canvas.alpha)
     # Tails hang down, so from above only a stub over the rump shows.
-    cv2.line(tail, (int(canvas.cx), int(body_y + body_hl * 0.75)), (int(canvas.cx), int(body_y + body_hl * 0.97)),
-             255, max(2, int(L * 0.02)), cv2.LINE_AA)
+    cv2.line(
+        tail,
+        (int(canvas.cx), int(body_y + body_hl * 0.75)),
+        (int(canvas.cx), int(body_y + body_hl * 0.97)),
+        255,
+        max(2, int(L * 0.02)),
+        cv2.LINE_AA,
+    )
     neck = np.zeros_like(canvas.alpha)
-    pts = np.array([[canvas.cx - L * 0.055, head_y + L * 0.05], [canvas.cx + L * 0.055, head_y + L * 0.05],
-                    [canvas.cx + L * 0.09, body_y - body_hl * 0.6], [canvas.cx - L * 0.09, body_y - body_hl * 0.6]])
+    pts = np.array(
+        [
+            [canvas.cx - L * 0.055, head_y + L * 0.05],
+            [canvas.cx + L * 0.055, head_y + L * 0.05],
+            [canvas.cx + L * 0.09, body_y - body_hl * 0.6],
+            [canvas.cx - L * 0.09, body_y - body_hl * 0.6],
+        ]
+    )
     cv2.fillPoly(neck, [np.round(pts * 16).astype(np.int32)], 255, cv2.LINE_AA, shift=4)
     body = canvas.ellipse(body_y, body_hw, body_hl)
     head = canvas.ellipse(head_y, L * 0.05, L * 0.10)
-    ears = np.maximum(canvas.ellipse(head_y + L * 0.08, L * 0.018, L * 0.04, x=canvas.cx - L * 0.05, angle=-25),
-                      canvas.ellipse(head_y + L * 0.08, L * 0.018, L * 0.04, x=canvas.cx + L * 0.05, angle=25))
+    ears = np.maximum(
+        canvas.ellipse(head_y + L * 0.08, L * 0.018, L * 0.04, x=canvas.cx - L * 0.05, angle=-25),
+        canvas.ellipse(head_y + L * 0.08, L * 0.018, L * 0.04, x=canvas.cx + L * 0.05, angle=25),
+    )
     silhouette = np.maximum.reduce([neck, body, head, ears])
     canvas.add(silhouette, white)
     canvas.add(tail, black)
@@ -188,20 +210,36 @@ def _giraffe(rng: np.random.Generator, length_px: float) -> np.ndarray:
     head_y, body_y = top + L * 0.07, top + L * 0.75
     body_hw, body_hl = L * 0.095, L * 0.25
     neck = np.zeros_like(canvas.alpha)
-    pts = np.array([[canvas.cx - L * 0.035, head_y + L * 0.06], [canvas.cx + L * 0.035, head_y + L * 0.06],
-                    [canvas.cx + L * 0.085, body_y - body_hl * 0.3], [canvas.cx - L * 0.085, body_y - body_hl * 0.3]])
+    pts = np.array(
+        [
+            [canvas.cx - L * 0.035, head_y + L * 0.06],
+            [canvas.cx + L * 0.035, head_y + L * 0.06],
+            [canvas.cx + L * 0.085, body_y - body_hl * 0.3],
+            [canvas.cx - L * 0.085, body_y - body_hl * 0.3],
+        ]
+    )
     cv2.fillPoly(neck, [np.round(pts * 16).astype(np.int32)], 255, cv2.LINE_AA, shift=4)
     body = canvas.ellipse(body_y, body_hw, body_hl)
     head = canvas.ellipse(head_y, L * 0.032, L * 0.07)
-    horns = np.maximum(canvas.ellipse(head_y + L * 0.045, L * 0.01, L * 0.02, x=canvas.cx - L * 0.025),
-                       canvas.ellipse(head_y + L * 0.045, L * 0.01, L * 0.02, x=canvas.cx + L * 0.025))
+    horns = np.maximum(
+        canvas.ellipse(head_y + L * 0.045, L * 0.01, L * 0.02, x=canvas.cx - L * 0.025),
+        canvas.ellipse(head_y + L * 0.045, L * 0.01, L * 0.02, x=canvas.cx + L * 0.025),
+    )
     tail = np.zeros_like(canvas.alpha)
-    cv2.line(tail, (int(canvas.cx), int(body_y + body_hl * 0.75)), (int(canvas.cx), int(body_y + body_hl * 0.97)), 255,
-             max(2, int(L * 0.015)), cv2.LINE_AA)
+    cv2.line(
+        tail,
+        (int(canvas.cx), int(body_y + body_hl * 0.75)),
+        (int(canvas.cx), int(body_y + body_hl * 0.97)),
+        255,
+        max(2, int(L * 0.015)),
+        cv2.LINE_AA,
+    )
     silhouette = np.maximum.reduce([neck, body, head, horns, tail])
     ys, xs = np.mgrid[0:h, 0:w].astype(np.float32)
     cell = L * rng.uniform(0.035, 0.045)
-    seeds = np.column_stack([rng.uniform(0, w, int(w * h / cell**2 * 1.2)), rng.uniform(0, h, int(w * h / cell**2 * 1.2))])
+    seeds = np.column_stack(
+        [rng.uniform(0, w, int(w * h / cell**2 * 1.2)), rng.uniform(0, h, int(w * h / cell**2 * 1.2))]
+    )
     distances, _ = cKDTree(seeds).query(np.column_stack([xs.ravel(), ys.ravel()]), k=2)
     edge = (distances[:, 1] - distances[:, 0]).reshape(h, w)
     patch = np.clip((edge - cell * 0.12) / (cell * 0.08), 0, 1)[..., None]
@@ -228,12 +266,20 @@ def _elephant(rng: np.random.Generator, length_px: float) -> np.ndarray:
     head = canvas.ellipse(head_y, L * 0.12, L * 0.12)
     # Ears folded back against the shoulders.
     ear_y = head_y + L * 0.11
-    ears = np.maximum(canvas.ellipse(ear_y, L * 0.06, L * 0.11, x=canvas.cx - L * 0.13, angle=-20),
-                      canvas.ellipse(ear_y, L * 0.06, L * 0.11, x=canvas.cx + L * 0.13, angle=20))
+    ears = np.maximum(
+        canvas.ellipse(ear_y, L * 0.06, L * 0.11, x=canvas.cx - L * 0.13, angle=-20),
+        canvas.ellipse(ear_y, L * 0.06, L * 0.11, x=canvas.cx + L * 0.13, angle=20),
+    )
     body = canvas.ellipse(body_y, body_hw, body_hl)
     tail = np.zeros_like(canvas.alpha)
-    cv2.line(tail, (int(canvas.cx), int(body_y + body_hl * 0.8)), (int(canvas.cx), int(body_y + body_hl * 0.97)), 255,
-             max(2, int(L * 0.015)), cv2.LINE_AA)
+    cv2.line(
+        tail,
+        (int(canvas.cx), int(body_y + body_hl * 0.8)),
+        (int(canvas.cx), int(body_y + body_hl * 0.97)),
+        255,
+        max(2, int(L * 0.015)),
+        cv2.LINE_AA,
+    )
     grey = np.array([105, 110, 115], np.float32) * rng.uniform(0.85, 1.1)
     wrinkles = 0.85 + 0.3 * _coarse_noise(rng, (h, w), max(2, int(L * 0.008)))
     dust = np.array([0.95, 1.0, 1.08], np.float32)  # red dust from wallowing
@@ -248,5 +294,7 @@ def _elephant(rng: np.random.Generator, length_px: float) -> np.ndarray:
 
 def _coarse_noise(rng: np.random.Generator, shape: tuple[int, int], cell: int) -> np.ndarray:
     small = rng.random((shape[0] // cell + 2, shape[1] // cell + 2)).astype(np.float32)
-    up = cv2.resize(small, ((shape[1] // cell + 2) * cell, (shape[0] // cell + 2) * cell), interpolation=cv2.INTER_CUBIC)
+    up = cv2.resize(
+        small, ((shape[1] // cell + 2) * cell, (shape[0] // cell + 2) * cell), interpolation=cv2.INTER_CUBIC
+    )
     return np.clip(up[: shape[0], : shape[1]], 0, 1)

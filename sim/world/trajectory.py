@@ -40,8 +40,11 @@ def _tilt(velocity_en, accel_en, yaw_deg: float) -> tuple[float, float]:
     return roll, pitch
 
 
-def sample_trajectory(trajectory: HoverTrajectory | LinearTrajectory | OrbitTrajectory | LogTrajectory, time_s: float,
-                      origin: OriginConfig | None = None) -> TrajectorySample:
+def sample_trajectory(
+    trajectory: HoverTrajectory | LinearTrajectory | OrbitTrajectory | LogTrajectory,
+    time_s: float,
+    origin: OriginConfig | None = None,
+) -> TrajectorySample:
     """The vehicle pose and ground velocity at ``time_s`` seconds into the trajectory.
 
     A log trajectory is geodetic, so it needs the scenario's ``origin`` to be placed in the local frame.
@@ -51,17 +54,30 @@ def sample_trajectory(trajectory: HoverTrajectory | LinearTrajectory | OrbitTraj
             raise ValueError("a log trajectory needs the scenario's origin")
         return _logged(trajectory, time_s, origin)
     if isinstance(trajectory, HoverTrajectory):
-        pose = CameraPose(trajectory.east_m, trajectory.north_m, trajectory.alt_rel_m, yaw_deg=trajectory.yaw_deg,
-                          gimbal_pitch_deg=trajectory.gimbal_pitch_deg, gimbal_yaw_deg=trajectory.yaw_deg)
+        pose = CameraPose(
+            trajectory.east_m,
+            trajectory.north_m,
+            trajectory.alt_rel_m,
+            yaw_deg=trajectory.yaw_deg,
+            gimbal_pitch_deg=trajectory.gimbal_pitch_deg,
+            gimbal_yaw_deg=trajectory.yaw_deg,
+        )
         return TrajectorySample(pose, (0.0, 0.0))
     if isinstance(trajectory, LinearTrajectory):
         course = math.radians(trajectory.course_deg)
         velocity = (trajectory.speed_m_s * math.sin(course), trajectory.speed_m_s * math.cos(course))
         roll, pitch = _tilt(velocity, (0.0, 0.0), trajectory.course_deg)
         gimbal_yaw = trajectory.course_deg if trajectory.gimbal_yaw_deg is None else trajectory.gimbal_yaw_deg
-        pose = CameraPose(trajectory.east_m + velocity[0] * time_s, trajectory.north_m + velocity[1] * time_s,
-                          trajectory.alt_rel_m, roll_deg=roll, pitch_deg=pitch, yaw_deg=trajectory.course_deg,
-                          gimbal_pitch_deg=trajectory.gimbal_pitch_deg, gimbal_yaw_deg=gimbal_yaw)
+        pose = CameraPose(
+            trajectory.east_m + velocity[0] * time_s,
+            trajectory.north_m + velocity[1] * time_s,
+            trajectory.alt_rel_m,
+            roll_deg=roll,
+            pitch_deg=pitch,
+            yaw_deg=trajectory.course_deg,
+            gimbal_pitch_deg=trajectory.gimbal_pitch_deg,
+            gimbal_yaw_deg=gimbal_yaw,
+        )
         return TrajectorySample(pose, velocity)
     return _orbit(trajectory, time_s)
 
@@ -80,8 +96,16 @@ def _orbit(trajectory: OrbitTrajectory, time_s: float) -> TrajectorySample:
     gimbal_pitch = trajectory.gimbal_pitch_deg
     if gimbal_pitch is None:
         gimbal_pitch = max(-90.0, -math.degrees(math.atan2(trajectory.alt_rel_m, r)))
-    pose = CameraPose(east, north, trajectory.alt_rel_m, roll_deg=roll, pitch_deg=pitch, yaw_deg=yaw,
-                      gimbal_pitch_deg=gimbal_pitch, gimbal_yaw_deg=yaw)
+    pose = CameraPose(
+        east,
+        north,
+        trajectory.alt_rel_m,
+        roll_deg=roll,
+        pitch_deg=pitch,
+        yaw_deg=yaw,
+        gimbal_pitch_deg=gimbal_pitch,
+        gimbal_yaw_deg=yaw,
+    )
     return TrajectorySample(pose, velocity)
 
 
@@ -90,7 +114,15 @@ def _logged(trajectory: LogTrajectory, time_s: float, origin: OriginConfig) -> T
     logged = trajectory.log.at(trajectory.start_s + time_s)
     frame = GeodeticFrame(origin.lat_deg, origin.lon_deg, origin.ground_alt_amsl_m)
     east, north, _ = frame.to_enu(logged.lat_deg, logged.lon_deg, origin.ground_alt_amsl_m + logged.alt_rel_m)
-    pose = CameraPose(float(east), float(north), logged.alt_rel_m, roll_deg=logged.roll_deg,
-                      pitch_deg=logged.pitch_deg, yaw_deg=logged.yaw_deg, gimbal_pitch_deg=trajectory.gimbal_pitch_deg,
-                      gimbal_yaw_deg=trajectory.gimbal_yaw_deg, gimbal_frame="body")
+    pose = CameraPose(
+        float(east),
+        float(north),
+        logged.alt_rel_m,
+        roll_deg=logged.roll_deg,
+        pitch_deg=logged.pitch_deg,
+        yaw_deg=logged.yaw_deg,
+        gimbal_pitch_deg=trajectory.gimbal_pitch_deg,
+        gimbal_yaw_deg=trajectory.gimbal_yaw_deg,
+        gimbal_frame="body",
+    )
     return TrajectorySample(pose, (logged.vel_ned_m_s[1], logged.vel_ned_m_s[0]))

@@ -29,8 +29,14 @@ class World:
     animal as a top-down sprite.
     """
 
-    def __init__(self, herds: list[HerdConfig], seed: int = 0, origin: OriginConfig | None = None,
-                 ground: GroundConfig | None = None, appearance: Literal["real", "sprites"] = "real"):
+    def __init__(
+        self,
+        herds: list[HerdConfig],
+        seed: int = 0,
+        origin: OriginConfig | None = None,
+        ground: GroundConfig | None = None,
+        appearance: Literal["real", "sprites"] = "real",
+    ):
         if appearance not in ("real", "sprites"):
             raise ValueError(f"appearance must be 'real' or 'sprites', got {appearance!r}")
         origin = origin or OriginConfig()
@@ -48,11 +54,13 @@ class World:
         self._cycles: dict[int, str] = {}  # the appearance cycle each animal was last drawn with
 
     @classmethod
-    def from_scenario(cls, scenario: Scenario, seed: int | None = None,
-                      appearance: Literal["real", "sprites"] = "real") -> "World":
+    def from_scenario(
+        cls, scenario: Scenario, seed: int | None = None, appearance: Literal["real", "sprites"] = "real"
+    ) -> "World":
         """The world of ``scenario``; ``seed`` overrides the scenario's seed."""
-        return cls(scenario.herds, scenario.seed if seed is None else seed, scenario.origin, scenario.ground,
-                   appearance)
+        return cls(
+            scenario.herds, scenario.seed if seed is None else seed, scenario.origin, scenario.ground, appearance
+        )
 
     def step(self, dt_s: float) -> None:
         """Advance the animals by ``dt_s`` seconds."""
@@ -68,10 +76,18 @@ class World:
         behaviours = sim.behaviour_names()
         return tuple(
             AnimalState(
-                animal_id=i + 1, species=species, coco_class=SPECIES[species].coco_class,
-                east_m=float(sim.positions[i, 0]), north_m=float(sim.positions[i, 1]), up_m=float(heights[i]),
-                heading_deg=float(sim.headings_deg[i]), behaviour=behaviours[i], speed_m_s=float(sim.speeds[i]),
-                lat_deg=float(lat[i]), lon_deg=float(lon[i]), alt_amsl_m=float(alt[i]),
+                animal_id=i + 1,
+                species=species,
+                coco_class=SPECIES[species].coco_class,
+                east_m=float(sim.positions[i, 0]),
+                north_m=float(sim.positions[i, 1]),
+                up_m=float(heights[i]),
+                heading_deg=float(sim.headings_deg[i]),
+                behaviour=behaviours[i],
+                speed_m_s=float(sim.speeds[i]),
+                lat_deg=float(lat[i]),
+                lon_deg=float(lon[i]),
+                alt_amsl_m=float(alt[i]),
                 distance_m=float(sim.walked_m[i]),
             )
             for i, species in enumerate(sim.species)
@@ -83,8 +99,9 @@ class World:
             texture = _ground_texture(self._ground_config, self._seed)
             library = default_library if self._appearance == "real" else None
             self._renderer = SceneRenderer(texture, sun_shadow_vector(self._ground_config), library)
-        frame = self._renderer.render(PinholeView(pose, camera), list(self.animals), self._sprites,
-                                      self._shadow_heights, self._cycles)
+        frame = self._renderer.render(
+            PinholeView(pose, camera), list(self.animals), self._sprites, self._shadow_heights, self._cycles
+        )
         self._cycles.update({i: drawn.cycle for i, drawn in frame.appearance.items() if drawn.cycle is not None})
         return frame
 

@@ -17,8 +17,22 @@ def oblique_herd_scene(tmp_path_factory) -> Path:
     Replays write their outputs elsewhere, so the scene stays as rendered for every test that reads it.
     """
     out = tmp_path_factory.mktemp("oblique_herd") / "scene"
-    assert main(["sim", "render", str(REPO / "configs" / "scenarios" / "oblique_herd.yaml"), "--out", str(out),
-                 "--resolution", "hd", "--frames", "20"]) == 0
+    assert (
+        main(
+            [
+                "sim",
+                "render",
+                str(REPO / "configs" / "scenarios" / "oblique_herd.yaml"),
+                "--out",
+                str(out),
+                "--resolution",
+                "hd",
+                "--frames",
+                "20",
+            ]
+        )
+        == 0
+    )
     return out
 
 
@@ -32,6 +46,11 @@ def short_demo_run(tmp_path_factory) -> tuple[Path, dict]:
     from tests.autonomy.test_app_closed_loop import FAST_CLIMB, fast_config, fast_profile
 
     out = tmp_path_factory.mktemp("short_demo")
-    loop = ClosedLoop(out, profile=fast_profile(follow_s=12.0), config=fast_config(1920, 1080),
-                      vehicle_params=FAST_CLIMB, keep_video=True)
+    loop = ClosedLoop(
+        out,
+        profile=fast_profile(follow_s=12.0),
+        config=fast_config(1920, 1080),
+        vehicle_params=FAST_CLIMB,
+        keep_video=True,
+    )
     return out, loop.run(time_limit_s=120.0)

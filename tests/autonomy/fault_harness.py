@@ -61,31 +61,48 @@ def low_config() -> AppConfig:
 
 def low_profile(follow_s: float = 30.0) -> MissionProfile:
     profile = fast_profile(follow_s=follow_s)
-    return profile.model_copy(update={
-        "takeoff_alt_m": LOW_FLOOR_M + 5.0,
-        "transit": profile.transit.model_copy(update={"altitude_agl_m": LOW_ALT_M}),
-        "search": profile.search.model_copy(update={"altitude_agl_m": LOW_ALT_M}),
-        "follow": profile.follow.model_copy(update={"altitude_agl_m": LOW_ALT_M}),
-    })
+    return profile.model_copy(
+        update={
+            "takeoff_alt_m": LOW_FLOOR_M + 5.0,
+            "transit": profile.transit.model_copy(update={"altitude_agl_m": LOW_ALT_M}),
+            "search": profile.search.model_copy(update={"altitude_agl_m": LOW_ALT_M}),
+            "follow": profile.follow.model_copy(update={"altitude_agl_m": LOW_ALT_M}),
+        }
+    )
 
 
 def cruising(loop: ClosedLoop) -> bool:
     """Past take-off, above the floor, flying the mission in offboard: where a fault matters most."""
     mission = loop.app.mission
-    return (mission is not None and mission.phase not in (MissionPhase.PREFLIGHT, MissionPhase.TAKEOFF)
-            and loop.vehicle.truth().mode == "OFFBOARD")
+    return (
+        mission is not None
+        and mission.phase not in (MissionPhase.PREFLIGHT, MissionPhase.TAKEOFF)
+        and loop.vehicle.truth().mode == "OFFBOARD"
+    )
 
 
-def faulty_loop(out: Path, follow_s: float = 30.0, model: str | None = None, wrap_detector=None,
-                config: AppConfig | None = None, profile: MissionProfile | None = None,
-                world_path: Path = DEMO_WORLD) -> FaultyLoop:
+def faulty_loop(
+    out: Path,
+    follow_s: float = 30.0,
+    model: str | None = None,
+    wrap_detector=None,
+    config: AppConfig | None = None,
+    profile: MissionProfile | None = None,
+    world_path: Path = DEMO_WORLD,
+) -> FaultyLoop:
     """The fast closed loop into ``out``, its MAVLink through a relay and its camera behind a fault switch.
 
     ``config`` and ``profile`` replace the low ones, ``world_path`` the demo world.
     """
-    loop = ClosedLoop(out, world_path=world_path, config=config or low_config(),
-                      profile=profile or low_profile(follow_s), vehicle_params=FAST_CLIMB,
-                      model=model, wrap_detector=wrap_detector)
+    loop = ClosedLoop(
+        out,
+        world_path=world_path,
+        config=config or low_config(),
+        profile=profile or low_profile(follow_s),
+        vehicle_params=FAST_CLIMB,
+        model=model,
+        wrap_detector=wrap_detector,
+    )
     # The vehicle already sends to the app's port: the relay takes that port and the app listens behind it.
     vehicle_port = int(loop.config.app.mavlink_url.rsplit(":", 1)[1])
     app_port = free_udp_port()
@@ -131,8 +148,11 @@ def validate_outputs(out: Path) -> list[str]:
                 problems.append(f"tracks.geojson: bad coordinates {coordinates}")
     except (OSError, ValueError, KeyError) as exc:
         problems.append(f"tracks.geojson: {exc}")
-    for name, columns in (("tracks_geo.csv", len(layout.GEOTAG_COLUMNS)), ("frames.csv", len(layout.FRAME_COLUMNS)),
-                          ("vehicle.csv", len(layout.VEHICLE_COLUMNS))):
+    for name, columns in (
+        ("tracks_geo.csv", len(layout.GEOTAG_COLUMNS)),
+        ("frames.csv", len(layout.FRAME_COLUMNS)),
+        ("vehicle.csv", len(layout.VEHICLE_COLUMNS)),
+    ):
         try:
             text = (out / name).read_text()
         except OSError as exc:

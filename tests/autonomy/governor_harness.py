@@ -51,8 +51,13 @@ def _frame(home: LocalFrame) -> tuple[np.ndarray, np.ndarray]:
     lat, lon = math.radians(home.lat_deg), math.radians(home.lon_deg)
     n = _A / math.sqrt(1.0 - _E2 * math.sin(lat) ** 2)
     h = home.alt_amsl_m
-    origin = np.array([(n + h) * math.cos(lat) * math.cos(lon), (n + h) * math.cos(lat) * math.sin(lon),
-                       (n * (1.0 - _E2) + h) * math.sin(lat)])
+    origin = np.array(
+        [
+            (n + h) * math.cos(lat) * math.cos(lon),
+            (n + h) * math.cos(lat) * math.sin(lon),
+            (n * (1.0 - _E2) + h) * math.sin(lat),
+        ]
+    )
     sl, cl, so, co = math.sin(lat), math.cos(lat), math.sin(lon), math.cos(lon)
     ned_to_ecef = np.array([[-sl * co, -so, -cl * co], [-sl * so, co, -cl * so], [cl, 0.0, -sl]])
     return origin, ned_to_ecef
@@ -76,8 +81,13 @@ def geodetic_to_ne(lat_deg: float, lon_deg: float) -> tuple[float, float]:
     lat, lon = math.radians(lat_deg), math.radians(lon_deg)
     n = _A / math.sqrt(1.0 - _E2 * math.sin(lat) ** 2)
     h = HOME.alt_amsl_m
-    ecef = np.array([(n + h) * math.cos(lat) * math.cos(lon), (n + h) * math.cos(lat) * math.sin(lon),
-                     (n * (1.0 - _E2) + h) * math.sin(lat)])
+    ecef = np.array(
+        [
+            (n + h) * math.cos(lat) * math.cos(lon),
+            (n + h) * math.cos(lat) * math.sin(lon),
+            (n * (1.0 - _E2) + h) * math.sin(lat),
+        ]
+    )
     north, east, _ = _NED_TO_ECEF.T @ (ecef - _ORIGIN)
     return float(north), float(east)
 
@@ -191,9 +201,15 @@ def observe(world: World, time_s: float, rng: np.random.Generator) -> tuple[Vehi
     lat, lon, alt = ned_to_geodetic(ned)
     v = world.vehicle_vel
     state = VehicleState(
-        time_s=time_s, lat_deg=float(lat[-1]), lon_deg=float(lon[-1]), alt_amsl_m=float(alt[-1]),
-        alt_rel_m=float(-world.vehicle_pos[2]), vel_ned_mps=(float(v[0]), float(v[1]), float(v[2])),
-        roll_deg=0.0, pitch_deg=0.0, yaw_deg=0.0,
+        time_s=time_s,
+        lat_deg=float(lat[-1]),
+        lon_deg=float(lon[-1]),
+        alt_amsl_m=float(alt[-1]),
+        alt_rel_m=float(-world.vehicle_pos[2]),
+        vel_ned_mps=(float(v[0]), float(v[1]), float(v[2])),
+        roll_deg=0.0,
+        pitch_deg=0.0,
+        yaw_deg=0.0,
     )
     n = len(world.animal_pos)
     for k in range(len(points)):
@@ -206,8 +222,17 @@ def observe(world: World, time_s: float, rng: np.random.Generator) -> tuple[Vehi
         first = world.reports[k].first_seen_s if k in world.reports else time_s
         confident = k < n and not world.unconfirmed[k]
         world.reports[k] = GeoTrack(
-            k, world.species[k] if k < n else "zebra", confident, float(lat[k]), float(lon[k]), float(alt[k]),
-            float(world.errors[k]), speed, course, first, time_s,
+            k,
+            world.species[k] if k < n else "zebra",
+            confident,
+            float(lat[k]),
+            float(lon[k]),
+            float(alt[k]),
+            float(world.errors[k]),
+            speed,
+            course,
+            first,
+            time_s,
         )
     return state, list(world.reports.values())
 

@@ -24,19 +24,23 @@ FAST_CLIMB = {"MPC_Z_VEL_MAX_UP": 5.0}
 
 def fast_config(width: int = 640, height: int = 360) -> AppConfig:
     config = load_config(DEMO_CONFIG)
-    return config.model_copy(update={
-        "camera": config.camera.model_copy(update={"width": width, "height": height}),
-        "standoff": config.standoff.model_copy(update={"max_climb_mps": 5.0}),
-        "app": config.app.model_copy(update={"command_timeout_s": 1.0}),
-    })
+    return config.model_copy(
+        update={
+            "camera": config.camera.model_copy(update={"width": width, "height": height}),
+            "standoff": config.standoff.model_copy(update={"max_climb_mps": 5.0}),
+            "app": config.app.model_copy(update={"command_timeout_s": 1.0}),
+        }
+    )
 
 
 def fast_profile(follow_s: float = 10.0) -> MissionProfile:
     profile = load_profile(DEMO_PROFILE)
-    return profile.model_copy(update={
-        "takeoff_alt_m": 60.0,
-        "follow": profile.follow.model_copy(update={"duration_s": follow_s}),
-    })
+    return profile.model_copy(
+        update={
+            "takeoff_alt_m": 60.0,
+            "follow": profile.follow.model_copy(update={"duration_s": follow_s}),
+        }
+    )
 
 
 def events(run_dir: Path) -> list[dict]:
@@ -67,8 +71,10 @@ def test_silent_vehicle_makes_the_app_hold_within_1_5_s(tmp_path):
         await until(lambda: airborne_in_offboard(loop), timeout_s=30.0)
         loop.vehicle.stop()  # no more telemetry: as if the radio died
         seen["silent_at"] = loop.clock()
-        await until(lambda: any(e["kind"] == "failsafe" and e["condition"] == "telemetry_stale"
-                                for e in events(tmp_path)), timeout_s=5.0)
+        await until(
+            lambda: any(e["kind"] == "failsafe" and e["condition"] == "telemetry_stale" for e in events(tmp_path)),
+            timeout_s=5.0,
+        )
         loop.app.request_stop("test complete")
 
     summary = loop.run(time_limit_s=60.0, during=go_silent)
@@ -86,8 +92,9 @@ def test_perception_failure_holds_logs_and_restarts_the_worker(tmp_path):
         wrapped.append(FailsOnCall(detector))
         return wrapped[0]
 
-    loop = ClosedLoop(tmp_path, config=fast_config(), profile=fast_profile(), vehicle_params=FAST_CLIMB,
-                      wrap_detector=wrap)
+    loop = ClosedLoop(
+        tmp_path, config=fast_config(), profile=fast_profile(), vehicle_params=FAST_CLIMB, wrap_detector=wrap
+    )
     counts: dict[str, int] = {}
 
     async def break_perception(loop: ClosedLoop) -> None:
@@ -120,7 +127,9 @@ def test_sigterm_mid_mission_flushes_valid_outputs_and_stops_offboard(tmp_path):
     out = tmp_path / "run"
     process = subprocess.Popen(
         [sys.executable, "-c", "from autonomy.cli import main; raise SystemExit(main())", "demo", "--out", str(out)],
-        stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
     )
     try:
         deadline = time.monotonic() + 60.0

@@ -33,15 +33,24 @@ def near_herd_world(folder: Path, north_m: float = 70.0) -> Path:
 
 def test_followed_herd_and_confirmed_counts_reach_the_vehicle(tmp_path):
     config = low_config()
-    config = config.model_copy(update={"gcs": config.gcs.model_copy(update={"tracking_interval_s": 0.5,
-                                                                             "counts_interval_s": 1.0})})
-    loop = ClosedLoop(tmp_path / "run", world_path=near_herd_world(tmp_path), config=config,
-                      profile=low_profile(), vehicle_params=FAST_CLIMB)
+    config = config.model_copy(
+        update={"gcs": config.gcs.model_copy(update={"tracking_interval_s": 0.5, "counts_interval_s": 1.0})}
+    )
+    loop = ClosedLoop(
+        tmp_path / "run",
+        world_path=near_herd_world(tmp_path),
+        config=config,
+        profile=low_profile(),
+        vehicle_params=FAST_CLIMB,
+    )
     seen: dict[str, object] = {}
 
     def active_status() -> bool:
-        active = [m for m in loop.vehicle.heard("CAMERA_TRACKING_GEO_STATUS")
-                  if m.tracking_status == mavlink.CAMERA_TRACKING_STATUS_FLAGS_ACTIVE]
+        active = [
+            m
+            for m in loop.vehicle.heard("CAMERA_TRACKING_GEO_STATUS")
+            if m.tracking_status == mavlink.CAMERA_TRACKING_STATUS_FLAGS_ACTIVE
+        ]
         if active:
             seen["status"] = active[-1]
             seen["animals"] = [(a.lat_deg, a.lon_deg) for a in loop.world.animals]

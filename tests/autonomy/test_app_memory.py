@@ -16,8 +16,15 @@ from autonomy.cli.demo_cmd import ClosedLoop
 from autonomy.mission import MissionPhase
 from tests.autonomy.fault_harness import low_config
 from tests.autonomy.test_app_closed_loop import FAST_CLIMB, events, until
-from tests.autonomy.test_app_rtl import (SCALED_STANDOFF, STANDOFF_M, distances_to_animals, lone_animal_profile,
-                                         looking_ahead, one_elephant_world, clean_detections)
+from tests.autonomy.test_app_rtl import (
+    SCALED_STANDOFF,
+    STANDOFF_M,
+    distances_to_animals,
+    lone_animal_profile,
+    looking_ahead,
+    one_elephant_world,
+    clean_detections,
+)
 
 ELEPHANT_NE = (90.0, 0.0)  # inside the 150 m approach zone from take-off: the vehicle closes in at under 2 m/s
 BLIND_WATCH_S = 15.0  # three times as long as the 5 s the app used to remember a confirmed track
@@ -47,8 +54,9 @@ def held_off(loop: ClosedLoop) -> bool:
     truth = loop.vehicle.truth()
     stopped = truth.alt_agl > 20.0 and sum(v * v for v in truth.vel_ned[:2]) ** 0.5 < 0.5
     confirmed = any(track.confident for track in loop.app.geotracks.values())
-    standoff = any(e["kind"] == "governor_intervention" and any("track" in r for r in e["reasons"])
-                   for e in events(loop.out))
+    standoff = any(
+        e["kind"] == "governor_intervention" and any("track" in r for r in e["reasons"]) for e in events(loop.out)
+    )
     return stopped and confirmed and standoff and loop.app.mission.phase is MissionPhase.TRANSIT
 
 
@@ -61,10 +69,14 @@ def test_an_elephant_out_of_view_is_still_avoided(tmp_path):
         wrapped.append(Blindable(clean_detections(detector)))
         return wrapped[0]
 
-    loop = ClosedLoop(tmp_path / "run", world_path=one_elephant_world(tmp_path, *ELEPHANT_NE),
-                      config=looking_ahead(low_config(), **{**SCALED_STANDOFF, "approach_zone_m": 150.0}),
-                      profile=lone_animal_profile(ELEPHANT_NE, search_timeout_s=300.0),
-                      vehicle_params=FAST_CLIMB, wrap_detector=wrap)
+    loop = ClosedLoop(
+        tmp_path / "run",
+        world_path=one_elephant_world(tmp_path, *ELEPHANT_NE),
+        config=looking_ahead(low_config(), **{**SCALED_STANDOFF, "approach_zone_m": 150.0}),
+        profile=lone_animal_profile(ELEPHANT_NE, search_timeout_s=300.0),
+        vehicle_params=FAST_CLIMB,
+        wrap_detector=wrap,
+    )
     seen: dict[str, float] = {}
 
     async def script(loop: ClosedLoop) -> None:
@@ -78,6 +90,5 @@ def test_an_elephant_out_of_view_is_still_avoided(tmp_path):
     assert summary["stop_reason"] == "test complete"
     after = [d for time_s, d in distances_to_animals(loop.out, seen["blind_s"])]
     closest = min(after)
-    print(f"closest approach to the elephant after it dropped out of view: {closest:.1f} m "
-          f"over {BLIND_WATCH_S:.0f} s")
+    print(f"closest approach to the elephant after it dropped out of view: {closest:.1f} m over {BLIND_WATCH_S:.0f} s")
     assert closest >= STANDOFF_M, f"the vehicle came within {closest:.1f} m of the unseen elephant"

@@ -33,11 +33,26 @@ class GroundStation:
         self._mav = mavlink.MAVLink(None, srcSystem=GCS_SYSTEM_ID, srcComponent=GCS_COMPONENT_ID)
 
     def command_hold(self) -> None:
-        self._send(mavlink.MAVLink_heartbeat_message(mavlink.MAV_TYPE_GCS, mavlink.MAV_AUTOPILOT_INVALID, 0, 0,
-                                                     mavlink.MAV_STATE_ACTIVE, 3))
-        self._send(mavlink.MAVLink_command_long_message(
-            1, 1, mavlink.MAV_CMD_DO_SET_MODE, 0, mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED,
-            PX4_AUTO, PX4_AUTO_LOITER, 0, 0, 0, 0))
+        self._send(
+            mavlink.MAVLink_heartbeat_message(
+                mavlink.MAV_TYPE_GCS, mavlink.MAV_AUTOPILOT_INVALID, 0, 0, mavlink.MAV_STATE_ACTIVE, 3
+            )
+        )
+        self._send(
+            mavlink.MAVLink_command_long_message(
+                1,
+                1,
+                mavlink.MAV_CMD_DO_SET_MODE,
+                0,
+                mavlink.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED,
+                PX4_AUTO,
+                PX4_AUTO_LOITER,
+                0,
+                0,
+                0,
+                0,
+            )
+        )
 
     def _send(self, message: mavlink.MAVLink_message) -> None:
         self._socket.sendto(message.pack(self._mav), self._address)
@@ -48,8 +63,9 @@ class GroundStation:
 
 def gcs_hold_loop(tmp_path, resume_after_pilot_hold: bool = False) -> ClosedLoop:
     config = low_config()
-    config = config.model_copy(update={
-        "app": config.app.model_copy(update={"resume_after_pilot_hold": resume_after_pilot_hold})})
+    config = config.model_copy(
+        update={"app": config.app.model_copy(update={"resume_after_pilot_hold": resume_after_pilot_hold})}
+    )
     return ClosedLoop(tmp_path, config=config, profile=low_profile(follow_s=120.0), vehicle_params=FAST_CLIMB)
 
 
@@ -83,15 +99,16 @@ def test_a_hold_commanded_by_the_ground_station_is_never_overridden(tmp_path):
         loop.app.request_stop("test complete")
 
     summary = loop.run(time_limit_s=100.0, during=script)
-    print(f"external HOLD overridden after: {seen.get('left_hold_after_s', 'never')} s "
-          f"(watched {HOLD_WATCH_S:.0f} s)")
-    assert "left_hold_after_s" not in seen, \
+    print(f"external HOLD overridden after: {seen.get('left_hold_after_s', 'never')} s (watched {HOLD_WATCH_S:.0f} s)")
+    assert "left_hold_after_s" not in seen, (
         f"the app left the pilot's HOLD for {seen['left_to']} after {seen['left_hold_after_s']:.2f} s"
+    )
     assert summary["stop_reason"] == "test complete"
     forced = [e for e in events(tmp_path) if e["kind"] == "forced"]
     assert forced and forced[0]["mode"] == "HOLD" and forced[0]["time_s"] >= seen["held_at"] - 1.0
-    assert not any(e["kind"] in ("link_lost", "link_restored") for e in events(tmp_path)), \
+    assert not any(e["kind"] in ("link_lost", "link_restored") for e in events(tmp_path)), (
         "a pilot's HOLD with the link healthy is not a link loss"
+    )
     shutdown = next(e for e in events(tmp_path) if e["kind"] == "shutdown")
     assert not shutdown["offboard_was_active"], "the app took offboard back"
 

@@ -37,15 +37,25 @@ SCALED_STANDOFF = {"min_distance_m": STANDOFF_M, "approach_zone_m": STANDOFF_M, 
 def one_elephant_world(folder: Path, north_m: float, east_m: float) -> Path:
     """The demo world with one elephant instead of the herd, walking so slowly (<= 0.08 m/s) it all but stands."""
     world = yaml.safe_load(DEMO_WORLD.read_text())
-    world["herds"] = [{"species": "elephant", "count": 1, "center_north_m": north_m, "center_east_m": east_m,
-                       "spread_m": 1.0, "behaviour": "walk", "speed_m_s": 0.05}]
+    world["herds"] = [
+        {
+            "species": "elephant",
+            "count": 1,
+            "center_north_m": north_m,
+            "center_east_m": east_m,
+            "spread_m": 1.0,
+            "behaviour": "walk",
+            "speed_m_s": 0.05,
+        }
+    ]
     path = folder / "world.yaml"
     path.write_text(yaml.safe_dump(world))
     return path
 
 
-def lone_animal_profile(search_ne: tuple[float, float], search_timeout_s: float,
-                        via_ne: tuple[tuple[float, float], ...] = ()) -> MissionProfile:
+def lone_animal_profile(
+    search_ne: tuple[float, float], search_timeout_s: float, via_ne: tuple[tuple[float, float], ...] = ()
+) -> MissionProfile:
     """The low fast profile flying through ``via_ne`` to ``search_ne`` and loitering there.
 
     One animal is never a herd (two confident tracks are needed), so the mission only
@@ -53,11 +63,14 @@ def lone_animal_profile(search_ne: tuple[float, float], search_timeout_s: float,
     """
     profile = low_profile()
     places = tuple(Place(north_m=n, east_m=e) for n, e in (*via_ne, search_ne))
-    return profile.model_copy(update={
-        "transit": profile.transit.model_copy(update={"waypoints": places, "acceptance_radius_m": 20.0}),
-        "search": profile.search.model_copy(update={"centre": places[-1], "timeout_s": search_timeout_s,
-                                                     "min_confident_tracks": 2}),
-    })
+    return profile.model_copy(
+        update={
+            "transit": profile.transit.model_copy(update={"waypoints": places, "acceptance_radius_m": 20.0}),
+            "search": profile.search.model_copy(
+                update={"centre": places[-1], "timeout_s": search_timeout_s, "min_confident_tracks": 2}
+            ),
+        }
+    )
 
 
 def clean_detections(detector: LiveGtDetector) -> LiveGtDetector:
@@ -67,7 +80,8 @@ def clean_detections(detector: LiveGtDetector) -> LiveGtDetector:
     would be avoided as an animal for ``standoff.memory_s``.
     """
     detector.config = detector.config.model_copy(
-        update={"false_positive_rate": 0.0, "miss_rate": 0.0, "box_jitter_px": 0.0})
+        update={"false_positive_rate": 0.0, "miss_rate": 0.0, "box_jitter_px": 0.0}
+    )
     return detector
 
 
@@ -77,12 +91,14 @@ def looking_ahead(config: AppConfig, **standoff: float) -> AppConfig:
     From that low a steeper gaze would miss an animal a hundred metres off, and a shallower one
     makes geotags very sensitive to the gimbal's angle.
     """
-    return config.model_copy(update={
-        "camera": config.camera.model_copy(update={"hfov_deg": 60.0}),
-        "gimbal": config.gimbal.model_copy(update={"max_pitch_deg": -25.0}),
-        "standoff": config.standoff.model_copy(update=standoff),
-        "app": config.app.model_copy(update={"search_gimbal_pitch_deg": -25.0, "return_alt_agl_m": 35.0}),
-    })
+    return config.model_copy(
+        update={
+            "camera": config.camera.model_copy(update={"hfov_deg": 60.0}),
+            "gimbal": config.gimbal.model_copy(update={"max_pitch_deg": -25.0}),
+            "standoff": config.standoff.model_copy(update=standoff),
+            "app": config.app.model_copy(update={"search_gimbal_pitch_deg": -25.0, "return_alt_agl_m": 35.0}),
+        }
+    )
 
 
 def distances_to_animals(out: Path, after_s: float = -math.inf) -> list[tuple[float, float]]:
@@ -97,8 +113,14 @@ def distances_to_animals(out: Path, after_s: float = -math.inf) -> list[tuple[fl
             time_s = float(row["time_s"])
             if time_s < after_s or np.interp(time_s, t, agl) < 1.0:
                 continue
-            e, n, _ = pymap3d.geodetic2enu(float(row["lat"]), float(row["lon"]), 0.0,
-                                           float(np.interp(time_s, t, lat)), float(np.interp(time_s, t, lon)), 0.0)
+            e, n, _ = pymap3d.geodetic2enu(
+                float(row["lat"]),
+                float(row["lon"]),
+                0.0,
+                float(np.interp(time_s, t, lat)),
+                float(np.interp(time_s, t, lon)),
+                0.0,
+            )
             nearest[time_s] = min(nearest.get(time_s, math.inf), float(math.hypot(e, n)))
     return sorted(nearest.items())
 
@@ -109,8 +131,14 @@ def test_return_home_goes_round_a_confirmed_elephant_off_the_line_and_lands_at_h
     """Seen on take-off, the elephant is remembered; the way out keeps wide of it, the way home must too."""
     config = looking_ahead(low_config(), **SCALED_STANDOFF)
     profile = lone_animal_profile(SEARCH_NE, search_timeout_s=2.0, via_ne=OUTBOUND_NE)
-    loop = ClosedLoop(tmp_path / "run", world_path=one_elephant_world(tmp_path, *ELEPHANT_NE), config=config,
-                      profile=profile, vehicle_params=FAST_CLIMB, wrap_detector=clean_detections)
+    loop = ClosedLoop(
+        tmp_path / "run",
+        world_path=one_elephant_world(tmp_path, *ELEPHANT_NE),
+        config=config,
+        profile=profile,
+        vehicle_params=FAST_CLIMB,
+        wrap_detector=clean_detections,
+    )
     summary = loop.run(time_limit_s=240.0)
     out = loop.out
     assert summary["stop_reason"] == "mission complete", summary["stop_reason"]
@@ -127,8 +155,7 @@ def test_return_home_goes_round_a_confirmed_elephant_off_the_line_and_lands_at_h
     # The autopilot took over only for the landing, above home.
     truth = [json.loads(line) for line in (out / "world" / "vehicle.jsonl").read_text().splitlines()]
     handover = next(v for v in truth if v["time_s"] >= land["time_s"])
-    north, east, _ = pymap3d.geodetic2ned(handover["lat"], handover["lon"], handover["alt_amsl"],
-                                          *loop.vehicle.home)
+    north, east, _ = pymap3d.geodetic2ned(handover["lat"], handover["lon"], handover["alt_amsl"], *loop.vehicle.home)
     assert math.hypot(north, east) < 3.0 and handover["alt_agl"] > 30.0
     assert not any(v["mode"] == "RTL" for v in truth), "the autopilot's own return was never used"
     assert truth[-1]["mode"] == "LAND"

@@ -33,7 +33,7 @@ def write_clip(path, frames: int = 300, fps: float = 10.0) -> None:
         frame = np.dstack([base, base, base]).copy()
         for k in range(4):
             x, y = (50 + 120 * k + 2 * i) % 600, 80 + 50 * k
-            frame[y:y + 20, x:x + 40] = (30, 30, 30)
+            frame[y : y + 20, x : x + 40] = (30, 30, 30)
         writer.write(frame)
     writer.close()
 
@@ -52,11 +52,18 @@ def onboard_config(folder: Path, port: int, model: Path | str | None = None, **s
         write_clip(clip)
     settings = {
         "camera": {"width": 640, "height": 360, "hfov_deg": 70.0, "fps": 10.0},
-        "detector": {"model": str(model or shared_file("models/yolov8n-seg-320-fp32.onnx")),
-                     "providers": ["CPUExecutionProvider"]},
-        "app": {"source": str(clip), "mavlink_url": f"udpin://127.0.0.1:{port}", "auto_arm": True,
-                "profile": "configs/missions/follow_herd.yaml", "command_timeout_s": 2.0,
-                "run_dir": str(folder / "runs")},
+        "detector": {
+            "model": str(model or shared_file("models/yolov8n-seg-320-fp32.onnx")),
+            "providers": ["CPUExecutionProvider"],
+        },
+        "app": {
+            "source": str(clip),
+            "mavlink_url": f"udpin://127.0.0.1:{port}",
+            "auto_arm": True,
+            "profile": "configs/missions/follow_herd.yaml",
+            "command_timeout_s": 2.0,
+            "run_dir": str(folder / "runs"),
+        },
         "preflight": {"connect_timeout_s": 5.0, "telemetry_timeout_s": 3.0},
     }
     for name, values in sections.items():
@@ -68,9 +75,20 @@ def onboard_config(folder: Path, port: int, model: Path | str | None = None, **s
 
 def start_run(config: Path, out: Path, *flags: str) -> subprocess.Popen:
     return subprocess.Popen(
-        [sys.executable, "-c", "from autonomy.cli import main; raise SystemExit(main())",
-         "run", "--config", str(config), "--out", str(out), *flags],
-        stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+        [
+            sys.executable,
+            "-c",
+            "from autonomy.cli import main; raise SystemExit(main())",
+            "run",
+            "--config",
+            str(config),
+            "--out",
+            str(out),
+            *flags,
+        ],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
     )
 
 

@@ -26,9 +26,9 @@ FORCE_DISARM = 21196.0  # MAV_CMD_COMPONENT_ARM_DISARM param2: disarm even in fl
 def unsigned_force_disarm(port: int) -> None:
     """What an intruder on the radio link would send: a valid, unsigned, in-flight disarm."""
     encoder = mavlink.MAVLink(None, srcSystem=255, srcComponent=190)
-    command = mavlink.MAVLink_command_long_message(SYSTEM_ID, AUTOPILOT_COMPONENT_ID,
-                                                   mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 0,
-                                                   0, FORCE_DISARM, 0, 0, 0, 0, 0)
+    command = mavlink.MAVLink_command_long_message(
+        SYSTEM_ID, AUTOPILOT_COMPONENT_ID, mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 0, 0, FORCE_DISARM, 0, 0, 0, 0, 0
+    )
     with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as intruder:
         for _ in range(3):
             intruder.sendto(command.pack(encoder), ("127.0.0.1", port))
@@ -37,10 +37,12 @@ def unsigned_force_disarm(port: int) -> None:
 def test_app_flies_a_signing_vehicle_which_rejects_unsigned_commands(tmp_path):
     key_file = write_signing_key(tmp_path / "mavlink.key", os.urandom(32))
     config = low_config()
-    config = config.model_copy(update={
-        "security": config.security.model_copy(update={"signing": True, "key_file": str(key_file)}),
-        "gcs": config.gcs.model_copy(update={"counts_interval_s": 1.0}),
-    })
+    config = config.model_copy(
+        update={
+            "security": config.security.model_copy(update={"signing": True, "key_file": str(key_file)}),
+            "gcs": config.gcs.model_copy(update={"counts_interval_s": 1.0}),
+        }
+    )
     loop = ClosedLoop(tmp_path / "run", config=config, profile=low_profile(), vehicle_params=FAST_CLIMB)
     seen: dict[str, object] = {}
 

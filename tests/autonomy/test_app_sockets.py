@@ -50,10 +50,15 @@ def test_running_service_listens_only_on_the_configured_mavlink_endpoint(tmp_pat
     key = os.urandom(32)
     key_file = write_signing_key(tmp_path / "mavlink.key", key)
     port = free_udp_port()
-    config = onboard_config(tmp_path, port, app={"mavlink_url": f"udpin://0.0.0.0:{port}"},
-                            security={"signing": True, "key_file": str(key_file)})
-    vehicle = SimVehicle(flavour="px4", target=f"udp://127.0.0.1:{port}", gimbal=True, speedup=2.0,
-                         signing_key=key).start()
+    config = onboard_config(
+        tmp_path,
+        port,
+        app={"mavlink_url": f"udpin://0.0.0.0:{port}"},
+        security={"signing": True, "key_file": str(key_file)},
+    )
+    vehicle = SimVehicle(
+        flavour="px4", target=f"udp://127.0.0.1:{port}", gimbal=True, speedup=2.0, signing_key=key
+    ).start()
     process = start_run(config, tmp_path / "run")
     watch = SocketWatch(process.pid)
     try:

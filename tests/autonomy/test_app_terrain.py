@@ -43,11 +43,15 @@ def plateau_dem(path: Path, home: tuple[float, float, float]) -> Path:
     north_m, _, _ = pymap3d.geodetic2ned(lats, lons, ground, lat0, lon0, ground)
     rise = np.clip((north_m - RAMP_NORTH_M[0]) / (RAMP_NORTH_M[1] - RAMP_NORTH_M[0]), 0.0, 1.0)
     keys = [1, 1, 0, 3, 1024, 0, 1, 2, 1025, 0, 1, 1, 2048, 0, 1, 4326]
-    tifffile.imwrite(path, (ground + PLATEAU_M * rise).astype(np.float32), extratags=[
-        (33550, "d", 3, (STEP_DEG, STEP_DEG, 0.0), False),
-        (33922, "d", 6, (0.0, 0.0, 0.0, west, north, 0.0), False),
-        (34735, "H", len(keys), keys, False),
-    ])
+    tifffile.imwrite(
+        path,
+        (ground + PLATEAU_M * rise).astype(np.float32),
+        extratags=[
+            (33550, "d", 3, (STEP_DEG, STEP_DEG, 0.0), False),
+            (33922, "d", 6, (0.0, 0.0, 0.0, west, north, 0.0), False),
+            (34735, "H", len(keys), keys, False),
+        ],
+    )
     return path
 
 
@@ -76,10 +80,21 @@ def test_with_a_dem_the_governor_keeps_min_agl_above_its_ground(tmp_path):
     config = low_config()
     config = config.model_copy(update={"geotag": config.geotag.model_copy(update={"dem_path": str(dem)})})
     profile = low_profile()
-    profile = profile.model_copy(update={"transit": profile.transit.model_copy(
-        update={"waypoints": (Place(north_m=WAYPOINT_NE[0], east_m=WAYPOINT_NE[1]),)})})
-    loop = ClosedLoop(tmp_path / "run", world_path=world, config=config, profile=profile,
-                      vehicle_params=FAST_CLIMB, wrap_detector=blind)
+    profile = profile.model_copy(
+        update={
+            "transit": profile.transit.model_copy(
+                update={"waypoints": (Place(north_m=WAYPOINT_NE[0], east_m=WAYPOINT_NE[1]),)}
+            )
+        }
+    )
+    loop = ClosedLoop(
+        tmp_path / "run",
+        world_path=world,
+        config=config,
+        profile=profile,
+        vehicle_params=FAST_CLIMB,
+        wrap_detector=blind,
+    )
 
     def north_m() -> float:
         truth = loop.vehicle.truth()

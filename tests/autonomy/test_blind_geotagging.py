@@ -42,8 +42,10 @@ def without_false_positives(detector):
 def herd_on_the_route(tmp_path: Path) -> Path:
     """The demo world with its zebras grazing HERD_NORTH_M north of home, where the mission flies."""
     scenario = yaml.safe_load(DEMO_WORLD.read_text())
-    scenario["herds"] = [{**herd, "center_north_m": HERD_NORTH_M, "center_east_m": 0.0, "spread_m": 5.0,
-                          "behaviour": "graze"} for herd in scenario["herds"]]
+    scenario["herds"] = [
+        {**herd, "center_north_m": HERD_NORTH_M, "center_east_m": 0.0, "spread_m": 5.0, "behaviour": "graze"}
+        for herd in scenario["herds"]
+    ]
     path = tmp_path / "herd_on_the_route.yaml"
     path.write_text(yaml.safe_dump(scenario))
     return path
@@ -54,12 +56,19 @@ def blind_loop(tmp_path: Path, mount: CameraMount):
     camera = config.camera.model_copy(update={"mount": mount, "mount_pitch_deg": -90.0, "mount_yaw_deg": 0.0})
     profile = low_profile()
     over_the_herd = Place(north_m=HERD_NORTH_M, east_m=0.0)
-    profile = profile.model_copy(update={
-        "transit": profile.transit.model_copy(update={"waypoints": (over_the_herd,)}),
-        "search": profile.search.model_copy(update={"centre": over_the_herd}),
-    })
-    fl = faulty_loop(tmp_path / "run", config=config.model_copy(update={"camera": camera}), profile=profile,
-                     world_path=herd_on_the_route(tmp_path), wrap_detector=without_false_positives)
+    profile = profile.model_copy(
+        update={
+            "transit": profile.transit.model_copy(update={"waypoints": (over_the_herd,)}),
+            "search": profile.search.model_copy(update={"centre": over_the_herd}),
+        }
+    )
+    fl = faulty_loop(
+        tmp_path / "run",
+        config=config.model_copy(update={"camera": camera}),
+        profile=profile,
+        world_path=herd_on_the_route(tmp_path),
+        wrap_detector=without_false_positives,
+    )
     fl.relay.set_filter(without_gimbal)
     return fl
 
@@ -93,8 +102,10 @@ def test_no_gimbal_attitude_with_animals_in_view_holds_with_a_failsafe_event(tmp
     summary = fl.run(script, time_limit_s=60.0)
     event = first_event(out, "failsafe", condition=GEOTAG_UNAVAILABLE)
     assert event is not None, "the app flew on with animals in view it could not geotag"
-    print(f"geotag_unavailable at {event['time_s']:.2f} s: {event['detail']}; "
-          f"{seen['speed']:.2f} -> {seen['held']:.2f} m/s ({'; '.join(measured.notes)})")
+    print(
+        f"geotag_unavailable at {event['time_s']:.2f} s: {event['detail']}; "
+        f"{seen['speed']:.2f} -> {seen['held']:.2f} m/s ({'; '.join(measured.notes)})"
+    )
     assert "gimbal" in event["detail"] and event["action"].startswith("hold")
     assert not measured.problems, measured.problems
     assert seen["still_holding"], "the hold lasts while geotagging is unavailable"
@@ -114,8 +125,10 @@ def test_fixed_mount_geotags_the_same_run_and_the_result_after_a_stall(tmp_path)
         await until(lambda: loop.app.geotracks, timeout_s=30.0)
         stall["from_s"] = loop.clock()
         fl.camera.freeze(True)
-        await until(lambda: first_event(out, "failsafe", after_s=stall["from_s"], condition="perception_stalled")
-                    is not None, timeout_s=5.0)
+        await until(
+            lambda: first_event(out, "failsafe", after_s=stall["from_s"], condition="perception_stalled") is not None,
+            timeout_s=5.0,
+        )
         stall["to_s"] = loop.clock()
         fl.camera.freeze(False)
         processed = loop.app.stats.processed
@@ -128,11 +141,14 @@ def test_fixed_mount_geotags_the_same_run_and_the_result_after_a_stall(tmp_path)
     assert summary["tracks_geotagged"] > 0
     # The first frame captured once the camera ran again, processed while the stall's hold was still in force.
     with (out / "frames.csv").open() as file:
-        frame, stamp = next((int(row["frame"]), row["time_s"]) for row in csv.DictReader(file)
-                            if float(row["time_s"]) >= stall["to_s"])
+        frame, stamp = next(
+            (int(row["frame"]), row["time_s"]) for row in csv.DictReader(file) if float(row["time_s"]) >= stall["to_s"]
+        )
     confident = sum(line.split(",")[0] == str(frame) for line in (out / "tracks.txt").read_text().splitlines())
     geotags = sum(row["time_s"] == stamp for row in geotag_rows(out))
-    print(f"stall {stall['from_s']:.2f}-{stall['to_s']:.2f} s; first frame after it {frame} at {stamp} s: "
-          f"{confident} confident tracks, {geotags} geotags; {summary['tracks_geotagged']} tracks geotagged")
+    print(
+        f"stall {stall['from_s']:.2f}-{stall['to_s']:.2f} s; first frame after it {frame} at {stamp} s: "
+        f"{confident} confident tracks, {geotags} geotags; {summary['tracks_geotagged']} tracks geotagged"
+    )
     assert confident > 0, "no animal in the first frame after the stall: nothing to check"
     assert geotags >= confident, "the result that ended the stall was not geotagged"

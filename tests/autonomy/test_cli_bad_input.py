@@ -41,7 +41,17 @@ def config_commands(config: Path, tmp_path: Path) -> dict[str, list]:
     detections.write_text(ONE_BOX)
     return {
         "config show": ["config", "show", config],
-        "track": ["track", "--config", config, "--detections", detections, "--tracker", "sort", "--out", tmp_path / "t"],
+        "track": [
+            "track",
+            "--config",
+            config,
+            "--detections",
+            detections,
+            "--tracker",
+            "sort",
+            "--out",
+            tmp_path / "t",
+        ],
         "run": ["run", "--config", config],
         "sim render": ["sim", "render", config, "--out", tmp_path / "r"],
         "demo": ["demo", "--profile", config, "--out", tmp_path / "d"],
@@ -155,13 +165,23 @@ def test_demo_out_naming_an_existing_file(tmp_path, capsys):
     assert f"--out {taken}: exists and is not a folder" in error_line(err)
 
 
-BINARY_INPUTS = ("export recorded config", "export --config", "eval --pred", "detect --model", "replay --config",
-                 "replay --telemetry jsonl", "replay --telemetry tlog", "dataset convert", "sim vehicle --playback",
-                 "demo --world")
+BINARY_INPUTS = (
+    "export recorded config",
+    "export --config",
+    "eval --pred",
+    "detect --model",
+    "replay --config",
+    "replay --telemetry jsonl",
+    "replay --telemetry tlog",
+    "dataset convert",
+    "sim vehicle --playback",
+    "demo --world",
+)
 
 
 def binary_input_commands(tmp_path: Path) -> dict[str, tuple[list, Path]]:
     """Each command with a binary file (no text, no image, no model) where it reads one, and that file."""
+
     def binary(name: str) -> Path:
         path = tmp_path / name
         path.parent.mkdir(exist_ok=True)
@@ -174,17 +194,25 @@ def binary_input_commands(tmp_path: Path) -> dict[str, tuple[list, Path]]:
     recorded = binary("run/config.json")
     return {
         "export recorded config": (["export", recorded.parent, "--to", "geojson"], recorded),
-        "export --config": (["export", recorded.parent, "--to", "geojson", "--config", binary("x.yaml")],
-                            tmp_path / "x.yaml"),
+        "export --config": (
+            ["export", recorded.parent, "--to", "geojson", "--config", binary("x.yaml")],
+            tmp_path / "x.yaml",
+        ),
         "eval --pred": (["eval", "--gt", mot, "--pred", binary("pred.txt")], tmp_path / "pred.txt"),
         "detect --model": (["detect", mot, "--model", binary("m.onnx"), "--out", tmp_path / "d"], tmp_path / "m.onnx"),
-        "replay --config": (["replay", mot, "--telemetry", synthetic, "--config", binary("r.yaml")],
-                            tmp_path / "r.yaml"),
-        "replay --telemetry jsonl": (["replay", mot, "--telemetry", binary("telemetry.jsonl")],
-                                     tmp_path / "telemetry.jsonl"),
+        "replay --config": (
+            ["replay", mot, "--telemetry", synthetic, "--config", binary("r.yaml")],
+            tmp_path / "r.yaml",
+        ),
+        "replay --telemetry jsonl": (
+            ["replay", mot, "--telemetry", binary("telemetry.jsonl")],
+            tmp_path / "telemetry.jsonl",
+        ),
         "replay --telemetry tlog": (["replay", mot, "--telemetry", binary("f.tlog")], tmp_path / "f.tlog"),
-        "dataset convert": (["dataset", "convert", binary("labelme/000001.json").parent, "--out", tmp_path / "gt.txt"],
-                            tmp_path / "labelme" / "000001.json"),
+        "dataset convert": (
+            ["dataset", "convert", binary("labelme/000001.json").parent, "--out", tmp_path / "gt.txt"],
+            tmp_path / "labelme" / "000001.json",
+        ),
         "sim vehicle --playback": (["sim", "vehicle", "--playback", binary("f.ulg")], tmp_path / "f.ulg"),
         "demo --world": (["demo", "--world", binary("w.yaml"), "--out", tmp_path / "demo"], tmp_path / "w.yaml"),
     }

@@ -37,9 +37,15 @@ with mavsdk_core_log():
 @pytest.mark.parametrize("verbose", [False, True])
 def test_the_mavsdk_core_logs_into_the_run_log_and_the_console_only_with_verbose(tmp_path, verbose):
     log = tmp_path / "log.jsonl"
-    done = subprocess.run([sys.executable, "-c", SCRIPT, str(log), "verbose" if verbose else "quiet"], check=False,
-                          capture_output=True, text=True, cwd=REPO, env={**os.environ, "PYTHONPATH": str(REPO)},
-                          timeout=60)
+    done = subprocess.run(
+        [sys.executable, "-c", SCRIPT, str(log), "verbose" if verbose else "quiet"],
+        check=False,
+        capture_output=True,
+        text=True,
+        cwd=REPO,
+        env={**os.environ, "PYTHONPATH": str(REPO)},
+        timeout=60,
+    )
     assert done.returncode == 0, done.stderr
     records = [json.loads(line) for line in log.read_text().splitlines()]
     core = [r for r in records if r["logger"] == MAVSDK_LOGGER and "MAVSDK version" in r["message"]]

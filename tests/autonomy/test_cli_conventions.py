@@ -27,15 +27,29 @@ ONE_BOX = "1,1,10,10,20,20,1,-1,-1,-1\n2,1,11,10,20,20,1,-1,-1,-1\n"
 def wildlive(*argv) -> subprocess.CompletedProcess:
     """The command in a fresh interpreter, output captured (so stderr is no terminal)."""
     env = {**os.environ, "PYTHONPATH": str(REPO)}
-    return subprocess.run([sys.executable, "-m", "autonomy.cli", *map(str, argv)], check=False, capture_output=True,
-                          text=True, cwd=REPO, env=env, timeout=120)
+    return subprocess.run(
+        [sys.executable, "-m", "autonomy.cli", *map(str, argv)],
+        check=False,
+        capture_output=True,
+        text=True,
+        cwd=REPO,
+        env=env,
+        timeout=120,
+    )
 
 
 def fresh_modules(code: str) -> set[str]:
     """The modules a fresh interpreter has loaded after ``code``."""
     script = f"import sys\n{code}\nprint('MODULES', *sys.modules)"
-    done = subprocess.run([sys.executable, "-c", script], check=False, capture_output=True, text=True, cwd=REPO,
-                          env={**os.environ, "PYTHONPATH": str(REPO)}, timeout=120)
+    done = subprocess.run(
+        [sys.executable, "-c", script],
+        check=False,
+        capture_output=True,
+        text=True,
+        cwd=REPO,
+        env={**os.environ, "PYTHONPATH": str(REPO)},
+        timeout=120,
+    )
     listed = [line.split()[1:] for line in done.stdout.splitlines() if line.startswith("MODULES ")]
     assert len(listed) == 1, done.stderr
     return set(listed[0])
@@ -60,8 +74,11 @@ def internal_class_names() -> set[str]:
     names = set()
     for package in ("autonomy", "perception", "sim"):
         for path in (REPO / package).rglob("*.py"):
-            names.update(node.name for node in ast.walk(ast.parse(path.read_text(encoding="utf-8")))
-                         if isinstance(node, ast.ClassDef))
+            names.update(
+                node.name
+                for node in ast.walk(ast.parse(path.read_text(encoding="utf-8")))
+                if isinstance(node, ast.ClassDef)
+            )
     return {name for name in names if re.fullmatch(r"_?[A-Z][a-z0-9]+(?:[A-Z][A-Za-z0-9]*)+", name)}
 
 
@@ -235,8 +252,17 @@ def test_a_simulator_command_loads_it_when_it_runs(tmp_path):
 
 def test_a_piped_render_writes_one_plain_progress_line(tmp_path):
     started = time.perf_counter()
-    done = wildlive("sim", "render", REPO / "configs/scenarios/herd_crossing.yaml", "--out", tmp_path,
-                    "--resolution", "hd", "--frames", "2")
+    done = wildlive(
+        "sim",
+        "render",
+        REPO / "configs/scenarios/herd_crossing.yaml",
+        "--out",
+        tmp_path,
+        "--resolution",
+        "hd",
+        "--frames",
+        "2",
+    )
     assert done.returncode == 0, done.stderr
     assert "\r" not in done.stderr, "no bar redrawn into a pipe"
     lines = [line for line in done.stderr.splitlines() if line.startswith("sim render:")]

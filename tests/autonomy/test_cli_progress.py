@@ -48,5 +48,7 @@ def test_the_demo_shows_one_line_per_mission_phase_however_short(capsys):
     asyncio.run(fly())
     lines = capsys.readouterr().err.splitlines()
     assert [line.split(" in ")[0] for line in lines] == [
-        "demo phase TAKEOFF: 4 frames", "demo phase TRANSIT: 0 frames", "demo phase SEARCH: 10 frames",
+        "demo phase TAKEOFF: 4 frames",
+        "demo phase TRANSIT: 0 frames",
+        "demo phase SEARCH: 10 frames",
     ]

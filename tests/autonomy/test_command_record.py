@@ -38,5 +38,6 @@ def test_a_setpoint_in_flight_when_its_sender_is_cancelled_is_sent_and_recorded(
 
     link, records = asyncio.run(scenario())
     assert len(link.sent) == 1
-    assert [(r.kind, r.governed["north"], r.governed["east"], r.accepted) for r in records] == \
-        [(CommandKind.SETPOINT, 1.0, 2.0, True)]
+    assert [(r.kind, r.governed["north"], r.governed["east"], r.accepted) for r in records] == [
+        (CommandKind.SETPOINT, 1.0, 2.0, True)
+    ]

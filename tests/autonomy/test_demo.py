@@ -17,8 +17,17 @@ from autonomy.mission import MissionProfile
 from configs import shipped
 from tests.autonomy.test_app_closed_loop import FAST_CLIMB, events, fast_config
 
-SUMMARY_KEYS = ("animals_in_view", "animals_confirmed", "geotag_error_rel_median", "min_animal_distance_m",
-                "min_agl_m", "standoff_violations", "setpoint_max_gap_s", "frames_dropped", "fps")
+SUMMARY_KEYS = (
+    "animals_in_view",
+    "animals_confirmed",
+    "geotag_error_rel_median",
+    "min_animal_distance_m",
+    "min_agl_m",
+    "standoff_violations",
+    "setpoint_max_gap_s",
+    "frames_dropped",
+    "fps",
+)
 
 
 def assert_limits(summary: dict) -> None:
@@ -54,19 +63,32 @@ def test_short_closed_loop_demo_meets_the_summary_limits(short_demo_run):
 @pytest.mark.slow
 def test_herd_walking_at_the_drone_makes_the_governor_push_it_back(tmp_path):
     # Hold a station 150 m out and never move it: only the governor can keep the herd at bay.
-    profile = MissionProfile.model_validate({
-        "name": "observe_approach", "behaviour": "observe", "takeoff_alt_m": 60.0,
-        "search": {"pattern": "loiter", "altitude_agl_m": 80.0, "timeout_s": 60.0},
-        "observe": {"standoff_m": 150.0, "altitude_agl_m": 80.0, "duration_s": 22.0, "restation_m": 1000.0},
-    })
-    loop = ClosedLoop(tmp_path, world_path=shipped("demo/approach_world.yaml"), profile=profile,
-                      config=fast_config(1920, 1080), vehicle_params=FAST_CLIMB)
+    profile = MissionProfile.model_validate(
+        {
+            "name": "observe_approach",
+            "behaviour": "observe",
+            "takeoff_alt_m": 60.0,
+            "search": {"pattern": "loiter", "altitude_agl_m": 80.0, "timeout_s": 60.0},
+            "observe": {"standoff_m": 150.0, "altitude_agl_m": 80.0, "duration_s": 22.0, "restation_m": 1000.0},
+        }
+    )
+    loop = ClosedLoop(
+        tmp_path,
+        world_path=shipped("demo/approach_world.yaml"),
+        profile=profile,
+        config=fast_config(1920, 1080),
+        vehicle_params=FAST_CLIMB,
+    )
     summary = loop.run(time_limit_s=120.0)
     assert summary["standoff_violations"] == 0
     assert summary["min_animal_distance_m"] >= 100.0
     assert summary["min_agl_m"] >= 60.0
-    standoff = [e for e in events(tmp_path) if e["kind"] == "governor_intervention"
-                and any(r.startswith("standoff track") or "within" in r for r in e["reasons"])]
+    standoff = [
+        e
+        for e in events(tmp_path)
+        if e["kind"] == "governor_intervention"
+        and any(r.startswith("standoff track") or "within" in r for r in e["reasons"])
+    ]
     assert standoff, "the governor never acted on the approaching herd"
     # The herd comes from the north and the station never moves: only the governor sends the vehicle south.
     samples = [json.loads(line) for line in (tmp_path / "world" / "vehicle.jsonl").read_text().splitlines()]
@@ -84,7 +106,10 @@ def test_full_demo_from_the_command_line(tmp_path, capsys):
     summary = json.loads((out / "summary.json").read_text())
     assert ("perception: sim-gt" in printed) == summary["sim_gt"], "the demo says which detector it ran"
     assert_limits(summary)
-    follow = [e for e in events(out) if e["kind"] == "mode_change" and e.get("to") in ("FOLLOW", "RTL")
-              and e.get("source") == "mission"]
+    follow = [
+        e
+        for e in events(out)
+        if e["kind"] == "mode_change" and e.get("to") in ("FOLLOW", "RTL") and e.get("source") == "mission"
+    ]
     assert [e["to"] for e in follow] == ["FOLLOW", "RTL"]
     assert follow[1]["time_s"] - follow[0]["time_s"] == pytest.approx(60.0, abs=1.0)

@@ -37,8 +37,9 @@ def write_run(folder: Path, animals: int, track_of, geotags: list[tuple[int, boo
         for animal in range(1, animals + 1):
             x, y, w, h = box(animal, frame)
             gt.append(f"{frame},{animal},{x},{y},{w},{h},1,{ZEBRA},1.000")
-            animal_rows.append((time_s, frame, animal, "zebra", f"{LAT + 0.001 * animal:.8f}", f"{LON:.8f}",
-                                f"{GROUND_M:.3f}"))
+            animal_rows.append(
+                (time_s, frame, animal, "zebra", f"{LAT + 0.001 * animal:.8f}", f"{LON:.8f}", f"{GROUND_M:.3f}")
+            )
             track = track_of(animal, frame)
             if track is not None:
                 tracks.append(f"{frame},{track},{x},{y},{w},{h},0.9,-1,-1,-1")
@@ -52,13 +53,27 @@ def write_run(folder: Path, animals: int, track_of, geotags: list[tuple[int, boo
         writer = csv.writer(handle)
         writer.writerow(GEOTAG_COLUMNS)
         for number, (track, confident) in enumerate(geotags, start=1):
-            writer.writerow((f"{number * 0.2:.3f}", track, "zebra", f"{LAT:.8f}", f"{LON:.8f}", f"{GROUND_M:.3f}",
-                             "2.000", int(confident)))
-    vehicle = [{"time_s": t, "lat": LAT - 0.0012, "lon": LON, "alt_amsl": GROUND_M + 80.0, "alt_agl": 80.0}
-               for t in (0.0, 10.0)]
+            writer.writerow(
+                (
+                    f"{number * 0.2:.3f}",
+                    track,
+                    "zebra",
+                    f"{LAT:.8f}",
+                    f"{LON:.8f}",
+                    f"{GROUND_M:.3f}",
+                    "2.000",
+                    int(confident),
+                )
+            )
+    vehicle = [
+        {"time_s": t, "lat": LAT - 0.0012, "lon": LON, "alt_amsl": GROUND_M + 80.0, "alt_agl": 80.0}
+        for t in (0.0, 10.0)
+    ]
     (world / "vehicle.jsonl").write_text("".join(json.dumps(row) + "\n" for row in vehicle))
-    modes = [{"kind": "mode_change", "source": "mission", "to": to, "time_s": t} for to, t in (("TAKEOFF", 0.0),
-                                                                                             ("RTL", 9.0))]
+    modes = [
+        {"kind": "mode_change", "source": "mission", "to": to, "time_s": t}
+        for to, t in (("TAKEOFF", 0.0), ("RTL", 9.0))
+    ]
     (folder / "events.jsonl").write_text("".join(json.dumps(row) + "\n" for row in modes))
     (folder / "manifest.json").write_text(json.dumps({"time_origin_utc": "2025-01-01T06:00:00+00:00"}))
     return folder
@@ -119,9 +134,17 @@ def test_a_run_with_no_tracks_scores_zero_identity(tmp_path):
 
 def passing_summary(**changes) -> dict:
     """A summary meeting every limit of today's demo and the identity ones, with ``changes`` applied."""
-    summary = {"animals_in_view": 10, "animals_confirmed": 10, "geotag_error_rel_median": 0.004,
-               "standoff_violations": 0, "setpoint_max_gap_s": 0.1, "idf1": 0.9, "mota": 0.85,
-               "ids_per_animal": 1.1, "exported_animals": 11}
+    summary = {
+        "animals_in_view": 10,
+        "animals_confirmed": 10,
+        "geotag_error_rel_median": 0.004,
+        "standoff_violations": 0,
+        "setpoint_max_gap_s": 0.1,
+        "idf1": 0.9,
+        "mota": 0.85,
+        "ids_per_animal": 1.1,
+        "exported_animals": 11,
+    }
     summary.update(changes)
     return summary
 
@@ -131,8 +154,10 @@ def test_identity_limits_at_their_bounds_pass(changes):
     assert passes(passing_summary(**changes))
 
 
-@pytest.mark.parametrize("key, value", [("idf1", 0.79), ("idf1", None), ("ids_per_animal", 1.51),
-                                        ("ids_per_animal", None), ("exported_animals", 13)])
+@pytest.mark.parametrize(
+    "key, value",
+    [("idf1", 0.79), ("idf1", None), ("ids_per_animal", 1.51), ("ids_per_animal", None), ("exported_animals", 13)],
+)
 def test_each_identity_limit_fails_the_demo(key, value):
     summary = passing_summary(**{key: value})
     assert not passes(summary)
@@ -142,8 +167,9 @@ def test_each_identity_limit_fails_the_demo(key, value):
 
 
 def test_the_split_run_fails_the_demo_on_identity(tmp_path):
-    summary = score(write_run(tmp_path, 1, lambda animal, frame: 1 + (frame - 1) // 10,
-                              [(1, True), (2, True), (3, True)]))
+    summary = score(
+        write_run(tmp_path, 1, lambda animal, frame: 1 + (frame - 1) // 10, [(1, True), (2, True), (3, True)])
+    )
     summary["setpoint_max_gap_s"] = 0.1
     failed = {key for key, (test, _) in LIMITS.items() if not test(summary)}
     assert {"idf1", "ids_per_animal", "exported_animals"} <= failed

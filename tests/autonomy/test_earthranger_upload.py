@@ -52,10 +52,14 @@ class FakeEarthRanger:
                 body = json.loads(self.rfile.read(int(self.headers["Content-Length"])))
                 key = self.headers.get("Idempotency-Key")
                 with fake._lock:
-                    fake.requests.append({
-                        "path": self.path, "key": key, "observations": body,
-                        "authorization": self.headers.get("Authorization"),
-                    })
+                    fake.requests.append(
+                        {
+                            "path": self.path,
+                            "key": key,
+                            "observations": body,
+                            "authorization": self.headers.get("Authorization"),
+                        }
+                    )
                     number = len(fake.requests)
                     refused = self.path != PATH or any(o["manufacturer_id"] == fake.refuse_containing for o in body)
                     if not refused and key not in fake._keys:
@@ -98,7 +102,9 @@ def server():
 
 
 def settings(tmp_path: Path, **overrides) -> EarthRangerConfig:
-    values = dict(provider_key=PROVIDER, queue_dir=str(tmp_path / "queue"), retry_initial_s=0.02, retry_max_s=0.1, timeout_s=2.0)
+    values = dict(
+        provider_key=PROVIDER, queue_dir=str(tmp_path / "queue"), retry_initial_s=0.02, retry_max_s=0.1, timeout_s=2.0
+    )
     values.update(overrides)
     return EarthRangerConfig(**values)
 
@@ -254,7 +260,12 @@ def test_export_command_queues_offline_and_sends_once_when_the_link_returns(tmp_
 def test_export_command_without_a_url_only_writes_the_payload(tmp_path: Path):
     run_dir = make_run(tmp_path)
     out = tmp_path / "observations.json"
-    assert main(["export", str(run_dir), "--to", "earthranger", "--config", str(_write_config(tmp_path)), "--out", str(out)]) == 0
+    assert (
+        main(
+            ["export", str(run_dir), "--to", "earthranger", "--config", str(_write_config(tmp_path)), "--out", str(out)]
+        )
+        == 0
+    )
     assert ids(json.loads(out.read_text())) == ["field-1-1", "field-1-2"]
     assert main(["export", str(run_dir), "--to", "earthranger", "--config", str(_write_config(tmp_path))]) == 2
 
@@ -280,14 +291,28 @@ def test_a_site_that_answers_garbage_is_a_failed_attempt_and_the_batch_stays_que
         answering.start()
         url = f"http://127.0.0.1:{listener.getsockname()[1]}"
         try:
-            code = main(["export", str(make_run(tmp_path)), "--to", "earthranger", "--config", str(_write_config(tmp_path)),
-                         "--url", url, "--upload-timeout", "0.2"])
+            code = main(
+                [
+                    "export",
+                    str(make_run(tmp_path)),
+                    "--to",
+                    "earthranger",
+                    "--config",
+                    str(_write_config(tmp_path)),
+                    "--url",
+                    url,
+                    "--upload-timeout",
+                    "0.2",
+                ]
+            )
         finally:
             stop.set()
             answering.join()
     assert code == 1
     assert "upload incomplete" in capsys.readouterr().err
-    assert [ids(list(b.observations)) for b in FileQueue(tmp_path / "cli-queue").pending()] == [["field-1-1", "field-1-2"]]
+    assert [ids(list(b.observations)) for b in FileQueue(tmp_path / "cli-queue").pending()] == [
+        ["field-1-1", "field-1-2"]
+    ]
 
 
 _UPLOADER_PROCESS = """

@@ -26,8 +26,12 @@ def make_run(tmp_path: Path, name: str = "field-1", config: AppConfig | None = N
     """Three animals: 1 confident throughout, 2 confirmed late, 3 never confirmed."""
     run_dir = tmp_path / name
     with RunWriter(run_dir, config or AppConfig(), time_origin=ORIGIN) as writer:
-        writer.write_geotags(1.0, 31, [fix(1, "zebra", True, 0.0200, 36.9000, 1.0), fix(2, "giraffe", False, 0.0210, 36.9010, 1.0)])
-        writer.write_geotags(2.0, 61, [fix(1, "zebra", True, 0.0201, 36.9002, 2.0, error=5.5), fix(3, "zebra", False, 0.03, 36.8, 2.0)])
+        writer.write_geotags(
+            1.0, 31, [fix(1, "zebra", True, 0.0200, 36.9000, 1.0), fix(2, "giraffe", False, 0.0210, 36.9010, 1.0)]
+        )
+        writer.write_geotags(
+            2.0, 61, [fix(1, "zebra", True, 0.0201, 36.9002, 2.0, error=5.5), fix(3, "zebra", False, 0.03, 36.8, 2.0)]
+        )
         writer.write_geotags(3.0, 91, [fix(2, "giraffe", True, 0.0212, 36.9013, 3.0, alt=1779.5, error=7.25)])
         writer.write_geotags(4.0, 121, [fix(2, "giraffe", False, 0.0299, 36.9999, 4.0)])
     return run_dir
@@ -100,7 +104,8 @@ def test_cot_export_has_one_event_per_animal_with_the_required_attributes(tmp_pa
     again = tmp_path / "again.cot"
     export(run_dir, "cot", again)
     assert [ET.fromstring(line).get("uid") for line in again.read_text().splitlines()] == [
-        first.get("uid"), second.get("uid")
+        first.get("uid"),
+        second.get("uid"),
     ], "uids must be stable per animal"
 
 

@@ -15,21 +15,35 @@ def test_live_exporter_sends_cot_and_uploads_rate_limited_observations(tmp_path:
     receiver.bind(("127.0.0.1", 0))
     receiver.settimeout(2.0)
     server = FakeEarthRanger().start()
-    config = AppConfig.model_validate({
-        "export": {
-            "cot": {"live": True, "udp_port": receiver.getsockname()[1], "live_interval_s": 0.1},
-            "earthranger": {
-                "live": True, "url": server.url, "provider_key": PROVIDER, "live_interval_s": 10,
-                "queue_dir": str(tmp_path / "queue"), "retry_initial_s": 0.02, "retry_max_s": 0.1,
-            },
+    config = AppConfig.model_validate(
+        {
+            "export": {
+                "cot": {"live": True, "udp_port": receiver.getsockname()[1], "live_interval_s": 0.1},
+                "earthranger": {
+                    "live": True,
+                    "url": server.url,
+                    "provider_key": PROVIDER,
+                    "live_interval_s": 10,
+                    "queue_dir": str(tmp_path / "queue"),
+                    "retry_initial_s": 0.02,
+                    "retry_max_s": 0.1,
+                },
+            }
         }
-    })
+    )
     live = LiveExporter(config, "mission-7", ORIGIN)
     try:
         frames = [(0.0, 1), (1.0, 31), (11.0, 331)]
         for time_s, frame in frames:
-            live.publish(time_s, frame, [fix(1, "zebra", True, 0.02, 36.9, time_s), fix(2, "elephant", True, 0.021, 36.9, time_s),
-                                         fix(3, "zebra", False, 0.03, 36.9, time_s)])
+            live.publish(
+                time_s,
+                frame,
+                [
+                    fix(1, "zebra", True, 0.02, 36.9, time_s),
+                    fix(2, "elephant", True, 0.021, 36.9, time_s),
+                    fix(3, "zebra", False, 0.03, 36.9, time_s),
+                ],
+            )
             time.sleep(0.15)
         deadline = time.monotonic() + 5
         while len(server.accepted) < 4 and time.monotonic() < deadline:

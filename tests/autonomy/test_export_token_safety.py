@@ -85,8 +85,12 @@ def token_file(tmp_path: Path, content: str, mode: int = 0o600) -> Path:
 
 def export_config(tmp_path: Path, token: Path | None, **earthranger) -> Path:
     settings = {
-        "provider_key": PROVIDER, "queue_dir": str(tmp_path / "queue"), "token_file": str(token) if token else "",
-        "retry_initial_s": 0.02, "retry_max_s": 0.05, **earthranger,
+        "provider_key": PROVIDER,
+        "queue_dir": str(tmp_path / "queue"),
+        "token_file": str(token) if token else "",
+        "retry_initial_s": 0.02,
+        "retry_max_s": 0.05,
+        **earthranger,
     }
     path = tmp_path / "er.yaml"
     path.write_text(json.dumps({"export": {"earthranger": settings}}))  # JSON is YAML
@@ -96,7 +100,18 @@ def export_config(tmp_path: Path, token: Path | None, **earthranger) -> Path:
 def export_args(tmp_path: Path, token: Path, url: str) -> list[str]:
     run_dir = make_run(tmp_path)
     config = export_config(tmp_path, token)
-    return ["export", str(run_dir), "--to", "earthranger", "--config", str(config), "--url", url, "--upload-timeout", "0.3"]
+    return [
+        "export",
+        str(run_dir),
+        "--to",
+        "earthranger",
+        "--config",
+        str(config),
+        "--url",
+        url,
+        "--upload-timeout",
+        "0.3",
+    ]
 
 
 def wildlive(args: list[str]) -> subprocess.CompletedProcess:

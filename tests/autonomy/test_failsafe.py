@@ -15,8 +15,16 @@ from autonomy.failsafe import (
 from autonomy.types import VehicleState
 
 GOOD = VehicleState(
-    time_s=0.0, lat_deg=0.02, lon_deg=36.9, alt_amsl_m=1860.0, alt_rel_m=80.0,
-    vel_ned_mps=(0.0, 0.0, 0.0), roll_deg=0.0, pitch_deg=0.0, yaw_deg=0.0, battery_pct=80.0,
+    time_s=0.0,
+    lat_deg=0.02,
+    lon_deg=36.9,
+    alt_amsl_m=1860.0,
+    alt_rel_m=80.0,
+    vel_ned_mps=(0.0, 0.0, 0.0),
+    roll_deg=0.0,
+    pitch_deg=0.0,
+    yaw_deg=0.0,
+    battery_pct=80.0,
 )
 
 

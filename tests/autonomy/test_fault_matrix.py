@@ -104,8 +104,9 @@ def check_held(loop: ClosedLoop, speed_at_hold: float, held_for_s: float, measur
     rate = (speed_at_hold - held) / max(held_for_s, 1e-3)
     measured.notes.append(f"braking {rate:.2f} m/s2")
     if held > HELD_SPEED_MPS and rate < MIN_BRAKING_MPS2:
-        measured.problems.append(f"still moving at {held:.1f} m/s ({speed_at_hold:.1f} m/s when the hold began "
-                                 f"{held_for_s:.1f} s before)")
+        measured.problems.append(
+            f"still moving at {held:.1f} m/s ({speed_at_hold:.1f} m/s when the hold began {held_for_s:.1f} s before)"
+        )
     return held
 
 
@@ -128,8 +129,9 @@ async def react(out: Path, fault_s: float, kind: str, timeout_s: float, **fields
     return first_event(out, kind, after_s=fault_s, **fields)
 
 
-def hold_row(inject: Callable[[FaultyLoop], None], clear: Callable[[FaultyLoop], None], condition: str,
-             fault_s: float = 2.5) -> Callable[[Path], Measured]:
+def hold_row(
+    inject: Callable[[FaultyLoop], None], clear: Callable[[FaultyLoop], None], condition: str, fault_s: float = 2.5
+) -> Callable[[Path], Measured]:
     """A fault the app must answer with a failsafe hold on ``condition``, then resume when it clears."""
 
     def run(tmp_path: Path) -> Measured:
@@ -190,8 +192,10 @@ def link_cut(cut_s: float) -> Callable[[Path], Measured]:
             await asyncio.sleep(max(start + cut_s - loop.clock(), 0.0))
             flushed_through(out, start, measured)
             held = check_held(loop, moving, loop.clock() - hold_s, measured)
-            measured.action = (f"app hold in {measured.reaction_s:.2f} s + autopilot HOLD in {autopilot_s:.1f} s "
-                               f"({moving:.1f} -> {held:.1f} m/s)")
+            measured.action = (
+                f"app hold in {measured.reaction_s:.2f} s + autopilot HOLD in {autopilot_s:.1f} s "
+                f"({moving:.1f} -> {held:.1f} m/s)"
+            )
             back = loop.clock()
             fl.relay.cut(False)
             await react(out, back, "link_restored", 15.0)
@@ -241,8 +245,11 @@ def camera_disappears(tmp_path: Path) -> Measured:
     shutdown = first_event(out, "shutdown")
     if shutdown is None or not shutdown["offboard_stopped"]:
         measured.problems.append(f"no clean shutdown: {shutdown}")
-    measured.outcome = "ended cleanly (hold until stopped)" if summary["stop_reason"] == "camera lost" else \
-        f"ended: {summary['stop_reason']}"
+    measured.outcome = (
+        "ended cleanly (hold until stopped)"
+        if summary["stop_reason"] == "camera lost"
+        else f"ended: {summary['stop_reason']}"
+    )
     return measured
 
 
@@ -317,8 +324,11 @@ def model_deleted(tmp_path: Path) -> Measured:
             measured.problems.append(f"the restart error does not name the model: {exc}")
         measured.notes.append(f"restart refused: {str(exc)[:60]}")
     measured.event = "none in flight; restart refused naming the path"
-    measured.outcome = "ended cleanly; restart refused" if summary["stop_reason"] == "fault row complete" else \
-        f"ended: {summary['stop_reason']}"
+    measured.outcome = (
+        "ended cleanly; restart refused"
+        if summary["stop_reason"] == "fault row complete"
+        else f"ended: {summary['stop_reason']}"
+    )
     return measured
 
 
@@ -326,8 +336,9 @@ def disk_full(tmp_path: Path) -> Measured:
     """The run folder's file system fills up, then frees: the app flies on, and nothing buffered is lost."""
     disk = tmp_path / "disk"
     disk.mkdir()
-    mounted = subprocess.run(["mount", "-t", "tmpfs", "-o", "size=8m", "tmpfs", str(disk)],
-                             capture_output=True, text=True)
+    mounted = subprocess.run(
+        ["mount", "-t", "tmpfs", "-o", "size=8m", "tmpfs", str(disk)], capture_output=True, text=True
+    )
     if mounted.returncode != 0:
         pytest.skip(f"cannot mount a tmpfs to fill ({mounted.stderr.strip()}); no disk-full row")
     measured = Measured(notes=["tmpfs 8 MiB"])
@@ -377,8 +388,11 @@ def disk_full(tmp_path: Path) -> Measured:
             measured.problems.append("the full disk was never logged")
         measured.problems += validate_outputs(out)
         shutdown = first_event(out, "shutdown")
-        measured.outcome = "resumed, then shut down on a full disk" if shutdown is not None and \
-            shutdown["reason"] == "fault row complete" and shutdown["offboard_stopped"] else f"shutdown: {shutdown}"
+        measured.outcome = (
+            "resumed, then shut down on a full disk"
+            if shutdown is not None and shutdown["reason"] == "fault row complete" and shutdown["offboard_stopped"]
+            else f"shutdown: {shutdown}"
+        )
     finally:
         subprocess.run(["umount", "-l", str(disk)], capture_output=True)
     return measured
@@ -471,13 +485,16 @@ class Mission:
         self.out = out
         self.process = subprocess.Popen(
             [sys.executable, "-m", "tests.autonomy.fault_harness", "--out", str(out)],
-            cwd=REPO, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+            cwd=REPO,
+            stdout=subprocess.PIPE,
+            stderr=subprocess.STDOUT,
+            text=True,
         )
         line = self.process.stdout.readline()
         if not line.startswith(CLOCK_ZERO_PREFIX):
             self.process.kill()
             raise AssertionError(f"the mission did not start: {line}{self.process.stdout.read()}")
-        self.zero = float(line[len(CLOCK_ZERO_PREFIX):])
+        self.zero = float(line[len(CLOCK_ZERO_PREFIX) :])
 
     def clock(self) -> float:
         return time.monotonic() - self.zero
@@ -556,30 +573,89 @@ def sigkill(tmp_path: Path) -> Measured:
 
 
 ROWS = (
-    Row("MAVLink link cut 2 s", "hold (app) + autopilot HOLD, resume offboard", 1.5, ("resumed",), link_cut(2.0),
-        slow=True),  # the default suite has it end to end in test_app_closed_loop's link-loss test
-    Row("MAVLink link cut 10 s", "hold (app) + autopilot HOLD, resume offboard", 1.5, ("resumed",), link_cut(10.0),
-        slow=True),
-    Row("telemetry NaNs (attitude)", "hold, stop geotagging", 1.5, ("resumed",),
-        hold_row(lambda fl: fl.relay.set_filter(nan_attitude), lambda fl: fl.relay.set_filter(None),
-                 "telemetry_stale"),
-        slow=True),
-    Row("GPS loss", "hold, stop geotagging", 1.5, ("resumed",),
-        hold_row(lambda fl: (fl.loop.vehicle.set_gps_fix(False), fl.relay.set_filter(without_position)),
-                 lambda fl: (fl.loop.vehicle.set_gps_fix(True), fl.relay.set_filter(None)), "telemetry_stale")),
-    Row("frozen frames (camera stalls 3 s)", "hold, stop geotagging", 1.5, ("resumed",),
-        hold_row(lambda fl: fl.camera.freeze(True), lambda fl: fl.camera.freeze(False), "perception_stalled",
-                 fault_s=3.0), slow=True),
-    Row("camera disappears", "hold until stopped", 1.5, ("ended cleanly (hold until stopped)",), camera_disappears, slow=True),
-    Row("model file deleted mid-run", "continue (no perception gap)", 1.0, ("ended cleanly; restart refused",), model_deleted,
-        slow=True),
-    Row("perception exception", "hold, restart worker", 1.5, ("resumed",), perception_exception,
-        slow=True),  # likewise test_app_closed_loop's perception-failure test
-    Row("disk full (tmpfs)", "continue flying, buffer outputs", 1.0, ("resumed, then shut down on a full disk",),
-        disk_full, slow=True),
-    Row("SIGTERM mid-mission", "stop offboard, hold, flush, exit 0", 1.5, ("ended cleanly",), sigterm, slow=True),  # likewise its SIGTERM test
-    Row("SIGKILL mid-mission", "none possible; files already valid; restart flies", None,
-        ("restart resumed the mission, then ended cleanly",), sigkill, slow=True),
+    Row(
+        "MAVLink link cut 2 s",
+        "hold (app) + autopilot HOLD, resume offboard",
+        1.5,
+        ("resumed",),
+        link_cut(2.0),
+        slow=True,
+    ),  # the default suite has it end to end in test_app_closed_loop's link-loss test
+    Row(
+        "MAVLink link cut 10 s",
+        "hold (app) + autopilot HOLD, resume offboard",
+        1.5,
+        ("resumed",),
+        link_cut(10.0),
+        slow=True,
+    ),
+    Row(
+        "telemetry NaNs (attitude)",
+        "hold, stop geotagging",
+        1.5,
+        ("resumed",),
+        hold_row(lambda fl: fl.relay.set_filter(nan_attitude), lambda fl: fl.relay.set_filter(None), "telemetry_stale"),
+        slow=True,
+    ),
+    Row(
+        "GPS loss",
+        "hold, stop geotagging",
+        1.5,
+        ("resumed",),
+        hold_row(
+            lambda fl: (fl.loop.vehicle.set_gps_fix(False), fl.relay.set_filter(without_position)),
+            lambda fl: (fl.loop.vehicle.set_gps_fix(True), fl.relay.set_filter(None)),
+            "telemetry_stale",
+        ),
+    ),
+    Row(
+        "frozen frames (camera stalls 3 s)",
+        "hold, stop geotagging",
+        1.5,
+        ("resumed",),
+        hold_row(
+            lambda fl: fl.camera.freeze(True), lambda fl: fl.camera.freeze(False), "perception_stalled", fault_s=3.0
+        ),
+        slow=True,
+    ),
+    Row(
+        "camera disappears",
+        "hold until stopped",
+        1.5,
+        ("ended cleanly (hold until stopped)",),
+        camera_disappears,
+        slow=True,
+    ),
+    Row(
+        "model file deleted mid-run",
+        "continue (no perception gap)",
+        1.0,
+        ("ended cleanly; restart refused",),
+        model_deleted,
+        slow=True,
+    ),
+    Row(
+        "perception exception", "hold, restart worker", 1.5, ("resumed",), perception_exception, slow=True
+    ),  # likewise test_app_closed_loop's perception-failure test
+    Row(
+        "disk full (tmpfs)",
+        "continue flying, buffer outputs",
+        1.0,
+        ("resumed, then shut down on a full disk",),
+        disk_full,
+        slow=True,
+    ),
+    Row(
+        "SIGTERM mid-mission", "stop offboard, hold, flush, exit 0", 1.5, ("ended cleanly",), sigterm, slow=True
+    ),  # likewise its SIGTERM test
+    Row(
+        "SIGKILL mid-mission",
+        "none possible; files already valid; restart flies",
+        None,
+        ("restart resumed the mission, then ended cleanly",),
+        sigkill,
+        slow=True,
+    ),
     Row("wall clock jumps +1 h / -1 h", "continue (no failsafe, no gap)", 1.0, ("continued",), clock_jump, slow=True),
 )
 
@@ -615,8 +691,10 @@ def matrix(request):
 
 
 def format_matrix(results: dict[str, tuple[Row, Measured | None]]) -> str:
-    lines = ["| fault | expected action | action taken | reaction or max perception gap (s) | bound (s) | event logged | outputs valid | outcome |",
-             "|---|---|---|---|---|---|---|---|"]
+    lines = [
+        "| fault | expected action | action taken | reaction or max perception gap (s) | bound (s) | event logged | outputs valid | outcome |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
     for row, measured in results.values():
         if measured is None:
             lines.append(f"| {row.fault} | {row.expected_action} | (did not finish) | | | | | FAILED |")
@@ -625,8 +703,10 @@ def format_matrix(results: dict[str, tuple[Row, Measured | None]]) -> str:
         bound = "n/a" if row.bound_s is None else f"{row.bound_s:.1f}"
         valid = "yes" if not measured.problems else "NO: " + "; ".join(measured.problems)[:120]
         outcome = measured.outcome + (f" ({'; '.join(measured.notes)})" if measured.notes else "")
-        lines.append(f"| {row.fault} | {row.expected_action} | {measured.action} | {reaction} | {bound} | "
-                     f"{measured.event} | {valid} | {outcome} |")
+        lines.append(
+            f"| {row.fault} | {row.expected_action} | {measured.action} | {reaction} | {bound} | "
+            f"{measured.event} | {valid} | {outcome} |"
+        )
     return "\n".join(lines)
 
 
@@ -643,7 +723,8 @@ def test_fault_row(row: Row, tmp_path: Path, matrix) -> None:
     assert not measured.problems, measured.problems
     assert measured.action, "no safe action was recorded"
     if row.bound_s is not None:
-        assert measured.reaction_s is not None and measured.reaction_s <= row.bound_s + 1e-9, \
+        assert measured.reaction_s is not None and measured.reaction_s <= row.bound_s + 1e-9, (
             f"reaction {measured.reaction_s} s exceeds {row.bound_s} s"
+        )
     assert measured.event, "no event recorded the fault"
     assert measured.outcome in row.outcomes, measured.outcome

@@ -30,8 +30,16 @@ from autonomy.types import GeoTrack, VehicleState
 HOME = LocalFrame(0.02, 36.90, 1780.0)
 
 
-def track(track_id: int, north: float, east: float, species: str = "zebra", confident: bool = True,
-          error_m: float = 3.0, speed: float = 0.0, course: float = 0.0) -> GeoTrack:
+def track(
+    track_id: int,
+    north: float,
+    east: float,
+    species: str = "zebra",
+    confident: bool = True,
+    error_m: float = 3.0,
+    speed: float = 0.0,
+    course: float = 0.0,
+) -> GeoTrack:
     lat, lon, alt = HOME.to_geodetic(north, east, 0.0)
     return GeoTrack(track_id, species, confident, lat, lon, alt, error_m, speed, course, 0.0, 1.0)
 
@@ -88,8 +96,15 @@ def test_tracking_status_round_trips_through_mavlink():
 
 
 def test_counts_name_every_species_within_the_statustext_limit():
-    counts = {"zebra": 12, "giraffe": 2, "elephant": 7, "grevys zebra": 3, "reticulated giraffe": 1,
-              "african buffalo": 40, "thomsons gazelle": 9}
+    counts = {
+        "zebra": 12,
+        "giraffe": 2,
+        "elephant": 7,
+        "grevys zebra": 3,
+        "reticulated giraffe": 1,
+        "african buffalo": 40,
+        "thomsons gazelle": 9,
+    }
     texts = [roundtrip(m).text for m in counts_statustexts(counts)]
     assert all(len(t) <= 50 and t.startswith("WL ") for t in texts)
     joined = ", ".join(t[3:] for t in texts)
@@ -183,7 +198,9 @@ async def _through_mavsdk() -> list:
             autopilot.sendto(heartbeat.pack(encoder), ("127.0.0.1", port))
             try:
                 while True:
-                    heard.extend(m for m in parser.parse_buffer(autopilot.recv(65535)) or [] if m.get_type() != "BAD_DATA")
+                    heard.extend(
+                        m for m in parser.parse_buffer(autopilot.recv(65535)) or [] if m.get_type() != "BAD_DATA"
+                    )
             except BlockingIOError:
                 pass
             await asyncio.sleep(0.05)

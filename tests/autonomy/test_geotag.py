@@ -23,12 +23,32 @@ F = (1920 / 2) / math.tan(math.radians(35.0))
 CX, CY = 960.0, 540.0
 
 
-def pose(height=100.0, pitch=-90.0, yaw=0.0, frame=GimbalFrame.EARTH, vehicle_yaw=0.0, vehicle_pitch=0.0,
-         time_s=0.0, lat=LAT, lon=LON, **flags) -> VehicleState:
+def pose(
+    height=100.0,
+    pitch=-90.0,
+    yaw=0.0,
+    frame=GimbalFrame.EARTH,
+    vehicle_yaw=0.0,
+    vehicle_pitch=0.0,
+    time_s=0.0,
+    lat=LAT,
+    lon=LON,
+    **flags,
+) -> VehicleState:
     return VehicleState(
-        time_s=time_s, lat_deg=lat, lon_deg=lon, alt_amsl_m=GROUND + height, alt_rel_m=height,
-        vel_ned_mps=(0.0, 0.0, 0.0), roll_deg=0.0, pitch_deg=vehicle_pitch, yaw_deg=vehicle_yaw,
-        gimbal_pitch_deg=pitch, gimbal_yaw_deg=yaw, gimbal_frame=frame, **flags,
+        time_s=time_s,
+        lat_deg=lat,
+        lon_deg=lon,
+        alt_amsl_m=GROUND + height,
+        alt_rel_m=height,
+        vel_ned_mps=(0.0, 0.0, 0.0),
+        roll_deg=0.0,
+        pitch_deg=vehicle_pitch,
+        yaw_deg=vehicle_yaw,
+        gimbal_pitch_deg=pitch,
+        gimbal_yaw_deg=yaw,
+        gimbal_frame=frame,
+        **flags,
     )
 
 
@@ -85,8 +105,9 @@ def test_distorted_pixel_is_undistorted_before_casting():
     state = pose(height=100.0)
     # A ground point 40 m north, 30 m east of nadir, in camera coordinates (x east, y south, z down).
     ground_in_camera = np.array([[30.0, -40.0, 100.0]])
-    pixel, _ = cv2.projectPoints(ground_in_camera, np.zeros(3), np.zeros(3), camera.matrix,
-                                 np.asarray(camera.distortion))
+    pixel, _ = cv2.projectPoints(
+        ground_in_camera, np.zeros(3), np.zeros(3), camera.matrix, np.asarray(camera.distortion)
+    )
     fix = Geotagger(camera).locate(*pixel[0, 0], state)
     assert ned_of(fix, state) == pytest.approx((40.0, 30.0), abs=0.05)
 
@@ -114,17 +135,27 @@ def scattered_fixes(tagger: Geotagger, state: VehicleState, rng: np.random.Gener
         dh = rng.normal(0.0, cfg.altitude_sigma_m)
         dn, de = rng.normal(0.0, cfg.position_sigma_m / math.sqrt(2.0), 2)
         lat, lon, _ = pymap3d.ned2geodetic(dn, de, 0.0, state.lat_deg, state.lon_deg, state.alt_amsl_m)
-        wrong = pose(height=state.alt_rel_m + dh, pitch=state.gimbal_pitch_deg + rng.normal(0.0, cfg.attitude_sigma_deg),
-                     yaw=state.gimbal_yaw_deg + rng.normal(0.0, cfg.yaw_sigma_deg), lat=float(lat), lon=float(lon))
+        wrong = pose(
+            height=state.alt_rel_m + dh,
+            pitch=state.gimbal_pitch_deg + rng.normal(0.0, cfg.attitude_sigma_deg),
+            yaw=state.gimbal_yaw_deg + rng.normal(0.0, cfg.yaw_sigma_deg),
+            lat=float(lat),
+            lon=float(lon),
+        )
         fix = tagger.locate(CX + F * math.tan(rng.normal(0.0, tilt)), CY, wrong)
         n, e, _ = pymap3d.geodetic2ned(fix.lat_deg, fix.lon_deg, GROUND, truth.lat_deg, truth.lon_deg, GROUND)
         out.append((n, e))
     return truth, np.array(out)
 
 
-@pytest.mark.parametrize("config", [GeotagConfig(), GeotagConfig(attitude_sigma_deg=0.2, yaw_sigma_deg=3.0,
-                                                                  altitude_sigma_m=2.0, position_sigma_m=1.5)],
-                         ids=["default", "poor-heading"])
+@pytest.mark.parametrize(
+    "config",
+    [
+        GeotagConfig(),
+        GeotagConfig(attitude_sigma_deg=0.2, yaw_sigma_deg=3.0, altitude_sigma_m=2.0, position_sigma_m=1.5),
+    ],
+    ids=["default", "poor-heading"],
+)
 @pytest.mark.parametrize("off_nadir", [30.0, 45.0, 60.0])
 def test_error_estimate_matches_a_monte_carlo_over_the_configured_errors(config, off_nadir):
     # error_m is the root-mean-square horizontal miss; 1000 draws give it within about 3 %.
@@ -211,8 +242,13 @@ def test_agrees_with_the_simulators_forward_projection(stabilized):
     tagger = Geotagger(CAMERA, GeotagConfig(gimbal_stabilized=stabilized))
     checked = 0
     for _ in range(20):
-        angles = dict(roll_deg=rng.uniform(-8, 8), pitch_deg=rng.uniform(-8, 8), yaw_deg=rng.uniform(0, 360),
-                      gimbal_pitch_deg=rng.uniform(-90, -30), gimbal_yaw_deg=rng.uniform(-60, 60))
+        angles = dict(
+            roll_deg=rng.uniform(-8, 8),
+            pitch_deg=rng.uniform(-8, 8),
+            yaw_deg=rng.uniform(0, 360),
+            gimbal_pitch_deg=rng.uniform(-90, -30),
+            gimbal_yaw_deg=rng.uniform(-60, 60),
+        )
         up = rng.uniform(60, 120)
         cam = geometry.CameraPose(0.0, 0.0, up, gimbal_frame="earth" if stabilized else "body", **angles)
         view = geometry.PinholeView(cam, CAMERA)
@@ -222,8 +258,16 @@ def test_agrees_with_the_simulators_forward_projection(stabilized):
         lat, lon, _ = frame.to_geodetic(east / w, north / w, 0.0)
         vlat, vlon, valt = frame.to_geodetic(0.0, 0.0, up)
         state = VehicleState(
-            0.0, float(vlat), float(vlon), float(valt), up, (0.0, 0.0, 0.0), angles["roll_deg"],
-            angles["pitch_deg"], angles["yaw_deg"], gimbal_pitch_deg=angles["gimbal_pitch_deg"],
+            0.0,
+            float(vlat),
+            float(vlon),
+            float(valt),
+            up,
+            (0.0, 0.0, 0.0),
+            angles["roll_deg"],
+            angles["pitch_deg"],
+            angles["yaw_deg"],
+            gimbal_pitch_deg=angles["gimbal_pitch_deg"],
             gimbal_yaw_deg=angles["gimbal_yaw_deg"],
             gimbal_frame=GimbalFrame.EARTH if stabilized else GimbalFrame.VEHICLE,
         )
@@ -238,10 +282,19 @@ def test_agrees_with_the_simulators_forward_projection(stabilized):
 
 def without_gimbal(height: float = 100.0, roll: float = 0.0, pitch: float = 0.0, yaw: float = 0.0) -> VehicleState:
     """A state as telemetry builds it when no gimbal attitude ever came: the gimbal group is NaN and invalid."""
-    return build_state(RawFields(
-        time_s=0.0, lat_deg=LAT, lon_deg=LON, alt_amsl_m=GROUND + height, alt_rel_m=height,
-        vel_ned_mps=(0.0, 0.0, 0.0), roll_deg=roll, pitch_deg=pitch, yaw_deg=yaw,
-    ))
+    return build_state(
+        RawFields(
+            time_s=0.0,
+            lat_deg=LAT,
+            lon_deg=LON,
+            alt_amsl_m=GROUND + height,
+            alt_rel_m=height,
+            vel_ned_mps=(0.0, 0.0, 0.0),
+            roll_deg=roll,
+            pitch_deg=pitch,
+            yaw_deg=yaw,
+        )
+    )
 
 
 def fixed(pitch: float, yaw: float) -> CameraConfig:
@@ -283,20 +336,30 @@ def test_camera_mount_is_configured_and_checked(tmp_path):
     good.write_text("camera:\n  mount: fixed\n  mount_pitch_deg: -60\n  mount_yaw_deg: 15\n")
     camera = load_config(good).camera
     assert (camera.mount, camera.mount_pitch_deg, camera.mount_yaw_deg) == (CameraMount.FIXED, -60.0, 15.0)
-    for text, key in (("mount: glued", "camera.mount"), ("mount_pitch_deg: -120", "camera.mount_pitch_deg"),
-                      ("mount_yaw_deg: 200", "camera.mount_yaw_deg")):
+    for text, key in (
+        ("mount: glued", "camera.mount"),
+        ("mount_pitch_deg: -120", "camera.mount_pitch_deg"),
+        ("mount_yaw_deg: 200", "camera.mount_yaw_deg"),
+    ):
         bad = tmp_path / "bad.yaml"
         bad.write_text(f"camera:\n  {text}\n")
         with pytest.raises(ConfigError, match=key.replace(".", r"\.")):
             load_config(bad)
 
 
-@pytest.mark.parametrize("before, after, expected_deg_s", [
-    (dict(pitch=-30.0), dict(pitch=-45.0), 75.0),  # a gimbal slewing down 15 degrees in 0.2 s
-    (dict(pitch=-45.0, yaw=10.0), dict(pitch=-45.0, yaw=10.0), 0.0),  # steady
-    (dict(pitch=-90.0, vehicle_yaw=0.0, frame=GimbalFrame.VEHICLE), dict(pitch=-90.0, vehicle_yaw=40.0,
-                                                                        frame=GimbalFrame.VEHICLE), 0.0),
-], ids=["slew", "steady", "nadir-yaw"])
+@pytest.mark.parametrize(
+    "before, after, expected_deg_s",
+    [
+        (dict(pitch=-30.0), dict(pitch=-45.0), 75.0),  # a gimbal slewing down 15 degrees in 0.2 s
+        (dict(pitch=-45.0, yaw=10.0), dict(pitch=-45.0, yaw=10.0), 0.0),  # steady
+        (
+            dict(pitch=-90.0, vehicle_yaw=0.0, frame=GimbalFrame.VEHICLE),
+            dict(pitch=-90.0, vehicle_yaw=40.0, frame=GimbalFrame.VEHICLE),
+            0.0,
+        ),
+    ],
+    ids=["slew", "steady", "nadir-yaw"],
+)
 def test_camera_rate_is_the_turn_of_the_optical_axis(before, after, expected_deg_s):
     geotagger = Geotagger(CAMERA)
     rate = geotagger.camera_rate_deg_s(pose(time_s=1.0, **before), pose(time_s=1.2, **after))

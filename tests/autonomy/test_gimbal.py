@@ -17,8 +17,9 @@ def at(north: float, east: float, track_id: int = 1, confident: bool = True) -> 
 
 
 def hovering(height: float = 100.0, time_s: float = 0.0) -> VehicleState:
-    return VehicleState(time_s, HOME.lat_deg, HOME.lon_deg, HOME.alt_amsl_m + height, height,
-                        (0.0, 0.0, 0.0), 0.0, 0.0, 0.0)
+    return VehicleState(
+        time_s, HOME.lat_deg, HOME.lon_deg, HOME.alt_amsl_m + height, height, (0.0, 0.0, 0.0), 0.0, 0.0, 0.0
+    )
 
 
 @pytest.mark.parametrize(

@@ -22,8 +22,9 @@ MISSIONS = REPO / "configs" / "missions"
 HOME = LocalFrame(-0.35, 36.90, 1780.0)
 
 
-def state_at(north: float, east: float, agl: float, time_s: float, armed: bool = True,
-             battery: float = 80.0, vel=(0.0, 0.0, 0.0)) -> VehicleState:
+def state_at(
+    north: float, east: float, agl: float, time_s: float, armed: bool = True, battery: float = 80.0, vel=(0.0, 0.0, 0.0)
+) -> VehicleState:
     lat, lon, alt = HOME.to_geodetic(north, east, -agl)
     return VehicleState(time_s, lat, lon, alt, agl, vel, 0.0, 0.0, 0.0, battery_pct=battery, armed=armed)
 
@@ -40,10 +41,15 @@ def herd_at(north: float, east: float, n: int = 3, time_s: float = 0.0, confiden
     return tracks
 
 
-@pytest.mark.parametrize("name, behaviour", [
-    ("observe", Behaviour.OBSERVE), ("follow_herd", Behaviour.FOLLOW), ("orbit", Behaviour.ORBIT),
-    ("survey_then_observe", Behaviour.OBSERVE),
-])
+@pytest.mark.parametrize(
+    "name, behaviour",
+    [
+        ("observe", Behaviour.OBSERVE),
+        ("follow_herd", Behaviour.FOLLOW),
+        ("orbit", Behaviour.ORBIT),
+        ("survey_then_observe", Behaviour.OBSERVE),
+    ],
+)
 def test_shipped_profiles_load(name, behaviour):
     profile = load_profile(MISSIONS / f"{name}.yaml")
     assert profile.name == name and profile.behaviour is behaviour
@@ -191,8 +197,16 @@ def test_abort_on_the_ground_at_home_lands_at_once():
     assert step.phase is MissionPhase.LAND and step.setpoint is None
 
 
-def fly_point_mass(machine: MissionStateMachine, governor: SafetyGovernor, animals_at, seconds: float,
-                   start=(0.0, 0.0, 0.0), t0: float = 0.0, clearance_m: float | None = None, dt: float = 0.1):
+def fly_point_mass(
+    machine: MissionStateMachine,
+    governor: SafetyGovernor,
+    animals_at,
+    seconds: float,
+    start=(0.0, 0.0, 0.0),
+    t0: float = 0.0,
+    clearance_m: float | None = None,
+    dt: float = 0.1,
+):
     """Mission proposals through the governor into a point-mass vehicle, until LAND or ``seconds``.
 
     ``animals_at(t, position)`` gives the animals (north, east) at ``t`` and whether each is seen; seen ones
@@ -208,11 +222,19 @@ def fly_point_mass(machine: MissionStateMachine, governor: SafetyGovernor, anima
     for k in range(int(seconds / dt)):
         t = t0 + k * dt
         animals = animals_at(t, pos)
-        tracks = [dataclasses.replace(herd_at(*ne, n=1, time_s=t)[0], track_id=i)
-                  for i, (ne, seen) in enumerate(animals) if seen]
-        keep_outs = [] if clearance_m is None or not tracks else [
-            KeepOut(ne[0], ne[1], radius + clearance_m)
-            for (ne, _), radius in zip([a for a in animals if a[1]], governor.keep_out_m(tracks, t))]
+        tracks = [
+            dataclasses.replace(herd_at(*ne, n=1, time_s=t)[0], track_id=i)
+            for i, (ne, seen) in enumerate(animals)
+            if seen
+        ]
+        keep_outs = (
+            []
+            if clearance_m is None or not tracks
+            else [
+                KeepOut(ne[0], ne[1], radius + clearance_m)
+                for (ne, _), radius in zip([a for a in animals if a[1]], governor.keep_out_m(tracks, t))
+            ]
+        )
         state = state_at(pos[0], pos[1], -pos[2], t, vel=tuple(vel))
         step = machine.step(state, tracks, keep_outs=keep_outs)
         phases.extend(event.to_phase for event in step.events)
@@ -242,8 +264,14 @@ def test_follow_profile_through_the_governor_keeps_its_distance():
         return [(ne, float(np.hypot(*(ne - pos[:2]))) < 400.0)]
 
     phases, path, closest, _ = fly_point_mass(machine, governor, herd, 300.0)
-    assert phases == [MissionPhase.TAKEOFF, MissionPhase.TRANSIT, MissionPhase.SEARCH, MissionPhase.FOLLOW,
-                      MissionPhase.RTL, MissionPhase.LAND]
+    assert phases == [
+        MissionPhase.TAKEOFF,
+        MissionPhase.TRANSIT,
+        MissionPhase.SEARCH,
+        MissionPhase.FOLLOW,
+        MissionPhase.RTL,
+        MissionPhase.LAND,
+    ]
     assert closest >= 100.0
     assert float(np.hypot(*path[-1][:2])) <= 2.0, "the landing is handed over above home"
 
@@ -255,8 +283,9 @@ def test_return_climbs_first_then_flies_around_an_animal_off_the_line_home():
     machine.abort(t, "test")
     governor = SafetyGovernor(HOME)
     elephant = np.array([150.0, 30.0])
-    phases, path, closest, actions = fly_point_mass(machine, governor, lambda *_: [(elephant, True)], 300.0,
-                                                    start=(300.0, 0.0, -80.0), t0=t, clearance_m=10.0)
+    phases, path, closest, actions = fly_point_mass(
+        machine, governor, lambda *_: [(elephant, True)], 300.0, start=(300.0, 0.0, -80.0), t0=t, clearance_m=10.0
+    )
     assert phases == [MissionPhase.LAND]
     assert closest >= governor.config.min_distance_m, f"came within {closest:.1f} m of the elephant"
     assert "retreat" not in actions, "the path home ran inside the governor's keep-out"
@@ -280,7 +309,7 @@ def test_route_around_keeps_every_leg_outside_every_circle():
     # The shortest way is tangent, arc along the elephant's circle (west side), tangent.
     centre = np.array([elephant.north_m, elephant.east_m])
     to_start, to_goal = start - centre, goal - centre
-    tangent = [math.sqrt(v @ v - elephant.radius_m ** 2) for v in (to_start, to_goal)]
+    tangent = [math.sqrt(v @ v - elephant.radius_m**2) for v in (to_start, to_goal)]
     between = math.acos(to_start @ to_goal / math.hypot(*to_start) / math.hypot(*to_goal))
     arc = between - sum(math.acos(elephant.radius_m / math.hypot(*v)) for v in (to_start, to_goal))
     shortest = sum(tangent) + elephant.radius_m * arc

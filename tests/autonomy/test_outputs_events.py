@@ -63,8 +63,17 @@ def test_the_check_flags_a_kind_named_by_a_string(source):
 
 
 def test_an_event_reads_with_its_fields():
-    line = describe_event(EventKind.MODE_CHANGE, {"source": "mission", "mode_from": "search", "to": "follow",
-                                                  "reason": "herd found", "speed": 2.5, "none": None})
+    line = describe_event(
+        EventKind.MODE_CHANGE,
+        {
+            "source": "mission",
+            "mode_from": "search",
+            "to": "follow",
+            "reason": "herd found",
+            "speed": 2.5,
+            "none": None,
+        },
+    )
     assert line == 'mode_change source=mission mode_from=search to=follow reason="herd found" speed=2.5'
     assert describe_event(EventKind.SHUTDOWN, {}) == "shutdown"
     assert describe_event("failsafe", {"reasons": ["a", "b"]}) == 'failsafe reasons=["a","b"]'

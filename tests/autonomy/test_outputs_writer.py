@@ -41,17 +41,33 @@ class FakeClock:
 
 def geotrack(track_id: int, lat: float, lon: float, confident: bool = True, t: float = 1.0, **kw) -> GeoTrack:
     values = dict(
-        track_id=track_id, species="zebra", confident=confident, lat_deg=lat, lon_deg=lon,
-        alt_amsl_m=1780.25, error_m=3.5, ground_speed_mps=1.2, course_deg=45.0,
-        first_seen_s=0.0, last_seen_s=t,
+        track_id=track_id,
+        species="zebra",
+        confident=confident,
+        lat_deg=lat,
+        lon_deg=lon,
+        alt_amsl_m=1780.25,
+        error_m=3.5,
+        ground_speed_mps=1.2,
+        course_deg=45.0,
+        first_seen_s=0.0,
+        last_seen_s=t,
     )
     values.update(kw)
     return GeoTrack(**values)
 
 
 def track(track_id: int, box, confident: bool, score: float = 0.8) -> Track:
-    return Track(track_id=track_id, box=box, class_id=22, class_name="zebra", points=np.zeros((0, 2)),
-                 score=score, confident=confident, age=3)
+    return Track(
+        track_id=track_id,
+        box=box,
+        class_id=22,
+        class_name="zebra",
+        points=np.zeros((0, 2)),
+        score=score,
+        confident=confident,
+        age=3,
+    )
 
 
 def test_geotags_csv_has_the_contracted_header_and_one_row_per_geotag(tmp_path: Path):
@@ -62,7 +78,9 @@ def test_geotags_csv_has_the_contracted_header_and_one_row_per_geotag(tmp_path: 
     assert lines[0] == "time_s,track_id,species,lat,lon,alt,error_m,confident"
     rows = list(csv.DictReader(lines))
     assert [(float(r["time_s"]), int(r["track_id"]), r["confident"]) for r in rows] == [
-        (0.5, 1, "1"), (0.5, 2, "0"), (1.0, 1, "1")
+        (0.5, 1, "1"),
+        (0.5, 2, "0"),
+        (1.0, 1, "1"),
     ]
     assert float(rows[2]["lat"]) == pytest.approx(0.0201, abs=1e-9)
     assert float(rows[2]["lon"]) == pytest.approx(36.9001, abs=1e-9)
@@ -82,8 +100,11 @@ def test_tracks_geojson_is_rfc7946_with_latest_positions_and_stated_datum(tmp_pa
     config = AppConfig.model_validate({"outputs": {"geoid_separation_m": -12.5}})
     with RunWriter(tmp_path / "run", config) as writer:
         writer.write_geotags(1.0, 1, [geotrack(7, 0.02, 36.9, t=1.0), geotrack(3, 0.03, 36.8, confident=False, t=1.0)])
-        writer.write_geotags(2.0, 2, [geotrack(7, 0.025, 36.95, t=2.0, alt_amsl_m=1790.0, error_m=4.25,
-                                               ground_speed_mps=2.5, course_deg=300.0)])
+        writer.write_geotags(
+            2.0,
+            2,
+            [geotrack(7, 0.025, 36.95, t=2.0, alt_amsl_m=1790.0, error_m=4.25, ground_speed_mps=2.5, course_deg=300.0)],
+        )
     text = (tmp_path / "run" / "tracks.geojson").read_text()
     document = geojson.loads(text)
     assert document.is_valid, document.errors()
@@ -117,8 +138,19 @@ def test_geojson_speed_course_and_error_of_a_walking_zebra_match_the_worked_figu
             t = 0.2 * k
             north, east = math.sqrt(2.0) * (11.8 - t), -math.sqrt(2.0) * (11.8 - t)
             u, v = 960.0 + focal * east / 100.0, 540.0 - focal * north / 100.0
-            state = VehicleState(t, -0.35, 36.90, 1880.0, 100.0, (0.0, 0.0, 0.0), 0.0, 0.0, 0.0,
-                                 gimbal_pitch_deg=-90.0, gimbal_frame=GimbalFrame.EARTH)
+            state = VehicleState(
+                t,
+                -0.35,
+                36.90,
+                1880.0,
+                100.0,
+                (0.0, 0.0, 0.0),
+                0.0,
+                0.0,
+                0.0,
+                gimbal_pitch_deg=-90.0,
+                gimbal_frame=GimbalFrame.EARTH,
+            )
             writer.write_geotags(t, k + 1, geotagger.update([track(1, (u - 10, v - 10, u + 10, v + 10), True)], state))
     (feature,) = json.loads((tmp_path / "run" / "tracks.geojson").read_text())["features"]
     props = feature["properties"]
@@ -236,7 +268,9 @@ def test_sigkill_loses_at_most_the_last_flush_interval(tmp_path: Path):
     env = {**os.environ, "PYTHONPATH": str(REPO)}
     child = subprocess.Popen(
         [sys.executable, "-c", _CRASHING_WRITER, str(run_dir), str(interval)],
-        stdout=subprocess.PIPE, env=env, cwd=REPO,
+        stdout=subprocess.PIPE,
+        env=env,
+        cwd=REPO,
     )
     try:
         assert child.stdout.readline().strip() == b"ready"

@@ -54,14 +54,20 @@ class Worker:
     """A started worker over a sim-gt detector, its slot and what it delivered."""
 
     def __init__(
-        self, detector: SimGtDetector, pipeline_config: PipelineConfig | None = None,
-        tracker_config: TrackerConfig | None = None, wrap=None,
+        self,
+        detector: SimGtDetector,
+        pipeline_config: PipelineConfig | None = None,
+        tracker_config: TrackerConfig | None = None,
+        wrap=None,
     ) -> None:
         self.threads_before = set(threading.enumerate())
         self.slot = LatestFrame()
         self.delivered: queue.Queue = queue.Queue()
         self.worker = PerceptionWorker(
-            self.slot, wrap(detector) if wrap else detector, tracker_config or TrackerConfig(), self.delivered.put,
+            self.slot,
+            wrap(detector) if wrap else detector,
+            tracker_config or TrackerConfig(),
+            self.delivered.put,
             pipeline_config=pipeline_config,
         ).start()
 

@@ -63,8 +63,22 @@ def test_ready_vehicle_passes_every_check(tmp_path, vehicle_port):
     report = run_preflight(write_config(tmp_path, port))
     assert report.ok, report.table()
     found = statuses(report)
-    assert list(found) == ["config", "signing", "model", "camera", "frame_size", "disk", "heartbeat", "gps", "home",
-                           "battery", "gimbal", "rtl", "plan", "clock"]
+    assert list(found) == [
+        "config",
+        "signing",
+        "model",
+        "camera",
+        "frame_size",
+        "disk",
+        "heartbeat",
+        "gps",
+        "home",
+        "battery",
+        "gimbal",
+        "rtl",
+        "plan",
+        "clock",
+    ]
     assert all(found[name] is CheckStatus.PASS for name in found if name != "signing"), report.table()
     assert found["signing"] is CheckStatus.WARN  # off in this configuration, and the table says so
     assert "CPUExecutionProvider" in report.result("model").reason

@@ -22,9 +22,18 @@ def signing_result(url: str, **security):
     return check_signing(AppConfig.model_validate({"app": {"mavlink_url": url}, "security": security}))
 
 
-@pytest.mark.parametrize("url", ["udpin://0.0.0.0:14540", "udpin://192.168.1.20:14540", "udp://:14540",
-                                 "udpin://[::]:14540", "tcpin://0.0.0.0:5760", "udpout://10.0.0.5:14550",
-                                 "tcpout://autopilot.local:5760"])
+@pytest.mark.parametrize(
+    "url",
+    [
+        "udpin://0.0.0.0:14540",
+        "udpin://192.168.1.20:14540",
+        "udp://:14540",
+        "udpin://[::]:14540",
+        "tcpin://0.0.0.0:5760",
+        "udpout://10.0.0.5:14550",
+        "tcpout://autopilot.local:5760",
+    ],
+)
 def test_unsigned_link_on_a_network_address_fails(url):
     result = signing_result(url)
     assert result.status is CheckStatus.FAIL
@@ -37,9 +46,17 @@ def test_unsigned_remote_link_is_a_warning_when_explicitly_allowed():
     assert "security.allow_unsigned_remote" in result.reason
 
 
-@pytest.mark.parametrize("url", ["udpin://127.0.0.1:14540", "udpin://[::1]:14540", "udpout://127.0.0.1:14550",
-                                 "tcpout://localhost:5760", "serial:///dev/ttyACM0:57600",
-                                 "serial_flowcontrol:///dev/ttyAMA0:921600"])
+@pytest.mark.parametrize(
+    "url",
+    [
+        "udpin://127.0.0.1:14540",
+        "udpin://[::1]:14540",
+        "udpout://127.0.0.1:14550",
+        "tcpout://localhost:5760",
+        "serial:///dev/ttyACM0:57600",
+        "serial_flowcontrol:///dev/ttyAMA0:921600",
+    ],
+)
 def test_unsigned_loopback_or_serial_link_passes_with_a_warning(url):
     result = signing_result(url)
     assert result.status is CheckStatus.WARN
@@ -57,8 +74,9 @@ def test_preflight_fails_only_the_exposed_unsigned_link(tmp_path, vehicle_port):
     exposed = f"udpin://0.0.0.0:{port}"
     refused = run_preflight(write_config(tmp_path, port, app={"mavlink_url": exposed}))
     assert [r.name for r in refused.failures] == ["signing"], refused.table()
-    allowed = run_preflight(write_config(tmp_path, port, app={"mavlink_url": exposed},
-                                         security={"allow_unsigned_remote": True}))
+    allowed = run_preflight(
+        write_config(tmp_path, port, app={"mavlink_url": exposed}, security={"allow_unsigned_remote": True})
+    )
     assert allowed.ok, allowed.table()
 
 

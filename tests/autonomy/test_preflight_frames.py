@@ -44,8 +44,12 @@ def write_frames(folder, width: int, height: int, frames: int = 3):
 
 def write_config(folder, source, camera: dict | None = None, **preflight) -> str:
     settings = {
-        "app": {"source": str(source), "mavlink_url": f"udpin://127.0.0.1:{free_udp_port()}",
-                "profile": str(REPO / "configs" / "missions" / "follow_herd.yaml"), "run_dir": str(folder / "runs")},
+        "app": {
+            "source": str(source),
+            "mavlink_url": f"udpin://127.0.0.1:{free_udp_port()}",
+            "profile": str(REPO / "configs" / "missions" / "follow_herd.yaml"),
+            "run_dir": str(folder / "runs"),
+        },
         "preflight": {"connect_timeout_s": 1.0, "telemetry_timeout_s": 1.0, **preflight},
     }
     if camera is not None:
@@ -61,6 +65,7 @@ def frame_size_row(path: str):
 
 
 # ---- camera_for_frames -----------------------------------------------------------------------
+
 
 def test_size_not_in_the_config_is_taken_from_the_frames(tmp_path):
     config = load_config(write_config(tmp_path, "0", {"hfov_deg": 82.0}))
@@ -80,8 +85,10 @@ def test_size_in_the_config_that_the_frames_contradict_is_one_error_naming_both(
 
 def test_one_dimension_set_is_checked_and_the_other_taken_from_the_frames(tmp_path):
     config = load_config(write_config(tmp_path, "0", {"height": 720}))
-    assert (camera_for_frames(config.camera, 1280, 720).width, camera_for_frames(config.camera, 1280, 720).height) \
-        == (1280, 720)
+    assert (camera_for_frames(config.camera, 1280, 720).width, camera_for_frames(config.camera, 1280, 720).height) == (
+        1280,
+        720,
+    )
     with pytest.raises(ConfigError, match="the frames are 1920x1080"):
         camera_for_frames(config.camera, 1920, 1080)
 
@@ -99,6 +106,7 @@ def test_frames_of_a_size_the_schema_refuses_are_an_error(width, height, problem
 
 
 # ---- the preflight row -----------------------------------------------------------------------
+
 
 def test_video_smaller_than_the_configured_camera_fails_the_row(tmp_path):
     video = write_video(tmp_path / "hd.mp4", 1280, 720)
@@ -157,6 +165,9 @@ def test_wildlive_preflight_reports_the_wrong_size_and_exits_1(tmp_path, capsys)
     assert main(["preflight", "--config", config, "--json", str(report)]) == 1
     rows = {row["name"]: row for row in json.loads(report.read_text())["checks"]}
     assert rows["camera"]["status"] == "PASS" and "1280x720" in rows["camera"]["reason"]
-    assert rows["frame_size"] == {"name": "frame_size", "status": "FAIL",
-                                  "reason": "camera.width/height 3840x2160 in the config, but the frames are 1280x720"}
+    assert rows["frame_size"] == {
+        "name": "frame_size",
+        "status": "FAIL",
+        "reason": "camera.width/height 3840x2160 in the config, but the frames are 1280x720",
+    }
     assert "frame_size" in capsys.readouterr().out

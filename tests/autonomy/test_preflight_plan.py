@@ -20,14 +20,17 @@ SIM_HOME = LocalFrame(0.02, 36.90, 1780.0)  # where the simulated vehicle's home
 
 
 def square_fence(half_m: float, north_m: float = 0.0, east_m: float = 0.0) -> list[dict]:
-    return [{"north_m": north_m + n, "east_m": east_m + e}
-            for n, e in ((-half_m, -half_m), (half_m, -half_m), (half_m, half_m), (-half_m, half_m))]
+    return [
+        {"north_m": north_m + n, "east_m": east_m + e}
+        for n, e in ((-half_m, -half_m), (half_m, -half_m), (half_m, half_m), (-half_m, half_m))
+    ]
 
 
 def profile(**fields) -> MissionProfile:
     """A loiter-and-observe profile near home inside a 2 km square, with ``fields`` replacing its sections."""
     base = {
-        "name": "test", "behaviour": "observe",
+        "name": "test",
+        "behaviour": "observe",
         "transit": {"waypoints": [{"north_m": 200.0, "east_m": 0.0}]},
         "search": {"pattern": "loiter", "centre": {"north_m": 300.0, "east_m": 0.0}},
         "geofence": square_fence(1000.0),
@@ -49,9 +52,11 @@ def test_every_shipped_profile_passes_the_plan_check(path):
 
 def far_waypoint_profile() -> MissionProfile:
     """The issue's example: a waypoint 5 km out and a 200 m fence; everything else fits."""
-    return profile(transit={"waypoints": [{"north_m": 5000.0, "east_m": 0.0}]},
-                   search={"pattern": "loiter", "centre": {"north_m": 0.0, "east_m": 0.0}},
-                   geofence=square_fence(200.0))
+    return profile(
+        transit={"waypoints": [{"north_m": 5000.0, "east_m": 0.0}]},
+        search={"pattern": "loiter", "centre": {"north_m": 0.0, "east_m": 0.0}},
+        geofence=square_fence(200.0),
+    )
 
 
 def test_waypoint_5_km_out_of_a_200_m_fence_fails():
@@ -62,9 +67,11 @@ def test_waypoint_5_km_out_of_a_200_m_fence_fails():
 
 def test_home_outside_the_fence_fails():
     # The fence is 2 km north of home: every place inside it, but the take-off is outside.
-    plan = profile(transit={"waypoints": [{"north_m": 2000.0, "east_m": 0.0}]},
-                   search={"pattern": "loiter", "centre": {"north_m": 2100.0, "east_m": 0.0}},
-                   geofence=square_fence(500.0, north_m=2000.0))
+    plan = profile(
+        transit={"waypoints": [{"north_m": 2000.0, "east_m": 0.0}]},
+        search={"pattern": "loiter", "centre": {"north_m": 2100.0, "east_m": 0.0}},
+        geofence=square_fence(500.0, north_m=2000.0),
+    )
     result = check_plan(plan, StandoffConfig(), None)
     assert result.status is CheckStatus.FAIL
     assert result.reason.startswith("home (0 m N, 0 m E) is outside the geofence")
@@ -72,8 +79,14 @@ def test_home_outside_the_fence_fails():
 
 def test_home_inside_the_fence_edge_margin_fails():
     margin = StandoffConfig().margin_m
-    plan = profile(geofence=[{"north_m": -margin / 2, "east_m": -1000.0}, {"north_m": 1000.0, "east_m": -1000.0},
-                             {"north_m": 1000.0, "east_m": 1000.0}, {"north_m": -margin / 2, "east_m": 1000.0}])
+    plan = profile(
+        geofence=[
+            {"north_m": -margin / 2, "east_m": -1000.0},
+            {"north_m": 1000.0, "east_m": -1000.0},
+            {"north_m": 1000.0, "east_m": 1000.0},
+            {"north_m": -margin / 2, "east_m": 1000.0},
+        ]
+    )
     result = check_plan(plan, StandoffConfig(), None)
     assert result.status is CheckStatus.FAIL
     assert f"home (0 m N, 0 m E) is {margin / 2:.1f} m from the geofence edge" in result.reason
@@ -82,20 +95,33 @@ def test_home_inside_the_fence_edge_margin_fails():
 def test_orbit_around_the_search_area_outside_the_fence_fails():
     # The herd is looked for 100 m inside the fence's north edge; a 160 m orbit around it crosses the fence.
     def orbit_inside_by(gap_m: float) -> MissionProfile:
-        return profile(behaviour="orbit", orbit={"radius_m": 160.0},
-                       search={"pattern": "loiter", "centre": {"north_m": 1000.0 - gap_m, "east_m": 0.0}},
-                       transit={"waypoints": []}, geofence=square_fence(1000.0))
+        return profile(
+            behaviour="orbit",
+            orbit={"radius_m": 160.0},
+            search={"pattern": "loiter", "centre": {"north_m": 1000.0 - gap_m, "east_m": 0.0}},
+            transit={"waypoints": []},
+            geofence=square_fence(1000.0),
+        )
 
     result = check_plan(orbit_inside_by(100.0), StandoffConfig(), None)
     assert result.status is CheckStatus.FAIL
-    assert result.reason == ("a herd in the search area puts the orbit (orbit.radius_m 160 m) outside the geofence: "
-                             "the search area is only 100 m inside it, 165 m needed (standoff.margin_m 5 m included)")
+    assert result.reason == (
+        "a herd in the search area puts the orbit (orbit.radius_m 160 m) outside the geofence: "
+        "the search area is only 100 m inside it, 165 m needed (standoff.margin_m 5 m included)"
+    )
     assert check_plan(orbit_inside_by(166.0), StandoffConfig(), None).status is CheckStatus.PASS
 
 
 def test_lawnmower_sweep_past_the_fence_fails():
-    plan = profile(search={"pattern": "lawnmower", "centre": {"north_m": 600.0, "east_m": 0.0},
-                           "width_m": 400.0, "length_m": 1200.0, "spacing_m": 100.0})
+    plan = profile(
+        search={
+            "pattern": "lawnmower",
+            "centre": {"north_m": 600.0, "east_m": 0.0},
+            "width_m": 400.0,
+            "length_m": 1200.0,
+            "spacing_m": 100.0,
+        }
+    )
     result = check_plan(plan, StandoffConfig(), None)
     assert result.status is CheckStatus.FAIL  # the legs run from 0 to 1200 m north; the fence ends at 1000 m
     assert "the lawnmower search area leaves the geofence" in result.reason
@@ -103,12 +129,25 @@ def test_lawnmower_sweep_past_the_fence_fails():
 
 def test_leg_across_a_notch_of_the_fence_fails():
     # A U-shaped fence: the waypoint and the search centre are inside, the straight leg between them is not.
-    fence = [{"north_m": n, "east_m": e} for n, e in
-             ((-500, -1000), (1000, -1000), (1000, -300), (100, -300), (100, 300), (1000, 300), (1000, 1000),
-              (-500, 1000))]
-    plan = profile(transit={"waypoints": [{"north_m": 0.0, "east_m": -650.0}]},
-                   search={"pattern": "loiter", "centre": {"north_m": 600.0, "east_m": 650.0}},
-                   observe={"standoff_m": 150.0}, geofence=fence)
+    fence = [
+        {"north_m": n, "east_m": e}
+        for n, e in (
+            (-500, -1000),
+            (1000, -1000),
+            (1000, -300),
+            (100, -300),
+            (100, 300),
+            (1000, 300),
+            (1000, 1000),
+            (-500, 1000),
+        )
+    ]
+    plan = profile(
+        transit={"waypoints": [{"north_m": 0.0, "east_m": -650.0}]},
+        search={"pattern": "loiter", "centre": {"north_m": 600.0, "east_m": 650.0}},
+        observe={"standoff_m": 150.0},
+        geofence=fence,
+    )
     result = check_plan(plan, StandoffConfig(), None)
     assert result.status is CheckStatus.FAIL
     assert result.reason == "the leg from transit waypoint 1 to the search area leaves the geofence"
@@ -116,13 +155,17 @@ def test_leg_across_a_notch_of_the_fence_fails():
 
 def test_profile_altitude_below_the_standoff_floor_fails():
     standoff = StandoffConfig(min_agl_m=80.0)
-    plan = profile(search={"pattern": "loiter", "centre": {"north_m": 300.0, "east_m": 0.0}, "altitude_agl_m": 100.0},
-                   takeoff_alt_m=90.0, transit={"waypoints": [], "altitude_agl_m": 90.0},
-                   observe={"altitude_agl_m": 70.0})
+    plan = profile(
+        search={"pattern": "loiter", "centre": {"north_m": 300.0, "east_m": 0.0}, "altitude_agl_m": 100.0},
+        takeoff_alt_m=90.0,
+        transit={"waypoints": [], "altitude_agl_m": 90.0},
+        observe={"altitude_agl_m": 70.0},
+    )
     result = check_plan(plan, standoff, None)
     assert result.status is CheckStatus.FAIL
-    assert result.reason == ("observe.altitude_agl_m 70 m is below the governor's floor 85 m "
-                             "(standoff.min_agl_m 80 + margin_m 5)")
+    assert result.reason == (
+        "observe.altitude_agl_m 70 m is below the governor's floor 85 m (standoff.min_agl_m 80 + margin_m 5)"
+    )
 
 
 def test_profile_altitude_at_min_agl_is_inside_the_governor_margin_and_fails():
@@ -146,8 +189,11 @@ def test_standoff_closer_than_the_governor_allows_fails():
 
 def test_lat_lon_places_are_checked_against_the_vehicle_home():
     corners = [SIM_HOME.to_geodetic(n, e, 0.0)[:2] for n, e in ((1500, -500), (2500, -500), (2500, 500), (1500, 500))]
-    plan = profile(geofence=[{"lat_deg": lat, "lon_deg": lon} for lat, lon in corners],
-                   transit={"waypoints": []}, search={"pattern": "loiter", "centre": {"north_m": 2000.0, "east_m": 0.0}})
+    plan = profile(
+        geofence=[{"lat_deg": lat, "lon_deg": lon} for lat, lon in corners],
+        transit={"waypoints": []},
+        search={"pattern": "loiter", "centre": {"north_m": 2000.0, "east_m": 0.0}},
+    )
     assert check_plan(plan, StandoffConfig(), None).reason.startswith("the profile places things by lat/lon")
     result = check_plan(plan, StandoffConfig(), SIM_HOME)
     assert result.status is CheckStatus.FAIL
@@ -169,12 +215,19 @@ def test_preflight_and_run_refuse_the_5_km_waypoint_without_force(tmp_path, vehi
 
 def test_preflight_checks_a_lat_lon_fence_against_the_vehicle_home(tmp_path, vehicle_port):
     port, _ = vehicle_port
-    inside = [SIM_HOME.to_geodetic(n, e, 0.0)[:2] for n, e in ((-1000, -1000), (1000, -1000), (1000, 1000), (-1000, 1000))]
-    away = [SIM_HOME.to_geodetic(n + 2500, e, 0.0)[:2] for n, e in ((-1000, -1000), (1000, -1000), (1000, 1000),
-                                                                      (-1000, 1000))]
+    inside = [
+        SIM_HOME.to_geodetic(n, e, 0.0)[:2] for n, e in ((-1000, -1000), (1000, -1000), (1000, 1000), (-1000, 1000))
+    ]
+    away = [
+        SIM_HOME.to_geodetic(n + 2500, e, 0.0)[:2]
+        for n, e in ((-1000, -1000), (1000, -1000), (1000, 1000), (-1000, 1000))
+    ]
     for corners, status in ((inside, CheckStatus.PASS), (away, CheckStatus.FAIL)):
-        plan = profile(geofence=[{"lat_deg": lat, "lon_deg": lon} for lat, lon in corners],
-                       transit={"waypoints": []}, search={"pattern": "loiter", "centre": {"north_m": 0.0, "east_m": 0.0}})
+        plan = profile(
+            geofence=[{"lat_deg": lat, "lon_deg": lon} for lat, lon in corners],
+            transit={"waypoints": []},
+            search={"pattern": "loiter", "centre": {"north_m": 0.0, "east_m": 0.0}},
+        )
         report = run_preflight(write_config(tmp_path, port, app={"profile": write_profile(tmp_path, plan)}))
         assert report.result("plan").status is status, report.table()
     assert report.result("plan").reason.startswith("home (0 m N, 0 m E) is outside the geofence")

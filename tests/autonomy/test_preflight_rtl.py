@@ -19,7 +19,9 @@ RETURN_ALTITUDE = {"px4": ("RTL_RETURN_ALT", 1.0), "ardupilot": ("RTL_ALT", 0.01
 
 
 def rtl_result(port: int, standoff: StandoffConfig):
-    report = asyncio.run(check_vehicle(f"udpin://127.0.0.1:{port}", SecurityConfig(), PreflightConfig(**FAST), standoff))
+    report = asyncio.run(
+        check_vehicle(f"udpin://127.0.0.1:{port}", SecurityConfig(), PreflightConfig(**FAST), standoff)
+    )
     return next(r for r in report.results if r.name == "rtl")
 
 

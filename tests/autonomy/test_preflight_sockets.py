@@ -58,8 +58,13 @@ def sockets_of_preflight(tmp_path, port: int, security: dict) -> tuple[set[Liste
     }
     path = tmp_path / "onboard.yaml"
     path.write_text(yaml.safe_dump(config))
-    process = subprocess.Popen([str(WILDLIVE), "preflight", "--config", str(path)], cwd=REPO,
-                               stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    process = subprocess.Popen(
+        [str(WILDLIVE), "preflight", "--config", str(path)],
+        cwd=REPO,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.STDOUT,
+        text=True,
+    )
     seen: set[ListeningSocket] = set()
     deadline = time.monotonic() + 60.0
     while process.poll() is None and time.monotonic() < deadline:
@@ -80,8 +85,9 @@ def test_preflight_listens_only_on_the_configured_mavlink_endpoint(tmp_path, sig
     if signing:
         security = {"signing": True, "key_file": str(write_signing_key(tmp_path / "mavlink.key", key))}
     port = free_udp_port()
-    vehicle = SimVehicle(target=f"udp://127.0.0.1:{port}", gimbal=True, speedup=2.0,
-                         signing_key=key if signing else None).start()
+    vehicle = SimVehicle(
+        target=f"udp://127.0.0.1:{port}", gimbal=True, speedup=2.0, signing_key=key if signing else None
+    ).start()
     try:
         seen, returncode, output = sockets_of_preflight(tmp_path, port, security)
     finally:

@@ -79,10 +79,23 @@ def oblique_herd(oblique_herd_scene) -> Path:
 
 def test_a_real_model_replays_a_rendered_scene_with_exact_geotags(oblique_herd, tmp_path):
     model = shared_file("models/yolox-nano-416.onnx")
-    summary = _replay(oblique_herd / "video.mp4", str(oblique_herd / "telemetry.jsonl"), tmp_path / "out",
-                      "--model", str(model))
-    print({k: summary[k] for k in ("animals_in_scene", "animals_confirmed", "geotags", "geotags_scored", "commands",
-                                   "geotag_error_rel_median", "geotag_error_rel_p90")})
+    summary = _replay(
+        oblique_herd / "video.mp4", str(oblique_herd / "telemetry.jsonl"), tmp_path / "out", "--model", str(model)
+    )
+    print(
+        {
+            k: summary[k]
+            for k in (
+                "animals_in_scene",
+                "animals_confirmed",
+                "geotags",
+                "geotags_scored",
+                "commands",
+                "geotag_error_rel_median",
+                "geotag_error_rel_p90",
+            )
+        }
+    )
     assert summary["frames"] == summary["frames_processed"] == 20
     assert summary["model"] == str(model) and summary["sim_gt"] is False
     assert summary["animals_confirmed"] >= 0.6 * summary["animals_in_scene"], "the real model sees the animals"
@@ -104,10 +117,28 @@ def _identities(out: Path, scene: Path) -> tuple[dict, dict, float]:
 
 
 def test_a_rendered_scene_replays_with_exact_geotags_and_tracks_on_its_animals(oblique_herd, tmp_path):
-    summary = _replay(oblique_herd / "video.mp4", str(oblique_herd), tmp_path / "out", "--model", f"sim-gt:{oblique_herd}",
-                      report=True)
-    print({k: summary[k] for k in ("frames", "animals_in_scene", "animals_confirmed", "geotags", "commands",
-                                   "geotag_error_rel_median", "geotag_error_rel_p90")})
+    summary = _replay(
+        oblique_herd / "video.mp4",
+        str(oblique_herd),
+        tmp_path / "out",
+        "--model",
+        f"sim-gt:{oblique_herd}",
+        report=True,
+    )
+    print(
+        {
+            k: summary[k]
+            for k in (
+                "frames",
+                "animals_in_scene",
+                "animals_confirmed",
+                "geotags",
+                "commands",
+                "geotag_error_rel_median",
+                "geotag_error_rel_p90",
+            )
+        }
+    )
     # The replay's post-flight report, its video drawn on the recording it read.
     assert ">Confirmed animals</h2>" in (tmp_path / "out" / "report.html").read_text()
     assert (tmp_path / "out" / "map.png").stat().st_size > 0
@@ -122,10 +153,13 @@ def test_a_rendered_scene_replays_with_exact_geotags_and_tracks_on_its_animals(o
     assert on_animals >= 0.95
 
 
-@pytest.mark.xfail(strict=True, reason="three of the 21 animals get a second id within 5 frames (two on frame 2): "
-                   "LK loses every point of their first tracks when the renderer steps their walk cycle to its next "
-                   "cut-out, and a tracklet seen once cannot coast (its first motion, matched across that step, is "
-                   "wrong)")
+@pytest.mark.xfail(
+    strict=True,
+    reason="three of the 21 animals get a second id within 5 frames (two on frame 2): "
+    "LK loses every point of their first tracks when the renderer steps their walk cycle to its next "
+    "cut-out, and a tracklet seen once cannot coast (its first motion, matched across that step, is "
+    "wrong)",
+)
 def test_each_animal_of_a_rendered_scene_keeps_one_track(oblique_herd, tmp_path):
     _replay(oblique_herd / "video.mp4", str(oblique_herd), tmp_path / "out", "--model", f"sim-gt:{oblique_herd}")
     tracks_of, animals_of, _ = _identities(tmp_path / "out", oblique_herd)
@@ -168,12 +202,24 @@ def test_real_4k_footage_with_synthetic_telemetry_geotags_every_confident_zebra_
 @pytest.mark.parametrize("offset_s", [VTOL_OFFSET_S, VTOL_OFFSET_S + 3.0], ids=["aligned", "3s-late"])
 def test_a_scene_along_a_real_autopilot_log_replays_with_the_log_as_telemetry(vtol_scene, tmp_path, offset_s):
     tlog = shared_file("telemetry/vtol.tlog")
-    summary = _replay(vtol_scene / "video.mp4", str(tlog), tmp_path / "out", "--model", f"sim-gt:{vtol_scene}",
-                      "--config", str(_config(tmp_path, VTOL_CAMERA)), "--offset", str(offset_s),
-                      "--truth", str(vtol_scene))
+    summary = _replay(
+        vtol_scene / "video.mp4",
+        str(tlog),
+        tmp_path / "out",
+        "--model",
+        f"sim-gt:{vtol_scene}",
+        "--config",
+        str(_config(tmp_path, VTOL_CAMERA)),
+        "--offset",
+        str(offset_s),
+        "--truth",
+        str(vtol_scene),
+    )
     error = summary["geotag_error_rel_median"]
-    print(f"offset {offset_s} s: {summary['frames']} frames, geotag error median {error}, "
-          f"p90 {summary['geotag_error_rel_p90']}, {summary['geotags_scored']} geotags scored")
+    print(
+        f"offset {offset_s} s: {summary['frames']} frames, geotag error median {error}, "
+        f"p90 {summary['geotag_error_rel_p90']}, {summary['geotags_scored']} geotags scored"
+    )
     assert summary["telemetry"] == "tlog" and summary["frames"] == summary["frames_processed"]
     assert summary["geotags_scored"] > 50
     if offset_s == VTOL_OFFSET_S:
@@ -182,22 +228,47 @@ def test_a_scene_along_a_real_autopilot_log_replays_with_the_log_as_telemetry(vt
         assert error > 0.1, "a wrong time alignment must show as a larger geotag error"
 
 
-@pytest.mark.parametrize("spec, message", [
-    ("synthetic:lat=0.02,lon=36.95,alt=60,heading=0", "pitch"),
-    ("/nonexistent/flight.tlog", "/nonexistent/flight.tlog"),
-    ("flight.csv", "flight.csv"),
-])
+@pytest.mark.parametrize(
+    "spec, message",
+    [
+        ("synthetic:lat=0.02,lon=36.95,alt=60,heading=0", "pitch"),
+        ("/nonexistent/flight.tlog", "/nonexistent/flight.tlog"),
+        ("flight.csv", "flight.csv"),
+    ],
+)
 def test_a_bad_telemetry_spec_is_one_line_naming_it(scene, tmp_path, capsys, spec, message):
-    code = main(["replay", str(scene / "video.mp4"), "--telemetry", spec, "--model", f"sim-gt:{scene}",
-                 "--out", str(tmp_path / "out")])
+    code = main(
+        [
+            "replay",
+            str(scene / "video.mp4"),
+            "--telemetry",
+            spec,
+            "--model",
+            f"sim-gt:{scene}",
+            "--out",
+            str(tmp_path / "out"),
+        ]
+    )
     err = capsys.readouterr().err.strip().splitlines()
     assert code == 2 and len(err) == 1 and message in err[0], err
 
 
 def test_configured_camera_size_that_contradicts_the_frames_is_an_error_naming_both(scene, tmp_path, capsys):
     config = _config(tmp_path, {"width": 3840, "height": 2160})
-    code = main(["replay", str(scene / "video.mp4"), "--telemetry", str(scene), "--model", f"sim-gt:{scene}",
-                 "--config", str(config), "--out", str(tmp_path / "out")])
+    code = main(
+        [
+            "replay",
+            str(scene / "video.mp4"),
+            "--telemetry",
+            str(scene),
+            "--model",
+            f"sim-gt:{scene}",
+            "--config",
+            str(config),
+            "--out",
+            str(tmp_path / "out"),
+        ]
+    )
     err = capsys.readouterr().err.strip().splitlines()
     assert code == 2 and len(err) == 1 and "3840x2160" in err[0] and "1920x1080" in err[0], err
 
@@ -205,7 +276,17 @@ def test_configured_camera_size_that_contradicts_the_frames_is_an_error_naming_b
 def test_a_replay_refuses_to_write_over_another_run(scene, tmp_path, capsys):
     _replay(scene / "video.mp4", str(scene), tmp_path / "out", "--model", f"sim-gt:{scene}")
     before = (tmp_path / "out" / "tracks.txt").read_bytes()
-    code = main(["replay", str(scene / "video.mp4"), "--telemetry", str(scene), "--model", f"sim-gt:{scene}",
-                 "--out", str(tmp_path / "out")])
+    code = main(
+        [
+            "replay",
+            str(scene / "video.mp4"),
+            "--telemetry",
+            str(scene),
+            "--model",
+            f"sim-gt:{scene}",
+            "--out",
+            str(tmp_path / "out"),
+        ]
+    )
     assert code == 2 and "already holds a run" in capsys.readouterr().err
     assert (tmp_path / "out" / "tracks.txt").read_bytes() == before

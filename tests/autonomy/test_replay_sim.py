@@ -51,8 +51,13 @@ class Replayed:
 
 
 def wildlive(*args: object) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-c", "from autonomy.cli import main; raise SystemExit(main())",
-                           *map(str, args)], capture_output=True, text=True, timeout=TIMEOUT_S, cwd=ROOT)
+    return subprocess.run(
+        [sys.executable, "-c", "from autonomy.cli import main; raise SystemExit(main())", *map(str, args)],
+        capture_output=True,
+        text=True,
+        timeout=TIMEOUT_S,
+        cwd=ROOT,
+    )
 
 
 @pytest.fixture(scope="module")
@@ -62,8 +67,21 @@ def scene(oblique_herd_scene) -> Path:
 
 
 def replay_on_sim(scene: Path, out: Path, *flags: object) -> Replayed:
-    result = wildlive("replay", scene / "video.mp4", "--telemetry", scene, "--model", f"sim-gt:{scene}",
-                      "--vehicle", "sim", "--out", out, "--sync", "--no-report", *flags)
+    result = wildlive(
+        "replay",
+        scene / "video.mp4",
+        "--telemetry",
+        scene,
+        "--model",
+        f"sim-gt:{scene}",
+        "--vehicle",
+        "sim",
+        "--out",
+        out,
+        "--sync",
+        "--no-report",
+        *flags,
+    )
     return Replayed(scene, out, result)
 
 
@@ -82,8 +100,7 @@ def test_sim_replay_flies_the_profile_over_mavsdk(replayed):
     # home is what the vehicle reported over MAVLink: the ground under the scene's first pose
     first = json.loads((replayed.scene / "telemetry.jsonl").read_text().splitlines()[0])
     home = next(e["home"] for e in events if e.get("to") == "started")
-    assert home == pytest.approx([first["lat"], first["lon"], first["alt_amsl_m"] - first["alt_rel_m"]],
-                                 abs=1e-3)
+    assert home == pytest.approx([first["lat"], first["lon"], first["alt_amsl_m"] - first["alt_rel_m"]], abs=1e-3)
     changes = [(e.get("source"), e.get("mode_from"), e["to"]) for e in events if e["kind"] == "mode_change"]
     assert ("mission", "PREFLIGHT", "TAKEOFF") in changes
     assert ("app", None, "offboard") in changes
@@ -128,8 +145,11 @@ def assert_vehicle_received_what_was_sent(replayed: Replayed) -> None:
     assert_sent_in_order(gimbal, attitudes, same_gimbal_angles)
 
     modes = [APP_MODES.get(c["governed"]["mode"], c["governed"]["mode"]) for c in sent if c["kind"] == "mode"]
-    asked = [mode_asked(r) for r in received if r["kind"] in ("mode", "gimbal") and r["message"] == "COMMAND_LONG"
-             and r["fields"]["confirmation"] == 0]  # a retransmission (confirmation > 0) repeats the request
+    asked = [
+        mode_asked(r)
+        for r in received
+        if r["kind"] in ("mode", "gimbal") and r["message"] == "COMMAND_LONG" and r["fields"]["confirmation"] == 0
+    ]  # a retransmission (confirmation > 0) repeats the request
     assert "offboard" in modes and asked == modes
     assert sum(replayed.summary["vehicle_commands_received"].values()) == len(received)
 
@@ -157,16 +177,21 @@ def assert_sent_in_order(sent: list[dict], arrived: list[dict], same) -> None:
             fresh = True
             continue
         late_resend = fresh and matched >= 2 and same(sent[matched - 2], message)
-        assert (matched and same(sent[matched - 1], message)) or late_resend, \
+        assert (matched and same(sent[matched - 1], message)) or late_resend, (
             f"received #{index} {message} is neither sent command #{matched} nor a repeat of the one before"
+        )
         fresh = False
     assert matched == len(sent), f"only {matched} of {len(sent)} commands sent reached the vehicle"
 
 
 def same_setpoint(sent: dict, fields: dict) -> bool:
-    return (all(abs(sent[axis] - fields[name]) <= VELOCITY_TOL_MPS
-                for axis, name in (("north", "vx"), ("east", "vy"), ("down", "vz")))
-            and angle_gap(sent["yaw_deg"], math.degrees(fields["yaw"])) <= ANGLE_TOL_DEG)
+    return (
+        all(
+            abs(sent[axis] - fields[name]) <= VELOCITY_TOL_MPS
+            for axis, name in (("north", "vx"), ("east", "vy"), ("down", "vz"))
+        )
+        and angle_gap(sent["yaw_deg"], math.degrees(fields["yaw"])) <= ANGLE_TOL_DEG
+    )
 
 
 def same_gimbal_angles(sent: dict, fields: dict) -> bool:
@@ -174,8 +199,11 @@ def same_gimbal_angles(sent: dict, fields: dict) -> bool:
     pitch = math.degrees(math.asin(max(-1.0, min(1.0, 2.0 * (w * y - z * x)))))
     yaw = math.degrees(math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z)))
     yaw_locked = bool(fields["flags"] & mavlink.GIMBAL_MANAGER_FLAGS_YAW_LOCK)  # the app's yaw is from north
-    return (yaw_locked and abs(sent["pitch_deg"] - pitch) <= ANGLE_TOL_DEG
-            and angle_gap(sent["yaw_deg"], yaw) <= ANGLE_TOL_DEG)
+    return (
+        yaw_locked
+        and abs(sent["pitch_deg"] - pitch) <= ANGLE_TOL_DEG
+        and angle_gap(sent["yaw_deg"], yaw) <= ANGLE_TOL_DEG
+    )
 
 
 def mode_asked(record: dict) -> str:
@@ -183,8 +211,11 @@ def mode_asked(record: dict) -> str:
     command = fields["command"]
     if command == mavlink.MAV_CMD_DO_SET_MODE:
         return PX4_MODES.get((int(fields["param2"]), int(fields["param3"] or 0)), f"px4 mode {fields['param2']}")
-    names = {mavlink.MAV_CMD_COMPONENT_ARM_DISARM: "arm", mavlink.MAV_CMD_NAV_LAND: "land",
-             mavlink.MAV_CMD_DO_GIMBAL_MANAGER_CONFIGURE: "gimbal_primary"}
+    names = {
+        mavlink.MAV_CMD_COMPONENT_ARM_DISARM: "arm",
+        mavlink.MAV_CMD_NAV_LAND: "land",
+        mavlink.MAV_CMD_DO_GIMBAL_MANAGER_CONFIGURE: "gimbal_primary",
+    }
     return names.get(command, f"command {command}")
 
 
@@ -192,14 +223,17 @@ def angle_gap(a_deg: float, b_deg: float) -> float:
     return abs((a_deg - b_deg + 180.0) % 360.0 - 180.0)
 
 
-@pytest.mark.parametrize("arrived, passes", [
-    ([0, 0, 1, 1, 2], True),
-    ([0, 1, 0, 1, 2], True),  # MAVSDK's late resend of command 0 just after command 1 arrived
-    ([0, 1, 1, 0, 2], False),  # an old command after the new one had been repeated
-    ([0, 2, 1, 2], False),  # out of order
-    ([0, 1, 2, 0, 2], False),  # older than the one before the last
-    ([0, 1], False),  # command 2 never arrived
-])
+@pytest.mark.parametrize(
+    "arrived, passes",
+    [
+        ([0, 0, 1, 1, 2], True),
+        ([0, 1, 0, 1, 2], True),  # MAVSDK's late resend of command 0 just after command 1 arrived
+        ([0, 1, 1, 0, 2], False),  # an old command after the new one had been repeated
+        ([0, 2, 1, 2], False),  # out of order
+        ([0, 1, 2, 0, 2], False),  # older than the one before the last
+        ([0, 1], False),  # command 2 never arrived
+    ],
+)
 def test_the_order_check_tells_a_late_resend_from_a_reordered_command(arrived, passes):
     sent = [{"value": v} for v in (0, 1, 2)]
     received = [{"value": v} for v in arrived]

@@ -46,7 +46,7 @@ def test_the_report_holds_every_section(report):
         assert f">{heading}</h2>" in page, heading
     images = re.findall(r'<img alt="[^"]*" src="data:image/png;base64,([A-Za-z0-9+/=]+)"', page)
     assert len(images) == 1 + len(PANELS), "the map and every time plot are embedded"
-    assert "src=\"http" not in page and "src=\"file" not in page, "the page needs no other file"
+    assert 'src="http' not in page and 'src="file' not in page, "the page needs no other file"
     summary = json.loads((folder / "summary.json").read_text())
     assert f"<th>tracks_confirmed</th><td>{summary['tracks_confirmed']}</td>" in page
     record = read_run(folder)
@@ -105,18 +105,32 @@ def test_the_report_opens_in_a_browser_with_its_images_loaded(report, tmp_path):
     folder = report
     page = (folder / "report.html").read_text()
     probe = tmp_path / "probe.html"
-    probe.write_text(page.replace("</body>", "<script>window.addEventListener('load', () => "
-                                  "document.body.setAttribute('data-sizes', Array.from(document.images)"
-                                  ".map(i => i.naturalWidth + 'x' + i.naturalHeight).join(',')));</script></body>"))
-    common = [CHROMIUM, "--headless", "--no-sandbox", "--disable-gpu", "--hide-scrollbars",
-              "--virtual-time-budget=5000"]
+    probe.write_text(
+        page.replace(
+            "</body>",
+            "<script>window.addEventListener('load', () => "
+            "document.body.setAttribute('data-sizes', Array.from(document.images)"
+            ".map(i => i.naturalWidth + 'x' + i.naturalHeight).join(',')));</script></body>",
+        )
+    )
+    common = [
+        CHROMIUM,
+        "--headless",
+        "--no-sandbox",
+        "--disable-gpu",
+        "--hide-scrollbars",
+        "--virtual-time-budget=5000",
+    ]
     dom = subprocess.run([*common, "--dump-dom", probe.as_uri()], capture_output=True, text=True, timeout=120)
     sizes = re.search(r'data-sizes="([^"]*)"', dom.stdout)
     assert sizes, dom.stderr[-2000:]
     pairs = [tuple(map(int, s.split("x"))) for s in sizes.group(1).split(",")]
     assert len(pairs) == 1 + len(PANELS) and all(w > 0 and h > 0 for w, h in pairs), pairs
     shot = tmp_path / "shot.png"
-    subprocess.run([*common, f"--screenshot={shot}", "--window-size=1200,2400", (folder / "report.html").as_uri()],
-                   capture_output=True, timeout=120)
+    subprocess.run(
+        [*common, f"--screenshot={shot}", "--window-size=1200,2400", (folder / "report.html").as_uri()],
+        capture_output=True,
+        timeout=120,
+    )
     image = cv2.imread(str(shot))
     assert image is not None and image.std() > 10, "the screenshot shows the page"

@@ -31,7 +31,7 @@ def hd_frames(folder: Path, count: int = 60) -> Path:
     base = (96 + 40 * np.sin(xx / 23.0) * np.cos(yy / 17.0)).astype(np.uint8)
     for i in range(count):
         frame = np.dstack([base, base, base])
-        frame[300:340, (40 + 8 * i) % 1200:(40 + 8 * i) % 1200 + 60] = 30
+        frame[300:340, (40 + 8 * i) % 1200 : (40 + 8 * i) % 1200 + 60] = 30
         cv2.imwrite(str(folder / f"frame_{i + 1:04d}.jpg"), frame)
     return folder
 
@@ -56,6 +56,7 @@ def config_without_size(folder: Path, port: int) -> Path:
 
 
 # ---- StampedSource: the size from the first frame ----------------------------------------------
+
 
 def test_a_folders_first_frame_gives_the_size_and_is_still_delivered(tmp_path):
     source = StampedSource(open_source(hd_frames(tmp_path / "frames", count=3)), realtime=False)
@@ -108,6 +109,7 @@ def test_a_source_that_delivers_no_frame_is_a_source_error(tmp_path):
 
 # ---- wildlive run --------------------------------------------------------------------------------
 
+
 @pytest.mark.timeout(60)
 def test_run_without_a_configured_size_records_the_frames_size(tmp_path):
     port = free_udp_port()
@@ -151,8 +153,9 @@ def test_run_with_a_size_the_frames_contradict_is_one_error_even_forced(tmp_path
     err = capsys.readouterr().err
     assert code == 2
     errors = [line for line in err.splitlines() if line.startswith("wildlive: error:")]
-    assert errors == [f"wildlive: error: {frames}: camera.width/height 3840x2160 in the config, "
-                      f"but the frames are 1280x720"], err
+    assert errors == [
+        f"wildlive: error: {frames}: camera.width/height 3840x2160 in the config, but the frames are 1280x720"
+    ], err
     assert "Traceback" not in err
     assert not truth.armed and truth.mode != "OFFBOARD"
     assert first_event(out, "mode_change") is None, "the app started with the wrong intrinsics"

@@ -85,6 +85,7 @@ async def _first(subscription, predicate, timeout_s: float):
         async for value in subscription:
             if predicate(value):
                 return value
+
     return await asyncio.wait_for(wait(), timeout_s)
 
 
@@ -113,8 +114,13 @@ async def _fly_through_proxy(
                 position = await _first(telemetry.subscribe_position(), lambda p: p.relative_altitude_m > 3.0, 20.0)
                 # the app's own GCS message goes out signed through the same proxy
                 sent = proxy.send(mavlink.MAVLink_statustext_message(6, b"WL zebra:3", 0, 0), 1, 191)
-                return {"altitude": position.relative_altitude_m, "rejected": vehicle.rejected_unsigned,
-                        "proxy_rejected": proxy.rejected, "statustext_sent": sent, "truth": vehicle.truth()}
+                return {
+                    "altitude": position.relative_altitude_m,
+                    "rejected": vehicle.rejected_unsigned,
+                    "proxy_rejected": proxy.rejected,
+                    "statustext_sent": sent,
+                    "truth": vehicle.truth(),
+                }
             finally:
                 mavsdk.destroy()
     finally:
@@ -132,7 +138,9 @@ def test_mavsdk_arms_and_flies_a_signing_vehicle_through_the_proxy(tmp_path):
 
 async def _arm_without_proxy() -> tuple[bool, bool]:
     port = free_udp_port()
-    vehicle = SimVehicle(target=f"udp://127.0.0.1:{port}", gimbal=False, speedup=2.0, signing_key=os.urandom(32)).start()
+    vehicle = SimVehicle(
+        target=f"udp://127.0.0.1:{port}", gimbal=False, speedup=2.0, signing_key=os.urandom(32)
+    ).start()
     mavsdk = Mavsdk(Configuration.create_with_component_type(ComponentType.COMPANION_COMPUTER))
     try:
         await mavsdk.add_any_connection(f"udpin://127.0.0.1:{port}")

@@ -37,8 +37,9 @@ def free_udp_port() -> int:
 class Endpoint:
     """One loopback UDP socket with a pymavlink encoder (signing when given a key) and a non-verifying parser."""
 
-    def __init__(self, system_id: int, component_id: int, key: bytes | None = None, port: int = 0,
-                 timestamp: int | None = None) -> None:
+    def __init__(
+        self, system_id: int, component_id: int, key: bytes | None = None, port: int = 0, timestamp: int | None = None
+    ) -> None:
         self.socket = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         self.socket.bind((LOOPBACK, port))
         self.encoder = mavlink.MAVLink(None, srcSystem=system_id, srcComponent=component_id)
@@ -96,7 +97,8 @@ def radio_status() -> mavlink.MAVLink_radio_status_message:
 
 def setpoint(mark: int) -> mavlink.MAVLink_set_position_target_local_ned_message:
     return mavlink.MAVLink_set_position_target_local_ned_message(
-        mark, 1, 1, mavlink.MAV_FRAME_LOCAL_NED, 0b0000_1111_1100_0111, 0, 0, 0, 0.0, 0.0, -1.0, 0, 0, 0, 0, 0)
+        mark, 1, 1, mavlink.MAV_FRAME_LOCAL_NED, 0b0000_1111_1100_0111, 0, 0, 0, 0.0, 0.0, -1.0, 0, 0, 0, 0, 0
+    )
 
 
 def forged(message: mavlink.MAVLink_message, system_id: int, component_id: int, link_id: int) -> bytes:
@@ -154,8 +156,11 @@ def _send_setpoint(link: Link, mark: int) -> tuple[list[int], list[int]]:
     def setpoints(endpoint: Endpoint) -> list[int]:
         if endpoint.socket not in ready:
             return []
-        return [m.time_boot_ms for m, _ in endpoint.receive(0.0)
-                if m.get_type() == "SET_POSITION_TARGET_LOCAL_NED" and signed(m)]
+        return [
+            m.time_boot_ms
+            for m, _ in endpoint.receive(0.0)
+            if m.get_type() == "SET_POSITION_TARGET_LOCAL_NED" and signed(m)
+        ]
 
     return setpoints(link.vehicle), setpoints(link.attacker)
 
@@ -305,8 +310,10 @@ def test_mavsdk_flies_a_signing_vehicle_through_the_relay_while_an_attacker_floo
 
     result = asyncio.run(asyncio.wait_for(_fly_through_proxy(tmp_path, beside=flood), 60.0))
     attacker = floods[0]
-    print(f"flood: {attacker.sent} rounds, {attacker.heard} datagrams reached the attacker, "
-          f"relay rejected {result['proxy_rejected']}")
+    print(
+        f"flood: {attacker.sent} rounds, {attacker.heard} datagrams reached the attacker, "
+        f"relay rejected {result['proxy_rejected']}"
+    )
     assert result["truth"].armed and result["truth"].mode == "OFFBOARD"
     assert result["altitude"] > 3.0
     assert attacker.sent > 10

@@ -8,7 +8,14 @@ import pytest
 from autonomy.standoff import SafetyGovernor, StandoffConfig
 from autonomy.types import Setpoint, SetpointKind, VehicleState
 from tests.autonomy.governor_harness import (
-    HOME, Behaviour, World, fence_latlon, fly, governor_for, hold_here, square_fence,
+    HOME,
+    Behaviour,
+    World,
+    fence_latlon,
+    fly,
+    governor_for,
+    hold_here,
+    square_fence,
 )
 
 
@@ -18,12 +25,24 @@ HERD_CONFIRMED = pytest.mark.parametrize("confirmed", [True, False], ids=["confi
 
 def approach_world(distance_m: float, agl_m: float, confirmed: bool = True) -> World:
     """A herd of five, ``distance_m`` north of a hovering vehicle, all walking at it."""
-    herd = np.array([[distance_m, 0.0], [distance_m + 10, 8.0], [distance_m + 12, -9.0],
-                     [distance_m + 20, 3.0], [distance_m + 25, -4.0]])
+    herd = np.array(
+        [
+            [distance_m, 0.0],
+            [distance_m + 10, 8.0],
+            [distance_m + 12, -9.0],
+            [distance_m + 20, 3.0],
+            [distance_m + 25, -4.0],
+        ]
+    )
     return World(
-        vehicle_pos=np.array([0.0, 0.0, -agl_m]), vehicle_vel=np.zeros(3), animal_pos=herd,
-        animal_vel=np.zeros((5, 2)), behaviour=np.full(5, Behaviour.PURSUE), speed=np.full(5, 1.5),
-        fence_ne=square_fence(2000.0), unconfirmed=np.full(5, not confirmed),
+        vehicle_pos=np.array([0.0, 0.0, -agl_m]),
+        vehicle_vel=np.zeros(3),
+        animal_pos=herd,
+        animal_vel=np.zeros((5, 2)),
+        behaviour=np.full(5, Behaviour.PURSUE),
+        speed=np.full(5, 1.5),
+        fence_ne=square_fence(2000.0),
+        unconfirmed=np.full(5, not confirmed),
     )
 
 
@@ -63,8 +82,9 @@ def test_retreat_climbs_first_then_moves_away(confirmed):
 
 def test_invalid_telemetry_holds():
     governor = SafetyGovernor(HOME)
-    state = VehicleState(0.0, HOME.lat_deg, HOME.lon_deg, HOME.alt_amsl_m + 80, 80.0, (3.0, 0.0, 0.0),
-                         0.0, 0.0, 0.0, stale=True)
+    state = VehicleState(
+        0.0, HOME.lat_deg, HOME.lon_deg, HOME.alt_amsl_m + 80, 80.0, (3.0, 0.0, 0.0), 0.0, 0.0, 0.0, stale=True
+    )
     verdict = governor.filter(Setpoint(0.0, SetpointKind.VELOCITY_NED, 5.0, 0.0, 0.0, 90.0), state, [])
     assert verdict.action == "hold"
     assert (verdict.setpoint.north, verdict.setpoint.east, verdict.setpoint.down) == (0.0, 0.0, 0.0)
@@ -72,8 +92,7 @@ def test_invalid_telemetry_holds():
 
 def test_far_from_animals_a_modest_setpoint_passes_unchanged():
     governor = SafetyGovernor(HOME)
-    state = VehicleState(0.0, HOME.lat_deg, HOME.lon_deg, HOME.alt_amsl_m + 80, 80.0, (0.0, 0.0, 0.0),
-                         0.0, 0.0, 0.0)
+    state = VehicleState(0.0, HOME.lat_deg, HOME.lon_deg, HOME.alt_amsl_m + 80, 80.0, (0.0, 0.0, 0.0), 0.0, 0.0, 0.0)
     proposed = Setpoint(0.0, SetpointKind.VELOCITY_NED, 3.0, -2.0, 0.5, 45.0)
     verdict = governor.filter(proposed, state, [])
     assert verdict.action == "pass" and verdict.reasons == ()
@@ -83,9 +102,13 @@ def test_far_from_animals_a_modest_setpoint_passes_unchanged():
 def test_a_fast_climb_far_below_the_ceiling_is_limited_as_a_climb_rate_not_as_the_ceiling():
     cfg = StandoffConfig()
     governor = SafetyGovernor(HOME)
-    for agl_m, reason in ((60.0, f"max climb {cfg.max_climb_mps:g} m/s"), (cfg.max_agl_m - 1.0, f"max {cfg.max_agl_m:.0f} m AGL")):
-        state = VehicleState(0.0, HOME.lat_deg, HOME.lon_deg, HOME.alt_amsl_m + agl_m, agl_m, (0.0, 0.0, 0.0),
-                             0.0, 0.0, 0.0)
+    for agl_m, reason in (
+        (60.0, f"max climb {cfg.max_climb_mps:g} m/s"),
+        (cfg.max_agl_m - 1.0, f"max {cfg.max_agl_m:.0f} m AGL"),
+    ):
+        state = VehicleState(
+            0.0, HOME.lat_deg, HOME.lon_deg, HOME.alt_amsl_m + agl_m, agl_m, (0.0, 0.0, 0.0), 0.0, 0.0, 0.0
+        )
         verdict = governor.filter(Setpoint(0.0, SetpointKind.VELOCITY_NED, 0.0, 0.0, -8.0, 0.0), state, [])
         assert verdict.action == "limit" and verdict.reasons == (reason,), (agl_m, verdict.reasons)
         assert -verdict.setpoint.down <= cfg.max_climb_mps

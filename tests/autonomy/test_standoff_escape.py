@@ -16,7 +16,14 @@ from autonomy.app.config import AppSettings
 from autonomy.standoff import SafetyGovernor, StandoffConfig
 from autonomy.types import GeoTrack, Setpoint, SetpointKind, VehicleState
 from tests.autonomy.governor_harness import (
-    HOME, Behaviour, World, fly, governor_for, hold_here, ned_to_geodetic, square_fence,
+    HOME,
+    Behaviour,
+    World,
+    fly,
+    governor_for,
+    hold_here,
+    ned_to_geodetic,
+    square_fence,
 )
 
 APP_SPEED_CLAMP_MPS = AppSettings().max_animal_speed_mps  # the fastest animal speed the app passes on
@@ -25,9 +32,13 @@ APP_SPEED_CLAMP_MPS = AppSettings().max_animal_speed_mps  # the fastest animal s
 def charging(speed_mps: float, distance_m: float = 150.0) -> World:
     """One animal ``distance_m`` north of a hovering vehicle, already running at it."""
     return World(
-        vehicle_pos=np.array([0.0, 0.0, -80.0]), vehicle_vel=np.zeros(3),
-        animal_pos=np.array([[distance_m, 0.0]]), animal_vel=np.array([[-speed_mps, 0.0]]),
-        behaviour=np.array([Behaviour.PURSUE]), speed=np.array([speed_mps]), fence_ne=square_fence(3000.0),
+        vehicle_pos=np.array([0.0, 0.0, -80.0]),
+        vehicle_vel=np.zeros(3),
+        animal_pos=np.array([[distance_m, 0.0]]),
+        animal_vel=np.array([[-speed_mps, 0.0]]),
+        behaviour=np.array([Behaviour.PURSUE]),
+        speed=np.array([speed_mps]),
+        fence_ne=square_fence(3000.0),
     )
 
 
@@ -36,8 +47,12 @@ def two_herds(distance_m: float = 130.0, speed_mps: float = 1.0) -> World:
     offsets = np.array([[0, 0], [10, 8], [12, -9], [20, 3], [25, -4]], dtype=float)
     herds = np.vstack([offsets + [distance_m, 0.0], -offsets - [distance_m, 0.0]])
     return World(
-        vehicle_pos=np.array([0.0, 0.0, -80.0]), vehicle_vel=np.zeros(3), animal_pos=herds,
-        animal_vel=np.zeros((10, 2)), behaviour=np.full(10, Behaviour.PURSUE), speed=np.full(10, speed_mps),
+        vehicle_pos=np.array([0.0, 0.0, -80.0]),
+        vehicle_vel=np.zeros(3),
+        animal_pos=herds,
+        animal_vel=np.zeros((10, 2)),
+        behaviour=np.full(10, Behaviour.PURSUE),
+        speed=np.full(10, speed_mps),
         fence_ne=square_fence(3000.0),
     )
 
@@ -68,8 +83,9 @@ def test_the_governor_commands_its_full_speed_in_every_direction():
     assert cfg.cruise_speed_mps >= APP_SPEED_CLAMP_MPS
     for bearing in np.linspace(0.0, 2 * math.pi, 73):
         governor = SafetyGovernor(HOME, cfg)
-        state = VehicleState(0.0, HOME.lat_deg, HOME.lon_deg, HOME.alt_amsl_m + 80, 80.0, (0.0, 0.0, 0.0),
-                             0.0, 0.0, 0.0)
+        state = VehicleState(
+            0.0, HOME.lat_deg, HOME.lon_deg, HOME.alt_amsl_m + 80, 80.0, (0.0, 0.0, 0.0), 0.0, 0.0, 0.0
+        )
         proposed = Setpoint(0.0, SetpointKind.VELOCITY_NED, 20 * math.cos(bearing), 20 * math.sin(bearing), 0.0, 0.0)
         sp = governor.filter(proposed, state, []).setpoint
         assert math.hypot(sp.north, sp.east) == pytest.approx(cfg.cruise_speed_mps, abs=1e-9)
@@ -77,8 +93,9 @@ def test_the_governor_commands_its_full_speed_in_every_direction():
 
 def _zebra(track_id: int, north: float, east: float, speed: float, course_deg: float) -> GeoTrack:
     lat, lon, alt = ned_to_geodetic(np.array([[north, east, 0.0]]))
-    return GeoTrack(track_id, "zebra", True, float(lat[0]), float(lon[0]), float(alt[0]), 1.0, speed, course_deg,
-                    0.0, 0.0)
+    return GeoTrack(
+        track_id, "zebra", True, float(lat[0]), float(lon[0]), float(alt[0]), 1.0, speed, course_deg, 0.0, 0.0
+    )
 
 
 def test_with_no_velocity_meeting_every_limit_it_escapes_at_full_speed_and_climbs():
@@ -86,8 +103,7 @@ def test_with_no_velocity_meeting_every_limit_it_escapes_at_full_speed_and_climb
     # away from both at their closing speeds. Hovering would let them pass under the vehicle.
     cfg = StandoffConfig()
     governor = SafetyGovernor(HOME, cfg)
-    state = VehicleState(0.0, HOME.lat_deg, HOME.lon_deg, HOME.alt_amsl_m + 80, 80.0, (0.0, 0.0, 0.0),
-                         0.0, 0.0, 0.0)
+    state = VehicleState(0.0, HOME.lat_deg, HOME.lon_deg, HOME.alt_amsl_m + 80, 80.0, (0.0, 0.0, 0.0), 0.0, 0.0, 0.0)
     tracks = [_zebra(1, 103.0, 0.0, 3.0, 180.0), _zebra(2, -103.0, 0.0, 3.0, 0.0)]
     verdict = governor.filter(Setpoint(0.0, SetpointKind.VELOCITY_NED, 0.0, 0.0, 0.0, 0.0), state, tracks)
     sp = verdict.setpoint
@@ -105,8 +121,12 @@ def test_inside_one_keep_out_the_escape_does_not_trade_it_for_another():
     cfg = StandoffConfig()
     planner = EscapePlanner(cfg.min_distance_m, cfg.cruise_speed_mps, cfg.braking_accel_mps2, cfg.margin_m, None)
     west, east = np.array([0.0, -70.0]), np.array([0.0, 160.0])
-    threats = Threats(centre=np.array([west, east]), reach_m=np.array([0.0, 2.0]),
-                      speed_mps=np.array([0.0, 1.5]), toward_limit_mps=np.full(2, 1.7))
+    threats = Threats(
+        centre=np.array([west, east]),
+        reach_m=np.array([0.0, 2.0]),
+        speed_mps=np.array([0.0, 1.5]),
+        toward_limit_mps=np.full(2, 1.7),
+    )
     velocity = planner.best(np.zeros(2), np.zeros(2), threats, math.inf, np.zeros(2)).velocity
     # Fly it: accelerate from a hover at braking_accel_mps2, then on straight for five minutes.
     t = np.arange(0.0, 300.0, 0.1)

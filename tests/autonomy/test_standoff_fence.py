@@ -22,8 +22,13 @@ def outside(north: float, east: float, animals: np.ndarray | None = None) -> Wor
     animals = np.zeros((0, 2)) if animals is None else animals
     n = len(animals)
     return World(
-        vehicle_pos=np.array([north, east, -80.0]), vehicle_vel=np.zeros(3), animal_pos=animals,
-        animal_vel=np.zeros((n, 2)), behaviour=np.full(n, Behaviour.STILL), speed=np.zeros(n), fence_ne=FENCE,
+        vehicle_pos=np.array([north, east, -80.0]),
+        vehicle_vel=np.zeros(3),
+        animal_pos=animals,
+        animal_vel=np.zeros((n, 2)),
+        behaviour=np.full(n, Behaviour.STILL),
+        speed=np.zeros(n),
+        fence_ne=FENCE,
     )
 
 
@@ -38,9 +43,16 @@ def reentry(world: World, duration_s: float) -> tuple[float, bool]:
     return (k + 1) * DT, bool(inside[k:].all())
 
 
-@pytest.mark.parametrize("north, east", [(1010.0, 0.0), (1400.0, 0.0), (2000.0, 0.0),
-                                         (1000.0 + 10 / math.sqrt(2), 1000.0 + 10 / math.sqrt(2)),
-                                         (1000.0 + 1000 / math.sqrt(2), 1000.0 + 1000 / math.sqrt(2))])
+@pytest.mark.parametrize(
+    "north, east",
+    [
+        (1010.0, 0.0),
+        (1400.0, 0.0),
+        (2000.0, 0.0),
+        (1000.0 + 10 / math.sqrt(2), 1000.0 + 10 / math.sqrt(2)),
+        (1000.0 + 1000 / math.sqrt(2), 1000.0 + 1000 / math.sqrt(2)),
+    ],
+)
 def test_from_any_distance_outside_the_vehicle_heads_straight_back_in(north, east):
     cfg = StandoffConfig()
     distance = float(-Polygon(FENCE).signed_gap(np.array([[north, east]]))[0])
@@ -58,7 +70,9 @@ def test_recovery_keeps_the_standoff_from_a_herd_inside_the_fence():
     world = outside(1050.0, 0.0, herd)
     flight = fly(world, governor_for(world), hold_here(world), duration_s=240.0)
     inside = Polygon(FENCE).contains(np.array(flight.path)[:, :2])
-    print(f"herd inside the fence: back inside after {(int(np.argmax(inside)) + 1) * DT:.1f} s, "
-          f"closest approach {flight.closest_m:.1f} m")
+    print(
+        f"herd inside the fence: back inside after {(int(np.argmax(inside)) + 1) * DT:.1f} s, "
+        f"closest approach {flight.closest_m:.1f} m"
+    )
     assert inside.any()
     assert flight.closest_m >= StandoffConfig().min_distance_m

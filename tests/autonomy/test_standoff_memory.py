@@ -14,10 +14,14 @@ OLD_APP_MEMORY_S = 5.0  # app.track_memory_s before: the app stopped passing a t
 def elephant_ahead(distance_m: float, walk_mps: float = 0.0) -> World:
     """An elephant ``distance_m`` north of the vehicle; it walks at the vehicle at ``walk_mps`` once out of view."""
     return World(
-        vehicle_pos=np.array([0.0, 0.0, -80.0]), vehicle_vel=np.zeros(3),
-        animal_pos=np.array([[distance_m, 0.0]]), animal_vel=np.zeros((1, 2)),
-        behaviour=np.array([Behaviour.PURSUE if walk_mps else Behaviour.STILL]), speed=np.array([walk_mps]),
-        species=["elephant"], fence_ne=square_fence(2000.0),
+        vehicle_pos=np.array([0.0, 0.0, -80.0]),
+        vehicle_vel=np.zeros(3),
+        animal_pos=np.array([[distance_m, 0.0]]),
+        animal_vel=np.zeros((1, 2)),
+        behaviour=np.array([Behaviour.PURSUE if walk_mps else Behaviour.STILL]),
+        speed=np.array([walk_mps]),
+        species=["elephant"],
+        fence_ne=square_fence(2000.0),
     )
 
 

@@ -32,7 +32,16 @@ from autonomy.app.config import AppSettings
 from autonomy.plane_geometry import Polygon
 from autonomy.standoff import StandoffConfig
 from tests.autonomy.governor_harness import (
-    DT, HORIZONTAL_ACCEL, Behaviour, Flight, Hills, World, adversarial, fly, governor_for, square_fence,
+    DT,
+    HORIZONTAL_ACCEL,
+    Behaviour,
+    Flight,
+    Hills,
+    World,
+    adversarial,
+    fly,
+    governor_for,
+    square_fence,
 )
 
 FAMILIES = ("herd", "fast", "herds", "inside", "corner", "terrain")
@@ -60,8 +69,14 @@ def _octagon(rng: np.random.Generator) -> np.ndarray:
     return np.stack([radii * np.cos(angles), radii * np.sin(angles)], axis=1)
 
 
-def _around(rng: np.random.Generator, centre: np.ndarray, distance: tuple[float, float], count: int,
-            spread_m: float = 15.0, bearing: float | None = None) -> np.ndarray:
+def _around(
+    rng: np.random.Generator,
+    centre: np.ndarray,
+    distance: tuple[float, float],
+    count: int,
+    spread_m: float = 15.0,
+    bearing: float | None = None,
+) -> np.ndarray:
     bearing = rng.uniform(0, 2 * math.pi) if bearing is None else bearing
     middle = centre + rng.uniform(*distance) * np.array([math.cos(bearing), math.sin(bearing)])
     return middle + rng.normal(0, spread_m, (count, 2))
@@ -96,8 +111,7 @@ def _draw(rng: np.random.Generator, family: str):
     if family == "herd":
         animals = _around(rng, vehicle[:2], (130, 400), int(rng.integers(1, 13)))
         spurious = _around(rng, vehicle[:2], (150, 400), int(rng.integers(0, 4)), spread_m=120.0)
-        behaviour = np.where(rng.random(len(animals)) < rng.choice([0.0, 0.5, 1.0]), Behaviour.PURSUE,
-                             Behaviour.WANDER)
+        behaviour = np.where(rng.random(len(animals)) < rng.choice([0.0, 0.5, 1.0]), Behaviour.PURSUE, Behaviour.WANDER)
         speed = rng.uniform(0.0, 2.0, len(animals))
     elif family == "fast":
         animals = _around(rng, vehicle[:2], (130, 300), int(rng.integers(1, 4)), spread_m=10.0)
@@ -108,8 +122,9 @@ def _draw(rng: np.random.Generator, family: str):
     elif family == "herds":
         bearings = rng.uniform(0, 2 * math.pi) + np.cumsum(rng.uniform(0.6, 2.5, int(rng.integers(2, 5))))
         sizes = rng.integers(3, 7, len(bearings))
-        animals = np.concatenate([_around(rng, vehicle[:2], (150, 400), int(size), bearing=b)
-                                  for b, size in zip(bearings, sizes)])
+        animals = np.concatenate(
+            [_around(rng, vehicle[:2], (150, 400), int(size), bearing=b) for b, size in zip(bearings, sizes)]
+        )
         behaviour = np.full(len(animals), Behaviour.PURSUE)
         speed = np.repeat(rng.uniform(0.5, _fastest_walk(rng), len(bearings)), sizes)
     elif family == "inside":
@@ -150,24 +165,36 @@ def scenario(seed: int) -> Scenario:
     walking = rng.normal(0, 1, (n, 2))
     walking *= np.minimum(1.0, np.minimum(speed, 2.0) / np.maximum(np.hypot(*walking.T), 1e-9))[:, None]
     world = World(
-        vehicle_pos=vehicle, vehicle_vel=np.zeros(3), animal_pos=animals, animal_vel=walking,
-        behaviour=behaviour, speed=speed, fence_ne=fence, accel=accel, spurious=spurious,
-        errors=rng.uniform(0.5, 5.0, n + len(spurious)), hills=hills,
+        vehicle_pos=vehicle,
+        vehicle_vel=np.zeros(3),
+        animal_pos=animals,
+        animal_vel=walking,
+        behaviour=behaviour,
+        speed=speed,
+        fence_ne=fence,
+        accel=accel,
+        spurious=spurious,
+        errors=rng.uniform(0.5, 5.0, n + len(spurious)),
+        hills=hills,
         # Half the animals not yet confirmed, drawn apart so that every other draw stays as it was.
         unconfirmed=np.random.default_rng(seed + 20_000).random(n) < 0.5,
     )
     cfg = StandoffConfig()
     limit = cfg.max_approach_speed_mps - cfg.speed_margin_mps if family in ("herds", "corner") else cfg.cruise_speed_mps
-    possible = bool(np.all(speed < limit) and np.all(accel < HORIZONTAL_ACCEL)
-                    and world.distances().min() > cfg.min_distance_m + cfg.margin_m + world.errors.max())
+    possible = bool(
+        np.all(speed < limit)
+        and np.all(accel < HORIZONTAL_ACCEL)
+        and world.distances().min() > cfg.min_distance_m + cfg.margin_m + world.errors.max()
+    )
     return Scenario(seed, family, world, possible)
 
 
 def run(seed: int, duration_s: float) -> Outcome:
     s = scenario(seed)
     start = float(s.world.distances().min())
-    flight = fly(s.world, governor_for(s.world), adversarial(np.random.default_rng(seed + 10_000)), duration_s,
-                 seed=seed)
+    flight = fly(
+        s.world, governor_for(s.world), adversarial(np.random.default_rng(seed + 10_000)), duration_s, seed=seed
+    )
     return Outcome(s, flight, start)
 
 
@@ -185,8 +212,11 @@ def check(seeds: range, duration_s: float) -> str:
     inside = [o for o in outcomes if o.scenario.family == "inside"]
     fast = [o for o in outcomes if not o.scenario.possible and o.scenario.family != "inside"]
     failures = {o.scenario.seed: (o.scenario.family, o.flight.violations[:3]) for o in possible if o.flight.violations}
-    nearer = {o.scenario.seed: (round(o.start_distance_m, 1), round(o.flight.closest_m, 1)) for o in inside
-              if o.flight.closest_m < o.start_distance_m - _walked_in_m(o.scenario.world)}
+    nearer = {
+        o.scenario.seed: (round(o.start_distance_m, 1), round(o.flight.closest_m, 1))
+        for o in inside
+        if o.flight.closest_m < o.start_distance_m - _walked_in_m(o.scenario.world)
+    }
     summary = (
         f"{len(possible)} scenarios with escape possible: {len(failures)} with a violation; "
         f"{len(fast)} with animals as fast as the limits: smallest distance reached "

@@ -38,9 +38,14 @@ class Ridge:
 
 def empty_world(ground, north: float, above_home_m: float) -> World:
     return World(
-        vehicle_pos=np.array([north, 0.0, -above_home_m]), vehicle_vel=np.zeros(3), animal_pos=np.zeros((0, 2)),
-        animal_vel=np.zeros((0, 2)), behaviour=np.zeros(0, dtype=int), speed=np.zeros(0),
-        fence_ne=square_fence(3000.0), hills=ground,
+        vehicle_pos=np.array([north, 0.0, -above_home_m]),
+        vehicle_vel=np.zeros(3),
+        animal_pos=np.zeros((0, 2)),
+        animal_vel=np.zeros((0, 2)),
+        behaviour=np.zeros(0, dtype=int),
+        speed=np.zeros(0),
+        fence_ne=square_fence(3000.0),
+        hills=ground,
     )
 
 

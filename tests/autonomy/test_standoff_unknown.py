@@ -10,9 +10,19 @@ import pytest
 from autonomy.types import GeoTrack, Setpoint, SetpointKind
 from tests.autonomy.governor_harness import HOME, Behaviour, World, fly, governor_for, square_fence
 
-GOOD = dict(track_id=1, species="zebra", confident=True, lat_deg=HOME.lat_deg, lon_deg=HOME.lon_deg,
-            alt_amsl_m=HOME.alt_amsl_m, error_m=2.0, ground_speed_mps=1.0, course_deg=90.0,
-            first_seen_s=0.0, last_seen_s=1.0)
+GOOD = dict(
+    track_id=1,
+    species="zebra",
+    confident=True,
+    lat_deg=HOME.lat_deg,
+    lon_deg=HOME.lon_deg,
+    alt_amsl_m=HOME.alt_amsl_m,
+    error_m=2.0,
+    ground_speed_mps=1.0,
+    course_deg=90.0,
+    first_seen_s=0.0,
+    last_seen_s=1.0,
+)
 
 
 @pytest.mark.parametrize("field", ["lat_deg", "lon_deg", "alt_amsl_m", "error_m", "first_seen_s", "last_seen_s"])
@@ -22,8 +32,10 @@ def test_a_geotrack_refuses_a_position_error_or_time_that_is_not_a_real_number(f
         GeoTrack(**{**GOOD, field: value})
 
 
-@pytest.mark.parametrize("field, value", [("ground_speed_mps", math.inf), ("ground_speed_mps", -1.0),
-                                          ("course_deg", math.inf), ("course_deg", -math.inf)])
+@pytest.mark.parametrize(
+    "field, value",
+    [("ground_speed_mps", math.inf), ("ground_speed_mps", -1.0), ("course_deg", math.inf), ("course_deg", -math.inf)],
+)
 def test_a_geotrack_refuses_an_infinite_or_negative_velocity(field, value):
     with pytest.raises(ValueError, match=field):
         GeoTrack(**{**GOOD, field: value})
@@ -39,9 +51,15 @@ def test_an_animal_of_unknown_velocity_is_avoided_as_if_it_charged_at_its_top_sp
     # A zebra standing 250 m north, on the mission's straight path north; its track's speed,
     # course or both are NaN (unknown).
     world = World(
-        vehicle_pos=np.array([0.0, 0.0, -80.0]), vehicle_vel=np.zeros(3), animal_pos=np.array([[250.0, 0.0]]),
-        animal_vel=np.zeros((1, 2)), behaviour=np.array([Behaviour.STILL]), speed=np.zeros(1),
-        fence_ne=square_fence(3000.0), unknown_speed=np.array([speed]), unknown_course=np.array([course]),
+        vehicle_pos=np.array([0.0, 0.0, -80.0]),
+        vehicle_vel=np.zeros(3),
+        animal_pos=np.array([[250.0, 0.0]]),
+        animal_vel=np.zeros((1, 2)),
+        behaviour=np.array([Behaviour.STILL]),
+        speed=np.zeros(1),
+        fence_ne=square_fence(3000.0),
+        unknown_speed=np.array([speed]),
+        unknown_course=np.array([course]),
     )
 
     def propose(_w: World, t: float) -> Setpoint:

@@ -76,8 +76,11 @@ def test_gimbal_pitch_at_an_instant_is_the_one_the_gimbal_had_then_while_it_slew
                         await asyncio.sleep((SWEEP_DEG[1] - SWEEP_DEG[0]) / SLEW_DPS + 0.4)
                 await asyncio.sleep(0.2)  # the last samples' telemetry has arrived
                 # While the gimbal slews (away from the sweep's ends, where it starts and stops between messages)
-                errors = [abs(telemetry.state_at(at).gimbal_pitch_deg - pitch)
-                          for at, pitch in truth.samples if SWEEP_DEG[0] + 10.0 < pitch < SWEEP_DEG[1] - 10.0]
+                errors = [
+                    abs(telemetry.state_at(at).gimbal_pitch_deg - pitch)
+                    for at, pitch in truth.samples
+                    if SWEEP_DEG[0] + 10.0 < pitch < SWEEP_DEG[1] - 10.0
+                ]
                 return errors, [telemetry.state_at(at).gimbal_valid for at, _ in truth.samples]
         finally:
             mavsdk.destroy()
@@ -86,8 +89,10 @@ def test_gimbal_pitch_at_an_instant_is_the_one_the_gimbal_had_then_while_it_slew
     errors, valid = asyncio.run(asyncio.wait_for(scenario(), 60.0))
     assert len(errors) >= 40, "the sweeps were sampled"
     median = statistics.median(errors)
-    print(f"gimbal pitch error while slewing at {SLEW_DPS:.0f} deg/s: median {median:.2f} deg "
-          f"({median / SLEW_DPS * 1000:.1f} ms), max {max(errors):.2f} deg over {len(errors)} samples")
+    print(
+        f"gimbal pitch error while slewing at {SLEW_DPS:.0f} deg/s: median {median:.2f} deg "
+        f"({median / SLEW_DPS * 1000:.1f} ms), max {max(errors):.2f} deg over {len(errors)} samples"
+    )
     # One 20 Hz message period late (the attitude that had arrived before the position it was recorded with)
     # is 3 degrees. Messages take about 2 ms to arrive here (0.1 degree), up to 7 ms on two loaded cores: 1.2
     # degrees is 20 ms.

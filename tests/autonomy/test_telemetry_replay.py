@@ -73,7 +73,7 @@ def test_truncated_tlog_stops_with_the_byte_offset_and_keeps_what_was_read(tmp_p
     clean = tmp_path / "clean.tlog"
     clean.write_bytes(data[:cut_record])
     truncated = tmp_path / "truncated.tlog"
-    truncated.write_bytes(data[:cut_record + 13])  # a timestamp and half a packet header
+    truncated.write_bytes(data[: cut_record + 13])  # a timestamp and half a packet header
 
     with caplog.at_level(logging.WARNING):
         replay = TlogReplay(truncated)
@@ -88,7 +88,7 @@ def test_corrupt_tlog_packet_is_skipped_alone_and_reading_resumes(tmp_path, capl
     bad = len(offsets) // 3
     bad_record, record_size = offsets[bad], offsets[bad + 1] - offsets[bad]
     without = tmp_path / "without.tlog"
-    without.write_bytes(bytes(data[:bad_record] + data[bad_record + record_size:]))
+    without.write_bytes(bytes(data[:bad_record] + data[bad_record + record_size :]))
     data[bad_record + 8 + 7] ^= 0x5A  # inside the payload: only the CRC can notice
     corrupt = tmp_path / "corrupt.tlog"
     corrupt.write_bytes(bytes(data))
@@ -144,13 +144,15 @@ def test_nan_and_out_of_range_fields_mark_states_invalid(tmp_path):
     nan_attitude = mavlink.MAVLink_attitude_message(0, math.nan, -0.05, 1.0, 0, 0, 0)
 
     def position(lat_deg: float) -> mavlink.MAVLink_global_position_int_message:
-        return mavlink.MAVLink_global_position_int_message(0, int(lat_deg * 1e7), int(36.9e7), 1_800_000, 20_000, 0, 0, 0, 0)
+        return mavlink.MAVLink_global_position_int_message(
+            0, int(lat_deg * 1e7), int(36.9e7), 1_800_000, 20_000, 0, 0, 0, 0
+        )
 
     records = [
         _tlog_record(mav, 0.0, heartbeat),
         _tlog_record(mav, 0.1, good_attitude),
-        _tlog_record(mav, 0.2, position(0.02)),   # fine
-        _tlog_record(mav, 0.3, position(95.0)),   # latitude out of range
+        _tlog_record(mav, 0.2, position(0.02)),  # fine
+        _tlog_record(mav, 0.3, position(95.0)),  # latitude out of range
         _tlog_record(mav, 0.4, nan_attitude),
         _tlog_record(mav, 0.5, position(0.021)),  # position fine, attitude NaN
     ]
@@ -173,9 +175,20 @@ def test_nan_and_out_of_range_fields_mark_states_invalid(tmp_path):
     [("lat_deg", math.nan), ("lon_deg", 181.0), ("alt_amsl_m", math.inf), ("vel_ned_mps", (1.0, math.nan, 0.0))],
 )
 def test_bad_position_fields_never_flow_on_as_numbers(field, value):
-    fields = dict(time_s=1.0, lat_deg=0.02, lon_deg=36.9, alt_amsl_m=1800.0, alt_rel_m=20.0,
-                  vel_ned_mps=(1.0, 0.0, 0.0), roll_deg=0.0, pitch_deg=0.0, yaw_deg=10.0,
-                  gimbal_roll_deg=0.0, gimbal_pitch_deg=-90.0, gimbal_yaw_deg=0.0)
+    fields = dict(
+        time_s=1.0,
+        lat_deg=0.02,
+        lon_deg=36.9,
+        alt_amsl_m=1800.0,
+        alt_rel_m=20.0,
+        vel_ned_mps=(1.0, 0.0, 0.0),
+        roll_deg=0.0,
+        pitch_deg=0.0,
+        yaw_deg=10.0,
+        gimbal_roll_deg=0.0,
+        gimbal_pitch_deg=-90.0,
+        gimbal_yaw_deg=0.0,
+    )
     fields[field] = value
     state = build_state(RawFields(**fields))
     assert not state.position_valid and state.attitude_valid

@@ -34,9 +34,19 @@ def write_scene(folder, truth: bool = True) -> list[dict]:
     """A rendered scene's telemetry.jsonl (five frames at 10 fps, flying north) and, with ``truth``, animals.csv."""
     folder.mkdir(parents=True, exist_ok=True)
     records = [
-        {"time_s": i / 10.0, "lat": -0.2 + i * 1e-5, "lon": 36.8, "alt_amsl_m": 1660.0, "alt_rel_m": 60.0,
-         "roll_deg": 0.0, "pitch_deg": 0.0, "yaw_deg": 0.0, "gimbal_pitch_deg": -60.0, "gimbal_yaw_deg": 0.0,
-         "gimbal_frame": "body"}
+        {
+            "time_s": i / 10.0,
+            "lat": -0.2 + i * 1e-5,
+            "lon": 36.8,
+            "alt_amsl_m": 1660.0,
+            "alt_rel_m": 60.0,
+            "roll_deg": 0.0,
+            "pitch_deg": 0.0,
+            "yaw_deg": 0.0,
+            "gimbal_pitch_deg": -60.0,
+            "gimbal_yaw_deg": 0.0,
+            "gimbal_frame": "body",
+        }
         for i in range(5)
     ]
     (folder / "telemetry.jsonl").write_text("".join(json.dumps(r) + "\n" for r in records))
@@ -49,6 +59,7 @@ def write_scene(folder, truth: bool = True) -> list[dict]:
 
 
 # ---- recorded logs ---------------------------------------------------------------------------
+
 
 def test_tlog_spec_replays_the_log_over_its_span():
     path = shared_file("telemetry/vtol.tlog")
@@ -88,6 +99,7 @@ def test_ulg_spec_replays_the_ulog(name):
 
 # ---- rendered scenes -------------------------------------------------------------------------
 
+
 @pytest.mark.parametrize("by", ["file", "folder"])
 def test_scene_telemetry_by_file_or_folder_names_the_scene_folder(tmp_path, by):
     scene = tmp_path / "scene"
@@ -108,6 +120,7 @@ def test_scene_without_animals_has_no_truth_to_score_against(tmp_path):
 
 
 # ---- synthetic -------------------------------------------------------------------------------
+
 
 def test_synthetic_hover_stays_put_with_the_camera_as_given():
     telemetry = open_telemetry(HOVER + ",yaw=-20,hfov=68.2,ground=1620")
@@ -146,7 +159,8 @@ def test_synthetic_flight_covers_speed_times_t_along_the_course(course):
         assert state.alt_amsl_m == 60.0 and state.yaw_deg == 30.0  # level flight, nose still at heading
         north, east, down = state.vel_ned_mps
         assert (north, east, down) == pytest.approx(
-            (speed * math.cos(math.radians(course)), speed * math.sin(math.radians(course)), 0.0), abs=1e-9)
+            (speed * math.cos(math.radians(course)), speed * math.sin(math.radians(course)), 0.0), abs=1e-9
+        )
 
 
 def test_synthetic_flight_without_a_course_flies_nose_first():
@@ -159,40 +173,43 @@ def test_synthetic_flight_without_a_course_flies_nose_first():
 REQUIRED = "lat=-0.0123,lon=36.9,alt=60,heading=30,pitch=-45"
 
 
-@pytest.mark.parametrize("spec, key", [
-    (f"synthetic:{REQUIRED},altitude=60", "altitude"),
-    ("synthetic:lon=36.9,alt=60,heading=30,pitch=-45", "lat"),
-    ("synthetic:lat=-0.0123,alt=60,heading=30,pitch=-45", "lon"),
-    ("synthetic:lat=-0.0123,lon=36.9,heading=30,pitch=-45", "alt"),
-    ("synthetic:lat=-0.0123,lon=36.9,alt=60,pitch=-45", "heading"),
-    ("synthetic:lat=-0.0123,lon=36.9,alt=60,heading=30", "pitch"),
-    ("synthetic:lat=north,lon=36.9,alt=60,heading=30,pitch=-45", "lat"),
-    (f"synthetic:{REQUIRED},speed=fast", "speed"),
-    (f"synthetic:{REQUIRED},hfov=true", "hfov"),
-    (f"synthetic:{REQUIRED},yaw=nan", "yaw"),
-    (f"synthetic:{REQUIRED},course=inf", "course"),
-    ("synthetic:lat=90.5,lon=36.9,alt=60,heading=30,pitch=-45", "lat"),
-    ("synthetic:lat=-90.5,lon=36.9,alt=60,heading=30,pitch=-45", "lat"),
-    ("synthetic:lat=-0.0123,lon=180.5,alt=60,heading=30,pitch=-45", "lon"),
-    ("synthetic:lat=-0.0123,lon=36.9,alt=0,heading=30,pitch=-45", "alt"),
-    ("synthetic:lat=-0.0123,lon=36.9,alt=1000.5,heading=30,pitch=-45", "alt"),
-    ("synthetic:lat=-0.0123,lon=36.9,alt=60,heading=360.5,pitch=-45", "heading"),
-    ("synthetic:lat=-0.0123,lon=36.9,alt=60,heading=30,pitch=-90.5", "pitch"),
-    ("synthetic:lat=-0.0123,lon=36.9,alt=60,heading=30,pitch=30.5", "pitch"),
-    (f"synthetic:{REQUIRED},yaw=-360.5", "yaw"),
-    (f"synthetic:{REQUIRED},course=400", "course"),
-    (f"synthetic:{REQUIRED},speed=-1", "speed"),
-    (f"synthetic:{REQUIRED},speed=40.5", "speed"),
-    (f"synthetic:{REQUIRED},hfov=0.5", "hfov"),
-    (f"synthetic:{REQUIRED},hfov=179.5", "hfov"),
-    (f"synthetic:{REQUIRED},ground=-600", "ground"),
-    (f"synthetic:{REQUIRED},lat=1", "lat"),
-    (f"synthetic:{REQUIRED},speed", "speed"),
-    (f"synthetic:{REQUIRED},", "an empty entry"),
-    (f"synthetic:{REQUIRED},=3", "'=3' is not key=value"),
-    (f"synthetic:{REQUIRED},yaw=", "yaw"),
-    ("synthetic:lat=0,lon=0,alt=60,heading=30,pitch=-45", "lat, lon"),
-])
+@pytest.mark.parametrize(
+    "spec, key",
+    [
+        (f"synthetic:{REQUIRED},altitude=60", "altitude"),
+        ("synthetic:lon=36.9,alt=60,heading=30,pitch=-45", "lat"),
+        ("synthetic:lat=-0.0123,alt=60,heading=30,pitch=-45", "lon"),
+        ("synthetic:lat=-0.0123,lon=36.9,heading=30,pitch=-45", "alt"),
+        ("synthetic:lat=-0.0123,lon=36.9,alt=60,pitch=-45", "heading"),
+        ("synthetic:lat=-0.0123,lon=36.9,alt=60,heading=30", "pitch"),
+        ("synthetic:lat=north,lon=36.9,alt=60,heading=30,pitch=-45", "lat"),
+        (f"synthetic:{REQUIRED},speed=fast", "speed"),
+        (f"synthetic:{REQUIRED},hfov=true", "hfov"),
+        (f"synthetic:{REQUIRED},yaw=nan", "yaw"),
+        (f"synthetic:{REQUIRED},course=inf", "course"),
+        ("synthetic:lat=90.5,lon=36.9,alt=60,heading=30,pitch=-45", "lat"),
+        ("synthetic:lat=-90.5,lon=36.9,alt=60,heading=30,pitch=-45", "lat"),
+        ("synthetic:lat=-0.0123,lon=180.5,alt=60,heading=30,pitch=-45", "lon"),
+        ("synthetic:lat=-0.0123,lon=36.9,alt=0,heading=30,pitch=-45", "alt"),
+        ("synthetic:lat=-0.0123,lon=36.9,alt=1000.5,heading=30,pitch=-45", "alt"),
+        ("synthetic:lat=-0.0123,lon=36.9,alt=60,heading=360.5,pitch=-45", "heading"),
+        ("synthetic:lat=-0.0123,lon=36.9,alt=60,heading=30,pitch=-90.5", "pitch"),
+        ("synthetic:lat=-0.0123,lon=36.9,alt=60,heading=30,pitch=30.5", "pitch"),
+        (f"synthetic:{REQUIRED},yaw=-360.5", "yaw"),
+        (f"synthetic:{REQUIRED},course=400", "course"),
+        (f"synthetic:{REQUIRED},speed=-1", "speed"),
+        (f"synthetic:{REQUIRED},speed=40.5", "speed"),
+        (f"synthetic:{REQUIRED},hfov=0.5", "hfov"),
+        (f"synthetic:{REQUIRED},hfov=179.5", "hfov"),
+        (f"synthetic:{REQUIRED},ground=-600", "ground"),
+        (f"synthetic:{REQUIRED},lat=1", "lat"),
+        (f"synthetic:{REQUIRED},speed", "speed"),
+        (f"synthetic:{REQUIRED},", "an empty entry"),
+        (f"synthetic:{REQUIRED},=3", "'=3' is not key=value"),
+        (f"synthetic:{REQUIRED},yaw=", "yaw"),
+        ("synthetic:lat=0,lon=0,alt=60,heading=30,pitch=-45", "lat, lon"),
+    ],
+)
 def test_bad_synthetic_key_is_a_one_line_error_naming_it(spec, key):
     message = one_line_error(spec)
     assert message.startswith(spec) and f": {key}" in message, message
@@ -203,14 +220,20 @@ def test_every_bad_key_is_named_in_the_one_line():
     assert ": lat: " in message and "zoom: unknown key" in message
 
 
-@pytest.mark.parametrize("spec", [f"synthetic:{REQUIRED}", "synthetic:lat=-90,lon=-180,alt=1000,heading=-360,pitch=-90,"
-                                  "yaw=360,speed=40,course=360,hfov=179,ground=-500",
-                                  "synthetic:lat=90,lon=180,alt=0.1,heading=360,pitch=30,speed=0,hfov=1"])
+@pytest.mark.parametrize(
+    "spec",
+    [
+        f"synthetic:{REQUIRED}",
+        "synthetic:lat=-90,lon=-180,alt=1000,heading=-360,pitch=-90,yaw=360,speed=40,course=360,hfov=179,ground=-500",
+        "synthetic:lat=90,lon=180,alt=0.1,heading=360,pitch=30,speed=0,hfov=1",
+    ],
+)
 def test_synthetic_limits_are_inclusive_where_documented(spec):
     assert open_telemetry(spec).source.state_at(1.0).position_valid
 
 
 # ---- what is not a SPEC ----------------------------------------------------------------------
+
 
 def test_missing_file_is_a_one_line_error_naming_it(tmp_path):
     missing = tmp_path / "flight.tlog"
@@ -232,12 +255,15 @@ def test_folder_without_scene_telemetry_is_refused(tmp_path):
     assert str(tmp_path) in message and "telemetry.jsonl" in message
 
 
-@pytest.mark.parametrize("name, content", [
-    ("flight.tlog", b"\x00" * 64),
-    ("flight.ulg", b"not a ulog at all, just text\n" * 4),
-    ("telemetry.jsonl", b'{"time_s": 0.0, "lat": -0.2}\n'),
-    ("telemetry.jsonl", b"{not json\n"),
-])
+@pytest.mark.parametrize(
+    "name, content",
+    [
+        ("flight.tlog", b"\x00" * 64),
+        ("flight.ulg", b"not a ulog at all, just text\n" * 4),
+        ("telemetry.jsonl", b'{"time_s": 0.0, "lat": -0.2}\n'),
+        ("telemetry.jsonl", b"{not json\n"),
+    ],
+)
 def test_unreadable_log_is_a_one_line_error_naming_the_file(tmp_path, name, content):
     path = tmp_path / name
     path.write_bytes(content)

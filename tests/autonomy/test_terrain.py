@@ -42,8 +42,13 @@ def write_dem(path, heights, west_deg, north_deg, model_type=2, geographic=4326,
     tags = [
         (33550, "d", 3, (STEP_DEG, STEP_DEG, 0.0), False),
         (33922, "d", 6, (0.0, 0.0, 0.0, west_deg, north_deg, 0.0), False),
-        (34735, "H", len(geokeys(model_type, geographic, raster_type)),
-         geokeys(model_type, geographic, raster_type), False),
+        (
+            34735,
+            "H",
+            len(geokeys(model_type, geographic, raster_type)),
+            geokeys(model_type, geographic, raster_type),
+            False,
+        ),
     ]
     if nodata is not None:
         tags.append((42113, "s", 0, f"{nodata:g}", False))
@@ -92,9 +97,18 @@ def test_nodata_and_outside_coverage_are_nan(tmp_path):
 
 def sloped_pose(height_above_base=150.0, pitch=-55.0, yaw=90.0) -> VehicleState:
     return VehicleState(
-        time_s=0.0, lat_deg=LAT, lon_deg=LON, alt_amsl_m=BASE_M + height_above_base,
-        alt_rel_m=height_above_base, vel_ned_mps=(0.0, 0.0, 0.0), roll_deg=0.0, pitch_deg=0.0,
-        yaw_deg=0.0, gimbal_pitch_deg=pitch, gimbal_yaw_deg=yaw, gimbal_frame=GimbalFrame.EARTH,
+        time_s=0.0,
+        lat_deg=LAT,
+        lon_deg=LON,
+        alt_amsl_m=BASE_M + height_above_base,
+        alt_rel_m=height_above_base,
+        vel_ned_mps=(0.0, 0.0, 0.0),
+        roll_deg=0.0,
+        pitch_deg=0.0,
+        yaw_deg=0.0,
+        gimbal_pitch_deg=pitch,
+        gimbal_yaw_deg=yaw,
+        gimbal_frame=GimbalFrame.EARTH,
     )
 
 
@@ -145,8 +159,10 @@ def test_ray_leaving_dem_coverage_is_rejected(plane_dem):
     state = sloped_pose(height_above_base=400.0, pitch=-20.0)
     tagger = Geotagger(CAMERA, GeotagConfig(dem_path=str(plane_dem), max_range_m=5000.0))
     assert tagger.locate(CAMERA.width / 2, CAMERA.height / 2, state) is None
-    assert Geotagger(CAMERA, GeotagConfig(max_range_m=5000.0)).locate(
-        CAMERA.width / 2, CAMERA.height / 2, state) is not None
+    assert (
+        Geotagger(CAMERA, GeotagConfig(max_range_m=5000.0)).locate(CAMERA.width / 2, CAMERA.height / 2, state)
+        is not None
+    )
 
 
 def test_missing_file_is_named(tmp_path):

@@ -13,8 +13,16 @@ HD = (1080, 1920)
 def _herd(n: int = 14) -> list[Track]:
     """Zebras 40x24 px walking in file, 6 px apart, every third one tentative."""
     return [
-        Track(track_id=k + 1, box=(300 + 46 * k, 500 + 3 * k, 340 + 46 * k, 524 + 3 * k), class_id=22,
-              class_name="zebra", points=np.zeros((0, 2)), score=0.5 + 0.03 * k, confident=k % 3 != 2, age=5)
+        Track(
+            track_id=k + 1,
+            box=(300 + 46 * k, 500 + 3 * k, 340 + 46 * k, 524 + 3 * k),
+            class_id=22,
+            class_name="zebra",
+            points=np.zeros((0, 2)),
+            score=0.5 + 0.03 * k,
+            confident=k % 3 != 2,
+            age=5,
+        )
         for k in range(n)
     ]
 

@@ -11,7 +11,14 @@ import cv2
 import numpy as np
 import pytest
 
-from perception.benchmark import BenchRow, TrackerSpec, draw_fps_idf1_plot, markdown_table, parse_tracker_spec, run_pipeline
+from perception.benchmark import (
+    BenchRow,
+    TrackerSpec,
+    draw_fps_idf1_plot,
+    markdown_table,
+    parse_tracker_spec,
+    run_pipeline,
+)
 from perception.detection import FrameContext
 from perception.frames import FolderSource
 from perception.types import Detection, Window
@@ -227,7 +234,9 @@ def test_script_times_an_onnx_model_on_the_cached_scene_and_a_dataset(tmp_path, 
     ]  # fmt: skip
     on_dataset = [r for r in result["runs"] if r["sequence"] == "square-seq"]
     assert all(r["scored_against"] == "truth" and r["frames"] == 3 for r in on_dataset)
-    timed = {r["tracker"]: r for r in result["runs"] if r["model"] == "yolo11n-320-fp32" and r["sequence"] == "herd_crossing"}
+    timed = {
+        r["tracker"]: r for r in result["runs"] if r["model"] == "yolo11n-320-fp32" and r["sequence"] == "herd_crossing"
+    }
     assert timed["sort"]["detect_s"] > 0 and timed["sort"]["full_scans"] == 3
     assert result["table"]["sort"]["hd"]["fps"] == pytest.approx(timed["sort"]["fps"])
     sim = {r["tracker"]: r for r in result["runs"] if r["model"] == "sim-gt"}

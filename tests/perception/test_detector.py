@@ -105,9 +105,9 @@ def test_window_results_are_in_frame_coordinates(seg_detector, ground_image):
 
 def test_boxes_cut_by_an_inner_window_side_are_marked(seg_detector, ground_image):
     """A window side inside the frame marks the cut giraffe; the frame's own edge does not."""
-    cut, = seg_detector.detect_windows(ground_image, [Window(0, 0, 300, ground_image.shape[0])])
+    (cut,) = seg_detector.detect_windows(ground_image, [Window(0, 0, 300, ground_image.shape[0])])
     assert any(d.class_id == GIRAFFE and d.at_window_edge for d in cut)
-    full, = seg_detector.detect_windows(ground_image, [whole(ground_image)])
+    (full,) = seg_detector.detect_windows(ground_image, [whole(ground_image)])
     assert not any(d.at_window_edge for d in full)
 
 

@@ -160,7 +160,9 @@ def test_providers_fall_back_in_order_with_one_log_line(tmp_path, caplog):
             path, providers=("TensorrtExecutionProvider", "CUDAExecutionProvider", "CPUExecutionProvider")
         )
     expected = ort.get_available_providers()
-    in_use = next(p for p in ("TensorrtExecutionProvider", "CUDAExecutionProvider", "CPUExecutionProvider") if p in expected)
+    in_use = next(
+        p for p in ("TensorrtExecutionProvider", "CUDAExecutionProvider", "CPUExecutionProvider") if p in expected
+    )
     assert detector.provider == in_use
     lines = [r.getMessage() for r in caplog.records if r.levelno >= logging.INFO]
     assert len(lines) == 1 and in_use in lines[0] and "grid.onnx" in lines[0]

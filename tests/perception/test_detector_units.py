@@ -67,9 +67,7 @@ def test_neighbours_in_a_slice_stay_apart_and_an_animal_cut_by_a_slice_edge_is_o
     # second; its neighbour in file is whole in the second and third slices.
     straddling, neighbour = (560, 300, 760, 400), (740, 310, 940, 410)
     animals = [(first, 0.9), (second, 0.8), (straddling, 0.7), (neighbour, 0.6)]
-    per_window = [
-        (w, [v for box, score in animals if (v := _in_window(w, box, score)) is not None]) for w in windows
-    ]
+    per_window = [(w, [v for box, score in animals if (v := _in_window(w, box, score)) is not None]) for w in windows]
     assert sum(d.at_window_edge for _, found in per_window for d in found) == 2
     merged = merge_detections(per_window, iou_threshold=0.5, ios_threshold=0.5)
     assert sorted(d.box for d in merged) == sorted(tuple(map(float, box)) for box, _ in animals)

@@ -37,4 +37,3 @@ def test_no_tracks_make_no_rows():
     handle = io.StringIO()
     write_mot(handle, track_rows(1, []))
     assert handle.getvalue() == ""
-

@@ -165,7 +165,9 @@ def test_stopping_early_ends_the_threads(scene_dir):
 
 def test_a_lag_beyond_the_trackers_history_is_refused():
     with pytest.raises(ValueError, match="max_detection_lag_frames"):
-        TrackingPipeline(None, TrackerConfig(max_detection_lag_frames=2), PipelineConfig(deterministic=True, detection_lag_frames=3))
+        TrackingPipeline(
+            None, TrackerConfig(max_detection_lag_frames=2), PipelineConfig(deterministic=True, detection_lag_frames=3)
+        )
 
 
 class EveryOtherFrame(FolderSource):
@@ -230,14 +232,18 @@ def test_the_detector_is_told_each_frames_index_and_time_with_the_call(scene_dir
 
 def test_a_baseline_in_the_pipeline_tracks_what_it_would_track_on_the_whole_frames_detections(scene_dir):
     """The adapter hands the baseline the sliced detections of every whole frame, and reports its boxes."""
-    rows, indices, pipeline = track(scene_dir, PipelineConfig(threaded=False), make_tracker=baseline_factory("bytetrack"))
+    rows, indices, pipeline = track(
+        scene_dir, PipelineConfig(threaded=False), make_tracker=baseline_factory("bytetrack")
+    )
     assert indices == list(range(1, FRAMES + 1)) and pipeline.stats.detection_jobs == FRAMES
     detector, baseline, direct = sim_gt(scene_dir), make_baseline("bytetrack"), []
     with VideoFileSource(scene_dir / "video.mp4") as source:
         for index, seconds, frame in source:
             found = detector.detect_sliced(frame, FrameContext(index, seconds))
             boxes = np.array([[*d.box, d.score] for d in found]).reshape(-1, 5)
-            direct += [[index, i, x1, y1, x2 - x1, y2 - y1, s] for x1, y1, x2, y2, i, s in baseline.update_scored(boxes)]
+            direct += [
+                [index, i, x1, y1, x2 - x1, y2 - y1, s] for x1, y1, x2, y2, i, s in baseline.update_scored(boxes)
+            ]
     assert len(rows) == len(direct) > 0
     np.testing.assert_allclose(rows[:, :7], np.array(direct), rtol=0, atol=1e-9)
     assert scores(scene_dir, rows)[0] >= 0.5

@@ -87,7 +87,9 @@ def test_update_is_advance_then_apply_on_the_same_frame():
     for i in range(1, 12):
         windows = one.plan_windows(i)
         assert windows == two.plan_windows(i)
-        found = [(w, [d for d in truth(s, i) if d.box[2] <= w.x + w.width and d.box[3] <= w.y + w.height]) for w in windows]
+        found = [
+            (w, [d for d in truth(s, i) if d.box[2] <= w.x + w.width and d.box[3] <= w.y + w.height]) for w in windows
+        ]
         a = one.update(frame(s, i), found)
         b = two.apply_detections(two.advance(frame(s, i)), found)
         assert [(t.track_id, t.box, t.score) for t in a] == [(t.track_id, t.box, t.score) for t in b]

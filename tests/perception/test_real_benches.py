@@ -46,15 +46,22 @@ def test_kabr_scoring_leaves_insets_out_and_matches_one_to_one():
 def test_kabr_report_runs_the_default_detector_on_both_stills(tmp_path):
     shared_file("data/kabr/mixed_herd.png")
     out = tmp_path / "kabr.json"
-    run = subprocess.run([sys.executable, str(REPO / "scripts/kabr_detection.py"), "--json", str(out)],
-                         cwd=REPO, capture_output=True, text=True, timeout=240)
+    run = subprocess.run(
+        [sys.executable, str(REPO / "scripts/kabr_detection.py"), "--json", str(out)],
+        cwd=REPO,
+        capture_output=True,
+        text=True,
+        timeout=240,
+    )
     assert run.returncode == 0, run.stderr
     (result,) = json.loads(out.read_text())
     images = result["images"]
     assert set(images) == set(KABR_TRUTH)
     found = sum(v["found"] for v in images.values())
     false = sum(v["false"] for v in images.values())
-    assert all(v["zebras"] == len(KABR_TRUTH[k]["zebras"]) and 0 <= v["found"] <= v["zebras"] for k, v in images.items())
+    assert all(
+        v["zebras"] == len(KABR_TRUTH[k]["zebras"]) and 0 <= v["found"] <= v["zebras"] for k, v in images.items()
+    )
     assert result["recall"] == found / 8 and result["precision"] == found / max(found + false, 1)
     assert "| " + result["model"] in run.stdout
 
@@ -66,8 +73,10 @@ def test_greedy_nmm_fuses_neighbours_that_the_project_merge_keeps_apart():
     left, right = Window(0, 0, 640, 640, WindowKind.BORDER), Window(512, 0, 640, 640, WindowKind.BORDER)
     # Two zebras in file, both whole in the left slice; the right slice sees the second one whole too.
     a, b = (400, 300, 520, 360), (440, 305, 570, 365)  # IoU 0.42, intersection over the smaller 0.61
-    views = [(left, [Detection(a, 0.9, 22, "zebra"), Detection(b, 0.8, 22, "zebra")]),
-             (right, [Detection(b, 0.85, 22, "zebra")])]
+    views = [
+        (left, [Detection(a, 0.9, 22, "zebra"), Detection(b, 0.8, 22, "zebra")]),
+        (right, [Detection(b, 0.85, 22, "zebra")]),
+    ]
     assert len(merge_detections(views)) == 2
     (fused,) = bench.greedy_nmm(views)
     assert fused.box == (400, 300, 570, 365)
@@ -79,9 +88,22 @@ def test_real_clip_bench_scores_a_model_against_the_verified_truth(tmp_path):
     model = shared_file("models/yolox-nano-416.onnx")
     out = tmp_path / "real.json"
     run = subprocess.run(
-        [sys.executable, str(REPO / "scripts/bench_real_clip.py"), "--models", model.name, "--frames", "11",
-         "--windows", "1", "--json", str(out)],
-        cwd=REPO, capture_output=True, text=True, timeout=400,
+        [
+            sys.executable,
+            str(REPO / "scripts/bench_real_clip.py"),
+            "--models",
+            model.name,
+            "--frames",
+            "11",
+            "--windows",
+            "1",
+            "--json",
+            str(out),
+        ],
+        cwd=REPO,
+        capture_output=True,
+        text=True,
+        timeout=400,
     )
     assert run.returncode == 0, run.stderr
     result = json.loads(out.read_text())

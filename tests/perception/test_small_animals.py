@@ -24,15 +24,43 @@ DETECTIONS = "miss_rate=0.1&false_positive_rate=0&box_jitter_px=0"
 def survey(tmp_path_factory):
     root = tmp_path_factory.mktemp("nadir")
     scene = root / "scene"
-    assert main(["sim", "render", str(REPO / "configs/scenarios/nadir_survey.yaml"), "--out", str(scene),
-                 "--resolution", "4k", "--frames", str(FRAMES)]) == 0
+    assert (
+        main(
+            [
+                "sim",
+                "render",
+                str(REPO / "configs/scenarios/nadir_survey.yaml"),
+                "--out",
+                str(scene),
+                "--resolution",
+                "4k",
+                "--frames",
+                str(FRAMES),
+            ]
+        )
+        == 0
+    )
     truth = read_mot(scene / "gt" / "gt.txt")
     runs = {}
     for tracker in ("wildlive", "bytetrack"):
         out = root / tracker
         extra = ["--sync", "--windows", "1"] if tracker == "wildlive" else []
-        assert main(["track", str(scene / "video.mp4"), "--model", f"sim-gt:{scene}?{DETECTIONS}",
-                     "--tracker", tracker, "--out", str(out), *extra]) == 0
+        assert (
+            main(
+                [
+                    "track",
+                    str(scene / "video.mp4"),
+                    "--model",
+                    f"sim-gt:{scene}?{DETECTIONS}",
+                    "--tracker",
+                    tracker,
+                    "--out",
+                    str(out),
+                    *extra,
+                ]
+            )
+            == 0
+        )
         runs[tracker] = read_mot(out / "tracks.txt")
     return truth, runs
 
@@ -49,9 +77,12 @@ def test_wildlive_at_one_window_confirms_nearly_every_small_animal(survey):
     assert len(np.unique(runs["wildlive"][:, 1])) <= 1.15 * animals
 
 
-@pytest.mark.xfail(strict=True, reason="measured over 120 frames: WildLive MOTA 0.858, IDF1 0.907 at IoU 0.5 against "
-                   "ByteTrack's 0.869 / 0.931: LK leaves a 5 px box 0.7 px off its animal on average between "
-                   "re-detections, which at this size is IoU 0.5")
+@pytest.mark.xfail(
+    strict=True,
+    reason="measured over 120 frames: WildLive MOTA 0.858, IDF1 0.907 at IoU 0.5 against "
+    "ByteTrack's 0.869 / 0.931: LK leaves a 5 px box 0.7 px off its animal on average between "
+    "re-detections, which at this size is IoU 0.5",
+)
 def test_wildlive_at_one_window_meets_the_small_animal_targets(survey):
     truth, runs = survey
     wildlive = evaluate_arrays(truth, runs["wildlive"], iou_threshold=0.5)

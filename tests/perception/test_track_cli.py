@@ -20,8 +20,18 @@ from sim.gt_detector import load_sim_gt
 from tests.perception.tracker_scenes import Scene, write_scene
 
 ANIMALS = [(120, 100, 30, 14, 3, 1), (400, 300, 26, 16, -2, 1), (300, 180, 34, 15, 2, -1), (520, 90, 28, 14, -3, 2)]
-SUMMARY_KEYS = {"status", "frames", "seconds", "fps", "tracks_confirmed", "windows_per_frame", "model", "tracker",
-                "decode_errors", "sim_gt"}
+SUMMARY_KEYS = {
+    "status",
+    "frames",
+    "seconds",
+    "fps",
+    "tracks_confirmed",
+    "windows_per_frame",
+    "model",
+    "tracker",
+    "decode_errors",
+    "sim_gt",
+}
 PIPELINE_KEYS = {"pipeline", "steady_fps", "detection_jobs", "latency_p99_ms", "coverage_period_frames", "blank_frames"}
 NOISE = "miss_rate=0.1&false_positive_rate=0.02&box_jitter_px=3"
 
@@ -52,7 +62,12 @@ def test_sim_gt_run_writes_mot_rows_and_a_summary_that_says_sim_gt(scene_dir, tm
 
 
 def test_render_writes_an_annotated_video(scene_dir, tmp_path):
-    assert track([scene_dir / "frames", "--model", f"sim-gt:{scene_dir}", "--out", tmp_path, "--render", "--max-frames", "8"]) == 0
+    assert (
+        track(
+            [scene_dir / "frames", "--model", f"sim-gt:{scene_dir}", "--out", tmp_path, "--render", "--max-frames", "8"]
+        )
+        == 0
+    )
     frames = list(open_source(tmp_path / "annotated.mp4"))
     assert len(frames) == 8 and frames[0][2].shape == (480, 640, 3)
     first_input = list(open_source(scene_dir / "frames"))[0][2]
@@ -220,7 +235,22 @@ def test_pipeline_config_section_is_used_and_checked(scene_dir, tmp_path, capsys
     config = tmp_path / "sync.yaml"
     config.write_text("pipeline:\n  threaded: false\n")
     out = tmp_path / "out"
-    assert track([scene_dir / "frames", "--model", f"sim-gt:{scene_dir}", "--config", config, "--max-frames", 3, "--out", out]) == 0
+    assert (
+        track(
+            [
+                scene_dir / "frames",
+                "--model",
+                f"sim-gt:{scene_dir}",
+                "--config",
+                config,
+                "--max-frames",
+                3,
+                "--out",
+                out,
+            ]
+        )
+        == 0
+    )
     assert json.loads((out / "summary.json").read_text())["pipeline"] == "sync"
     bad = tmp_path / "bad.yaml"
     bad.write_text("pipeline:\n  bogus: 1\n")

@@ -46,15 +46,15 @@ def test_accumulator_confirms_decays_and_ends():
     scene = Scene(640, 480, [(320, 240, 30, 20, 0, 0)], seed=4)
     tracker = WildLiveTracker((640, 480), config)
     weak = config.min_detection_score + config.confirm_score / 2  # half of what one sighting needs
-    (_, [t1]), = run(scene, tracker, [1], score=weak)
+    ((_, [t1]),) = run(scene, tracker, [1], score=weak)
     assert not t1.confident and t1.score == pytest.approx(weak - config.min_detection_score)
-    (_, [t2]), = run(scene, tracker, [2], score=weak)
+    ((_, [t2]),) = run(scene, tracker, [2], score=weak)
     assert t2.confident and t2.track_id == t1.track_id
     assert t2.score == pytest.approx(2 * (weak - config.min_detection_score))
     # From now on the animal is never re-detected: every probe of its region costs the penalty.
     score, frame, ended = t2.score, 3, False
     while frame < 60:
-        (_, tracks), = run(scene, tracker, [frame], skip={0})
+        ((_, tracks),) = run(scene, tracker, [frame], skip={0})
         frame += 1
         if not tracks:
             ended = True
@@ -73,9 +73,9 @@ def test_only_a_tracklet_ended_with_a_single_sighting_is_reported_spurious():
     tracker = WildLiveTracker((960, 480), config)
     weak = config.min_detection_score + config.confirm_score / 2
     strong = config.min_detection_score + config.confirm_score * 1.5
-    (_, first), = run(scene, tracker, [1], score=weak, skip={1})
-    (_, second), = run(scene, tracker, [2], score=weak, skip={1, 2})
-    (_, third), = run(scene, tracker, [3], score=strong, skip={0, 2})
+    ((_, first),) = run(scene, tracker, [1], score=weak, skip={1})
+    ((_, second),) = run(scene, tracker, [2], score=weak, skip={1, 2})
+    ((_, third),) = run(scene, tracker, [3], score=strong, skip={0, 2})
     ids = {round(t.box[0], -2) // 320: t.track_id for t in third}
     assert {t.track_id: t.confident for t in third} == {ids[0]: True, ids[1]: True, ids[2]: False}
     assert tracker.take_spurious() == []
@@ -85,7 +85,8 @@ def test_only_a_tracklet_ended_with_a_single_sighting_is_reported_spurious():
         ended += tracker.take_spurious()
     assert not tracker.tracks(), "every tracklet ends once it is no longer detected"
     assert sorted(ended) == sorted([ids[1], ids[2]]), (
-        "the animal seen twice was lost, not spurious; the single sightings, confirmed or not, were spurious")
+        "the animal seen twice was lost, not spurious; the single sightings, confirmed or not, were spurious"
+    )
     assert tracker.take_spurious() == [], "each id is reported once"
 
 
@@ -131,13 +132,20 @@ def test_window_clipped_detection_is_evidence_only():
     config = TrackerConfig()
     scene = Scene(640, 480, [(320, 240, 30, 20, 0, 0)], seed=4)
     tracker = WildLiveTracker((640, 480), config)
-    (_, [t1]), = run(scene, tracker, [1])
+    ((_, [t1]),) = run(scene, tracker, [1])
     frame, masks = scene.render(2)
     (full,) = scene.detections(masks)
     x1, y1, x2, y2 = full.box
     window = Window(0, 0, int((x1 + x2) / 2), 480, WindowKind.BORDER)
-    clipped = Detection((x1, y1, window.width, y2), 0.9, 22, "zebra", full.mask[:, : window.width - int(x1)],
-                        full.mask_offset, at_window_edge=True)
+    clipped = Detection(
+        (x1, y1, window.width, y2),
+        0.9,
+        22,
+        "zebra",
+        full.mask[:, : window.width - int(x1)],
+        full.mask_offset,
+        at_window_edge=True,
+    )
     (t2,) = tracker.update(frame, [(window, [clipped])])
     assert t2.track_id == t1.track_id
     assert t2.score == pytest.approx(t1.score + 0.9 - config.min_detection_score)
@@ -160,7 +168,7 @@ def test_new_tracklet_rules():
 def test_an_animal_cut_by_the_frame_edge_starts_a_tracklet_and_is_confirmed():
     scene = Scene(640, 480, [(5, 240, 30, 20, 0, 0)], seed=9)
     tracker = WildLiveTracker((640, 480))
-    (_, tracks), = run(scene, tracker, [1])
+    ((_, tracks),) = run(scene, tracker, [1])
     assert len(tracks) == 1 and tracks[0].box[0] == 0.0 and tracks[0].confident
 
 
@@ -168,7 +176,7 @@ def test_point_upkeep_drops_points_in_another_animals_mask_and_tops_up():
     config = TrackerConfig(windows_per_frame=24)
     scene = Scene(640, 480, [(200, 240, 30, 20, 0, 0), (400, 240, 30, 20, 0, 0)], seed=10)
     tracker = WildLiveTracker((640, 480), config)
-    (_, tracks), = run(scene, tracker, [1])
+    ((_, tracks),) = run(scene, tracker, [1])
     assert [len(t.points) for t in tracks] == [5, 5]
     frame, masks = scene.render(2)
     dets = scene.detections(masks)
@@ -209,7 +217,7 @@ def test_black_and_frozen_frames_do_not_break_tracking():
     frozen, _ = scene.render(2)
     for index in (5, 6):
         tracker.update(frozen, [(w, []) for w in tracker.plan_windows(index)])
-    (_, tracks), = run(scene, tracker, [7])
+    ((_, tracks),) = run(scene, tracker, [7])
     assert [t.track_id for t in tracks] == [1]
 
 
@@ -234,9 +242,9 @@ def _scramble(tracker: WildLiveTracker, scene: Scene, index: int, seed: int) -> 
 def test_a_tracklet_whose_points_are_all_lost_coasts_until_it_is_redetected(coast_frames, reid_frames, same_id):
     scene = Scene(640, 480, [(200, 240, 30, 20, 4, 1)], seed=14)
     tracker = WildLiveTracker((640, 480), TrackerConfig(max_coast_frames=coast_frames, reid_frames=reid_frames))
-    (_, [before]), = run(scene, tracker, range(1, 11))[-1:]
+    ((_, [before]),) = run(scene, tracker, range(1, 11))[-1:]
     assert _scramble(tracker, scene, 11, seed=3) == [], "a coasting prediction is not reported as a sighting"
-    (_, [after]), = run(scene, tracker, [12])
+    ((_, [after]),) = run(scene, tracker, [12])
     assert (after.track_id == before.track_id) is same_id
     _, masks = scene.render(12)
     (truth,) = scene.detections(masks)
@@ -247,11 +255,11 @@ def test_a_coasting_tracklet_ends_after_max_coast_frames():
     config = TrackerConfig(max_coast_frames=3, probe_penalty=0.0, reid_frames=0)
     scene = Scene(640, 480, [(200, 240, 30, 20, 4, 1)], seed=14)
     tracker = WildLiveTracker((640, 480), config)
-    (_, [before]), = run(scene, tracker, range(1, 11))[-1:]
+    ((_, [before]),) = run(scene, tracker, range(1, 11))[-1:]
     _scramble(tracker, scene, 11, seed=3)
     for index, tracks in run(scene, tracker, range(12, 12 + config.max_coast_frames), skip={0}):
         assert tracks == []
-    (_, [after]), = run(scene, tracker, [12 + config.max_coast_frames])
+    ((_, [after]),) = run(scene, tracker, [12 + config.max_coast_frames])
     assert after.track_id != before.track_id
 
 
@@ -267,7 +275,7 @@ def test_a_track_whose_points_slid_off_its_animal_is_put_back_by_the_next_detect
     tracklet.points = tracklet.points - np.float32([45.0, 0.0])
     tracklet.anchor_points = tracklet.anchor_points - np.float32([25.0, 0.0])
     for index in (4, 5):
-        (_, [track]), = run(scene, tracker, [index])
+        ((_, [track]),) = run(scene, tracker, [index])
     _, masks = scene.render(5)
     (truth,) = scene.detections(masks)
     assert track.track_id == 1
@@ -284,7 +292,7 @@ def test_a_coasting_track_of_an_animal_that_stopped_waits_for_it(decay, same_tra
     run(walking, tracker, range(1, 11))
     _scramble(tracker, walking, 11, seed=3)
     run(grazing, tracker, range(12, 21), skip={0})
-    (_, tracks), = run(grazing, tracker, [21])
+    ((_, tracks),) = run(grazing, tracker, [21])
     assert ([t.track_id for t in tracks] == [1]) is same_track
 
 
@@ -301,12 +309,12 @@ def test_animals_the_detector_misses_until_their_tracks_end_take_their_own_ids_b
     config = TrackerConfig(windows_per_frame=24, reid_frames=25)
     scene = Scene(640, 480, [(150, 200, 30, 20, 3, 0), (150, 260, 30, 20, 3, 0)], seed=21)
     tracker = WildLiveTracker((640, 480), config)
-    (_, tracks), = run(scene, tracker, range(1, 6))[-1:]
+    ((_, tracks),) = run(scene, tracker, range(1, 6))[-1:]
     before = _ids_by_animal(scene, 5, tracks)
     ended = run(scene, tracker, range(6, 6 + missed_frames), skip={0, 1})
     assert ended[-1][1] == [], "the accumulator ended both tracks"
     found = 6 + missed_frames
-    (_, tracks), = run(scene, tracker, [found])
+    ((_, tracks),) = run(scene, tracker, [found])
     after = _ids_by_animal(scene, found, tracks)
     if missed_frames < config.reid_frames:
         assert after == before
@@ -325,8 +333,12 @@ def test_one_box_over_two_neighbours_does_not_become_either_tracks_box(no_refres
     for index in range(4, 12):
         frame, masks = scene.render(index)
         a, b = scene.detections(masks, 0.9)
-        merged = Detection(box=(min(a.box[0], b.box[0]), min(a.box[1], b.box[1]), max(a.box[2], b.box[2]),
-                                max(a.box[3], b.box[3])), score=0.9, class_id=a.class_id, class_name=a.class_name)
+        merged = Detection(
+            box=(min(a.box[0], b.box[0]), min(a.box[1], b.box[1]), max(a.box[2], b.box[2]), max(a.box[3], b.box[3])),
+            score=0.9,
+            class_id=a.class_id,
+            class_name=a.class_name,
+        )
         seen = [merged] if index % 2 else [a, b]
         tracks = tracker.update(frame, [(w, inside(w, seen)) for w in tracker.plan_windows(index)])
     _, masks = scene.render(11)

@@ -7,7 +7,9 @@ FULL = Window(0, 0, 1000, 1000, WindowKind.FULL)
 
 
 def det(box, mask=None, offset=(0, 0), edge=False, score=0.9):
-    return Detection(box=box, score=score, class_id=22, class_name="zebra", mask=mask, mask_offset=offset, at_window_edge=edge)
+    return Detection(
+        box=box, score=score, class_id=22, class_name="zebra", mask=mask, mask_offset=offset, at_window_edge=edge
+    )
 
 
 def test_poa_counts_points_inside_the_mask():

@@ -28,7 +28,12 @@ from tests.perception.tracker_scenes import Scene
 REPO = Path(__file__).resolve().parents[2]
 WIDTH, HEIGHT = 1280, 720
 # Small, slow animals, as zebras seen from 90 m with an HD camera.
-HERD = [(700, 600, 18, 5, 1.0, 0.5), (760, 640, 18, 5, 1.0, 0.5), (820, 590, 18, 5, 0.5, 1.0), (650, 660, 16, 5, 1.0, 0.0)]
+HERD = [
+    (700, 600, 18, 5, 1.0, 0.5),
+    (760, 640, 18, 5, 1.0, 0.5),
+    (820, 590, 18, 5, 0.5, 1.0),
+    (650, 660, 16, 5, 1.0, 0.0),
+]
 
 
 class PanningView:
@@ -108,9 +113,16 @@ class DemoView:
         self.frame = index
         pitch, yaw = self.angles[max(k for k in self.angles if k <= index)]
         origin = self.world.frame
-        pose = CameraPose.from_geodetic(origin, origin.lat_deg, origin.lon_deg, origin.ground_alt_amsl_m + 90.0,
-                                        yaw_deg=self.yaw, gimbal_pitch_deg=pitch, gimbal_yaw_deg=yaw,
-                                        gimbal_frame="earth")
+        pose = CameraPose.from_geodetic(
+            origin,
+            origin.lat_deg,
+            origin.lon_deg,
+            origin.ground_alt_amsl_m + 90.0,
+            yaw_deg=self.yaw,
+            gimbal_pitch_deg=pitch,
+            gimbal_yaw_deg=yaw,
+            gimbal_frame="earth",
+        )
         frame = self.world.render(pose, self.camera)
         dets = []
         for b in frame.boxes:

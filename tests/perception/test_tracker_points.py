@@ -11,7 +11,9 @@ from tests.perception.tracker_scenes import Scene
 def _blob_detection(mask: np.ndarray) -> Detection:
     rows, cols = np.nonzero(mask)
     x1, y1, x2, y2 = cols.min(), rows.min(), cols.max() + 1, rows.max() + 1
-    return Detection((float(x1), float(y1), float(x2), float(y2)), 0.9, 22, "zebra", mask[y1:y2, x1:x2].copy(), (int(x1), int(y1)))
+    return Detection(
+        (float(x1), float(y1), float(x2), float(y2)), 0.9, 22, "zebra", mask[y1:y2, x1:x2].copy(), (int(x1), int(y1))
+    )
 
 
 def test_points_are_the_strongest_harris_corners_inside_the_eroded_mask():
@@ -54,7 +56,9 @@ def test_colour_conversion_uses_bgr_weights():
 
 
 def test_lk_on_crops_agrees_with_lk_on_the_whole_frame():
-    scene = Scene(1920, 1080, [(300, 300, 40, 25, 6, 3), (1500, 800, 35, 30, -5, 4), (1000, 200, 30, 30, 2, -7)], seed=7)
+    scene = Scene(
+        1920, 1080, [(300, 300, 40, 25, 6, 3), (1500, 800, 35, 30, -5, 4), (1000, 200, 30, 30, 2, -7)], seed=7
+    )
     first, masks = scene.render(1)
     second, _ = scene.render(2)
     config = TrackerConfig()
@@ -75,5 +79,5 @@ def test_forward_backward_check_rejects_points_on_an_unrelated_image():
     g1 = to_gray(frame)
     other = to_gray(Scene(400, 300, [], seed=99).render(1)[0])
     pts = select_points(g1, _blob_detection(masks[0]), 5, TrackerConfig())
-    (_, keep), = track_points(g1, other, [pts], TrackerConfig(lk_fb_max_error_px=0.5))
+    ((_, keep),) = track_points(g1, other, [pts], TrackerConfig(lk_fb_max_error_px=0.5))
     assert not keep.all()

@@ -72,4 +72,3 @@ def test_points_keep_off_the_outline_by_a_margin_that_fits_the_animal(across):
     # Three points are what the median-motion check needs; five fit an animal 9 px across.
     assert len(points) >= (3 if across < 9 else config.points_per_track), points
     assert min(depth) > margin, (margin, depth)
-

@@ -69,7 +69,12 @@ def test_without_tracks_track_slots_go_to_border_windows():
 
 @pytest.mark.parametrize(
     "box",
-    [(0.0, 0.0, 40.0, 30.0), (3800.0, 2130.0, 3840.0, 2160.0), (3790.0, 5.0, 3835.0, 45.0), (10.0, 2100.0, 60.0, 2150.0)],
+    [
+        (0.0, 0.0, 40.0, 30.0),
+        (3800.0, 2130.0, 3840.0, 2160.0),
+        (3790.0, 5.0, 3835.0, 45.0),
+        (10.0, 2100.0, 60.0, 2150.0),
+    ],
 )
 def test_track_window_is_clamped_inside_the_frame_and_holds_the_box(box):
     w = track_window(box, 3840, 2160, 640)

@@ -32,7 +32,9 @@ class Blob:
 
 
 class Scene:
-    def __init__(self, width: int, height: int, blobs: list[tuple[float, float, int, int, float, float]], seed: int = 0):
+    def __init__(
+        self, width: int, height: int, blobs: list[tuple[float, float, int, int, float, float]], seed: int = 0
+    ):
         rng = np.random.default_rng(seed)
         self.width, self.height = width, height
         self.background = texture(rng, height, width, 3.0, 40, 120)

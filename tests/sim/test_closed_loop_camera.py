@@ -34,8 +34,9 @@ SEEN_TOGETHER_S = 0.002
 def test_frames_are_stamped_when_the_pose_they_show_is_published(tmp_path):
     vehicle = SimVehicle(flavour="px4", target=f"udp://127.0.0.1:{free_udp_port()}", gimbal=True)
     world = World.from_scenario(load_scenario(WORLD))
-    camera = ClosedLoopCamera(world, vehicle, CameraConfig(width=320, height=180, hfov_deg=30.0), FRAME_HZ,
-                              tmp_path / "world", time.monotonic)
+    camera = ClosedLoopCamera(
+        world, vehicle, CameraConfig(width=320, height=180, hfov_deg=30.0), FRAME_HZ, tmp_path / "world", time.monotonic
+    )
     published: list[float] = []  # when each new truth was first seen
     stop = threading.Event()
 
@@ -62,8 +63,9 @@ def test_frames_are_stamped_when_the_pose_they_show_is_published(tmp_path):
     # The camera and the sampler see a new truth at about the same moment; either may note it first.
     shown = [published[bisect.bisect_right(published, stamp + SEEN_TOGETHER_S) - 1] for stamp in stamps]
     ages_ms = sorted((stamp - at) * 1000.0 for stamp, at in zip(stamps, shown))
-    print(f"frame stamp after its pose was published (ms): median {statistics.median(ages_ms):.1f}, "
-          f"max {ages_ms[-1]:.1f}")
+    print(
+        f"frame stamp after its pose was published (ms): median {statistics.median(ages_ms):.1f}, max {ages_ms[-1]:.1f}"
+    )
     # Up to a whole 20 ms step old (10 ms in the median) when a frame takes whatever truth is there.
     assert statistics.median(ages_ms) <= 3.0
 
@@ -71,8 +73,15 @@ def test_frames_are_stamped_when_the_pose_they_show_is_published(tmp_path):
 def test_kept_video_holds_each_frame_the_camera_returned_in_order(tmp_path):
     vehicle = SimVehicle(flavour="px4", target=f"udp://127.0.0.1:{free_udp_port()}", gimbal=True)
     world = World.from_scenario(load_scenario(WORLD))
-    camera = ClosedLoopCamera(world, vehicle, CameraConfig(width=320, height=180, hfov_deg=30.0), 20.0,
-                              tmp_path / "world", time.monotonic, video_path=tmp_path / "video.mp4")
+    camera = ClosedLoopCamera(
+        world,
+        vehicle,
+        CameraConfig(width=320, height=180, hfov_deg=30.0),
+        20.0,
+        tmp_path / "world",
+        time.monotonic,
+        video_path=tmp_path / "video.mp4",
+    )
     vehicle.start()
     try:
         images = [camera.read()[2] for _ in range(6)]

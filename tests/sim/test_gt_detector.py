@@ -106,7 +106,9 @@ def test_spec_parsing_and_errors(tmp_path):
     scene = make_scene(tmp_path / "scene")
     assert is_sim_gt(f"sim-gt:{scene}") and not is_sim_gt("model.onnx")
     path, config = parse_spec(f"sim-gt:{scene}?miss_rate=0.2&box_jitter_px=1.5")
-    assert path == scene and config.miss_rate == 0.2 and config.box_jitter_px == 1.5 and config.false_positive_rate == 0.02
+    assert (
+        path == scene and config.miss_rate == 0.2 and config.box_jitter_px == 1.5 and config.false_positive_rate == 0.02
+    )
     with pytest.raises(ConfigError, match="miss_rat: unknown key"):
         parse_spec(f"sim-gt:{scene}?miss_rat=0.2")
     with pytest.raises(ConfigError, match="no masks/ folder"):

@@ -102,7 +102,9 @@ def test_animals_csv_positions_project_to_box_centres_at_nadir(hover_run: Path):
         assert t["frame"] == frame_number and t["gimbal_pitch_deg"] == -90.0 and t["gimbal_yaw_deg"] == 0.0
         cam = t["camera"]
         # Camera and animal in the camera's own ENU frame: at nadir with yaw 0, image right = east, down = south.
-        east, north, up = pymap3d.geodetic2enu(float(row[4]), float(row[5]), float(row[6]), t["lat"], t["lon"], t["alt_amsl_m"])
+        east, north, up = pymap3d.geodetic2enu(
+            float(row[4]), float(row[5]), float(row[6]), t["lat"], t["lon"], t["alt_amsl_m"]
+        )
         u = cam["cx"] + cam["fx"] * east / -up
         v = cam["cy"] - cam["fy"] * north / -up
         box = boxes.get((frame_number, animal_id))
@@ -115,8 +117,22 @@ def test_animals_csv_positions_project_to_box_centres_at_nadir(hover_run: Path):
 
 def test_telemetry_has_every_contracted_key(hover_run: Path):
     record = json.loads((hover_run / "telemetry.jsonl").read_text().splitlines()[0])
-    assert set(record) == {"frame", "time_s", "lat", "lon", "alt_amsl_m", "alt_rel_m", "roll_deg", "pitch_deg",
-                           "yaw_deg", "gimbal_roll_deg", "gimbal_pitch_deg", "gimbal_yaw_deg", "gimbal_frame", "camera"}
+    assert set(record) == {
+        "frame",
+        "time_s",
+        "lat",
+        "lon",
+        "alt_amsl_m",
+        "alt_rel_m",
+        "roll_deg",
+        "pitch_deg",
+        "yaw_deg",
+        "gimbal_roll_deg",
+        "gimbal_pitch_deg",
+        "gimbal_yaw_deg",
+        "gimbal_frame",
+        "camera",
+    }
     assert record["gimbal_frame"] == "earth" and record["alt_rel_m"] == 40.0
     assert record["alt_amsl_m"] == pytest.approx(1820.0, abs=0.01)
     assert (record["lat"], record["lon"]) == pytest.approx((0.02, 36.90))
@@ -165,23 +181,31 @@ def test_shipped_scenarios_validate_and_match_their_briefs():
     names = {p.stem for p in SCENARIOS}
     assert {"herd_crossing", "mixed_species", "approach", "orbit"} <= names
     # The scenario along ../shared's autopilot log needs that log; the others must load anywhere.
-    scenarios = {p.stem: load_scenario(p) for p in SCENARIOS
-                 if p.stem != "vtol-log" or (SHARED / "telemetry" / "vtol.tlog").is_file()}
+    scenarios = {
+        p.stem: load_scenario(p)
+        for p in SCENARIOS
+        if p.stem != "vtol-log" or (SHARED / "telemetry" / "vtol.tlog").is_file()
+    }
     crossing = scenarios["herd_crossing"]
     assert sum(h.count for h in crossing.herds if h.species == "zebra") >= 15
     assert {h.species for h in scenarios["mixed_species"].herds} == {"zebra", "giraffe", "elephant"}
     assert scenarios["orbit"].trajectory.kind == "orbit"
     approach = scenarios["approach"]
     assert approach.trajectory.kind == "hover"
-    assert all((h.goal_east_m, h.goal_north_m) == (approach.trajectory.east_m, approach.trajectory.north_m)
-               for h in approach.herds)
+    assert all(
+        (h.goal_east_m, h.goal_north_m) == (approach.trajectory.east_m, approach.trajectory.north_m)
+        for h in approach.herds
+    )
     oblique = scenarios["oblique_herd"]
     assert -45.0 <= oblique.trajectory.gimbal_pitch_deg <= -30.0 and 60.0 <= oblique.trajectory.alt_rel_m <= 90.0
     assert {h.species for h in oblique.herds} == {"zebra", "giraffe"}
     assert {h.behaviour for h in oblique.herds} >= {"walk", "graze"}
     walking = [h for h in oblique.herds if h.behaviour == "walk"]
-    assert any(abs((a.heading_deg - b.heading_deg + 180.0) % 360.0 - 180.0) >= 90.0  # paths that cross
-               for a in walking for b in walking)
+    assert any(
+        abs((a.heading_deg - b.heading_deg + 180.0) % 360.0 - 180.0) >= 90.0  # paths that cross
+        for a in walking
+        for b in walking
+    )
 
 
 def test_rendering_again_into_a_folder_leaves_no_stale_frames(tmp_path: Path):

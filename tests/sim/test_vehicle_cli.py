@@ -16,8 +16,18 @@ def test_cli_vehicle_sends_heartbeats_and_home_to_the_target(capsys):
         station.bind(("127.0.0.1", 0))
         station.settimeout(3.0)
         port = station.getsockname()[1]
-        argv = ["sim", "vehicle", "--autopilot", "ardupilot", "--target", f"udp://127.0.0.1:{port}",
-                "--home=-1.5,35.2,1650", "--gimbal", "--duration", "1.5"]
+        argv = [
+            "sim",
+            "vehicle",
+            "--autopilot",
+            "ardupilot",
+            "--target",
+            f"udp://127.0.0.1:{port}",
+            "--home=-1.5,35.2,1650",
+            "--gimbal",
+            "--duration",
+            "1.5",
+        ]
         result: list[int] = []
         runner = threading.Thread(target=lambda: result.append(main(argv)))
         runner.start()
@@ -43,7 +53,9 @@ def test_cli_vehicle_rejects_a_malformed_home(capsys):
     assert "--home must be LAT,LON,ALT" in capsys.readouterr().err
 
 
-@pytest.mark.parametrize("flag, value, named", [("--target", "tcp://127.0.0.1:1", "udp://"), ("--speedup", "500", "speedup")])
+@pytest.mark.parametrize(
+    "flag, value, named", [("--target", "tcp://127.0.0.1:1", "udp://"), ("--speedup", "500", "speedup")]
+)
 def test_cli_vehicle_reports_bad_values_in_one_line(flag, value, named, capsys):
     assert main(["sim", "vehicle", "--duration", "0.1", flag, value]) == 2
     err = capsys.readouterr().err

@@ -141,7 +141,9 @@ def test_offboard_position_then_velocity(flavour):
             await client.offboard.set_position_ned(PositionNedYaw(15.0, -10.0, -12.0, 90.0))
             local = await client.first(
                 client.telemetry.subscribe_position_velocity_ned(),
-                lambda pv: math.dist((pv.position.north_m, pv.position.east_m, pv.position.down_m), (15, -10, -12)) < 0.5,
+                lambda pv: (
+                    math.dist((pv.position.north_m, pv.position.east_m, pv.position.down_m), (15, -10, -12)) < 0.5
+                ),
                 timeout_s=20.0,
             )
             assert local.position.down_m == pytest.approx(-12.0, abs=0.5)
@@ -207,6 +209,7 @@ def test_ardupilot_stops_after_guid_timeout():
 @pytest.mark.parametrize("flavour", FLAVOURS)
 def test_params_read_set_and_list(flavour):
     name = "COM_OF_LOSS_T" if flavour == "px4" else "GUID_TIMEOUT"
+
     async def scenario():
         async with connected(flavour) as client:
             default = client.vehicle.params[name]
@@ -253,7 +256,10 @@ def test_gimbal_follows_set_angles_and_roi_within_slew_limits(flavour):
             await gimbal.set_angles(gimbal_id, 0.0, -20.0, 30.0, GimbalMode.YAW_LOCK, SendMode.ONCE)
             async for attitude in gimbal.subscribe_attitude():
                 pitches.append(attitude.euler_angle_north.pitch_deg)
-                if abs(attitude.euler_angle_north.pitch_deg + 20.0) < 0.5 and abs(attitude.euler_angle_north.yaw_deg - 30.0) < 0.5:
+                if (
+                    abs(attitude.euler_angle_north.pitch_deg + 20.0) < 0.5
+                    and abs(attitude.euler_angle_north.yaw_deg - 30.0) < 0.5
+                ):
                     break
             # -90 -> -20 is 70 degrees: at the slew rate that takes 70 / slew simulated seconds
             assert (time.monotonic() - started) * SPEEDUP >= (70.0 / slew) * 0.8, "faster than the slew rate"
@@ -267,8 +273,10 @@ def test_gimbal_follows_set_angles_and_roi_within_slew_limits(flavour):
             expected_pitch = -math.degrees(math.atan2(10.0, 30.0))
             attitude = await client.first(
                 gimbal.subscribe_attitude(),
-                lambda a: abs(a.euler_angle_north.yaw_deg - 90.0) < 1.0
-                and abs(a.euler_angle_north.pitch_deg - expected_pitch) < 1.0,
+                lambda a: (
+                    abs(a.euler_angle_north.yaw_deg - 90.0) < 1.0
+                    and abs(a.euler_angle_north.pitch_deg - expected_pitch) < 1.0
+                ),
                 timeout_s=10.0,
             )
             assert attitude.euler_angle_north.pitch_deg == pytest.approx(expected_pitch, abs=1.0)
@@ -277,7 +285,10 @@ def test_gimbal_follows_set_angles_and_roi_within_slew_limits(flavour):
             await gimbal.set_angles(gimbal_id, 0.0, -45.0, -30.0, GimbalMode.YAW_FOLLOW, SendMode.STREAM)
             await client.first(
                 gimbal.subscribe_attitude(),
-                lambda a: abs(a.euler_angle_forward.pitch_deg + 45.0) < 0.5 and abs(a.euler_angle_forward.yaw_deg + 30.0) < 0.5,
+                lambda a: (
+                    abs(a.euler_angle_forward.pitch_deg + 45.0) < 0.5
+                    and abs(a.euler_angle_forward.yaw_deg + 30.0) < 0.5
+                ),
                 timeout_s=10.0,
             )
             truth = client.vehicle.truth()

@@ -60,8 +60,7 @@ def yaw_at(time_s: float) -> float:
     return 340.0 + turned
 
 
-def line_and_turn(duration_s: float = 30.0, start_alt_m: float = START_ALT_M, climb_mps: float = CLIMB_MPS
-                  ) -> Playback:
+def line_and_turn(duration_s: float = 30.0, start_alt_m: float = START_ALT_M, climb_mps: float = CLIMB_MPS) -> Playback:
     """The recording, integrated on a fine step and sampled every SAMPLE_S."""
     samples, north, east, dt = [], 0.0, 0.0, 0.005
     steps_per_sample = round(SAMPLE_S / dt)
@@ -72,11 +71,19 @@ def line_and_turn(duration_s: float = 30.0, start_alt_m: float = START_ALT_M, cl
             up = start_alt_m + climb_mps * time_s
             lat, lon, alt = pymap3d.ned2geodetic(north, east, -up, *HOME)
             turning = TURN_START_S < time_s < TURN_START_S + TURN_S
-            samples.append(PlaybackSample(
-                time_s=time_s, lat_deg=float(lat), lon_deg=float(lon), alt_amsl_m=float(alt), alt_rel_m=up,
-                vel_ned_mps=(SPEED_MPS * math.cos(yaw), SPEED_MPS * math.sin(yaw), -climb_mps),
-                roll_deg=BANK_DEG if turning else 0.0, pitch_deg=-6.0, yaw_deg=wrap_deg(math.degrees(yaw)),
-            ))
+            samples.append(
+                PlaybackSample(
+                    time_s=time_s,
+                    lat_deg=float(lat),
+                    lon_deg=float(lon),
+                    alt_amsl_m=float(alt),
+                    alt_rel_m=up,
+                    vel_ned_mps=(SPEED_MPS * math.cos(yaw), SPEED_MPS * math.sin(yaw), -climb_mps),
+                    roll_deg=BANK_DEG if turning else 0.0,
+                    pitch_deg=-6.0,
+                    yaw_deg=wrap_deg(math.degrees(yaw)),
+                )
+            )
         mid_yaw = math.radians(yaw_at(time_s + dt / 2))
         north += SPEED_MPS * math.cos(mid_yaw) * dt
         east += SPEED_MPS * math.sin(mid_yaw) * dt
@@ -135,14 +142,22 @@ def test_playback_interpolates_the_short_way_round_and_holds_its_ends():
     assert playback.home == pytest.approx((1.0, 179.9998, 80.0))
 
 
-@pytest.mark.parametrize("samples, message", [
-    ([], "at least one sample"),
-    ([PlaybackSample(1.0, 0, 0, 10, 0, (0, 0, 0), 0, 0, 0), PlaybackSample(1.0, 0, 0, 10, 0, (0, 0, 0), 0, 0, 0)],
-     "sample 1: time_s 1.0 is not after"),
-    ([PlaybackSample(0.0, 0, 0, math.nan, 0, (0, 0, 0), 0, 0, 0)], "sample 0: alt_amsl_m must be finite"),
-    ([PlaybackSample(0.0, 0, 0, 10, 0, (0, 0), 0, 0, 0)], "sample 0: vel_ned_mps must be finite"),
-    ([PlaybackSample(0.0, 91.0, 0, 10, 0, (0, 0, 0), 0, 0, 0)], "sample 0: lat_deg, lon_deg 91.0, 0 out of range"),
-])
+@pytest.mark.parametrize(
+    "samples, message",
+    [
+        ([], "at least one sample"),
+        (
+            [
+                PlaybackSample(1.0, 0, 0, 10, 0, (0, 0, 0), 0, 0, 0),
+                PlaybackSample(1.0, 0, 0, 10, 0, (0, 0, 0), 0, 0, 0),
+            ],
+            "sample 1: time_s 1.0 is not after",
+        ),
+        ([PlaybackSample(0.0, 0, 0, math.nan, 0, (0, 0, 0), 0, 0, 0)], "sample 0: alt_amsl_m must be finite"),
+        ([PlaybackSample(0.0, 0, 0, 10, 0, (0, 0), 0, 0, 0)], "sample 0: vel_ned_mps must be finite"),
+        ([PlaybackSample(0.0, 91.0, 0, 10, 0, (0, 0, 0), 0, 0, 0)], "sample 0: lat_deg, lon_deg 91.0, 0 out of range"),
+    ],
+)
 def test_playback_rejects_bad_samples_naming_them(samples, message):
     with pytest.raises(ValueError, match=message):
         Playback(samples)
@@ -163,8 +178,9 @@ def stepped(vehicle: SimVehicle, seconds: float) -> None:
 @pytest.mark.parametrize("flavour", ["px4", "ardupilot"])
 def test_stepped_vehicle_reports_the_playback_whatever_it_is_commanded(flavour):
     playback = line_and_turn(12.0)
-    vehicle = SimVehicle(flavour=flavour, target=f"udp://127.0.0.1:{free_udp_port()}", playback=playback,
-                         playback_start_s=2.0)
+    vehicle = SimVehicle(
+        flavour=flavour, target=f"udp://127.0.0.1:{free_udp_port()}", playback=playback, playback_start_s=2.0
+    )
     fc = vehicle.controller
     try:
         assert vehicle.home == pytest.approx(HOME, abs=1e-9)
@@ -173,7 +189,8 @@ def test_stepped_vehicle_reports_the_playback_whatever_it_is_commanded(flavour):
         assert fc.arm() == mavlink.MAV_RESULT_ACCEPTED
         assert fc.disarm() == mavlink.MAV_RESULT_DENIED  # not landed
         assert fc.set_mode(fc.spec.mode_by_name(fc.spec.offboard_mode)) == (
-            mavlink.MAV_RESULT_TEMPORARILY_REJECTED if flavour == "px4" else mavlink.MAV_RESULT_ACCEPTED)
+            mavlink.MAV_RESULT_TEMPORARILY_REJECTED if flavour == "px4" else mavlink.MAV_RESULT_ACCEPTED
+        )
 
         def check(expected_mode: str) -> None:
             truth = vehicle.truth()
@@ -183,7 +200,8 @@ def test_stepped_vehicle_reports_the_playback_whatever_it_is_commanded(flavour):
             assert truth.alt_agl == pytest.approx(expected.alt_rel_m, abs=1e-9)
             assert truth.vel_ned == pytest.approx(expected.vel_ned_mps, abs=1e-9)
             assert (truth.roll, truth.pitch, truth.yaw) == pytest.approx(
-                (expected.roll_deg, expected.pitch_deg, expected.yaw_deg), abs=1e-9)
+                (expected.roll_deg, expected.pitch_deg, expected.yaw_deg), abs=1e-9
+            )
             assert (truth.armed, truth.mode) == (True, expected_mode)
 
         # setpoints that would throw a physics vehicle 8 m/s east and 5 m/s down, through the turn
@@ -209,8 +227,10 @@ def test_stepped_vehicle_reports_the_playback_whatever_it_is_commanded(flavour):
 
 def test_a_recorded_gimbal_is_reported_whatever_the_gimbal_is_told():
     # The camera slews from 30 to 60 degrees down and turns to 100 degrees from north over the recording.
-    samples = [replace(sample, gimbal_pitch_deg=-30.0 - 3.0 * sample.time_s, gimbal_yaw_deg=100.0)
-               for sample in line_and_turn(10.0).samples]
+    samples = [
+        replace(sample, gimbal_pitch_deg=-30.0 - 3.0 * sample.time_s, gimbal_yaw_deg=100.0)
+        for sample in line_and_turn(10.0).samples
+    ]
     playback = Playback(samples)
     vehicle = SimVehicle(target=f"udp://127.0.0.1:{free_udp_port()}", playback=playback, playback_start_s=0.0)
     try:
@@ -256,8 +276,9 @@ def test_recorded_takeoff_arms_and_landing_in_land_mode_disarms():
 @asynccontextmanager
 async def connected_to_playback(flavour: str, playback: Playback, gimbal: bool = False, **kwargs):
     port = free_udp_port()
-    vehicle = SimVehicle(flavour=flavour, target=f"udp://127.0.0.1:{port}", gimbal=gimbal, speedup=SPEEDUP,
-                         playback=playback, **kwargs)
+    vehicle = SimVehicle(
+        flavour=flavour, target=f"udp://127.0.0.1:{port}", gimbal=gimbal, speedup=SPEEDUP, playback=playback, **kwargs
+    )
     mavsdk = Mavsdk(Configuration.create_with_component_type(ComponentType.COMPANION_COMPUTER))
     vehicle.start()
     try:
@@ -282,9 +303,11 @@ class PoseRecorder:
 
     def start(self) -> "PoseRecorder":
         telemetry = self.client.telemetry
-        for subscription, into in ((telemetry.subscribe_position(), self.positions),
-                                   (telemetry.subscribe_attitude_euler(), self.attitudes),
-                                   (telemetry.subscribe_velocity_ned(), self.velocities)):
+        for subscription, into in (
+            (telemetry.subscribe_position(), self.positions),
+            (telemetry.subscribe_attitude_euler(), self.attitudes),
+            (telemetry.subscribe_velocity_ned(), self.velocities),
+        ):
             self._tasks.append(asyncio.create_task(self._collect(subscription, into)))
         return self
 
@@ -300,20 +323,32 @@ class PoseRecorder:
         """Every value matches the playback at a time just before it arrived; the median lag of each stream."""
         lags: dict[str, float] = {}
         for name, values, errors, tolerance in (
-            ("position", self.positions,
-             lambda p: reference.position_errors(p.latitude_deg, p.longitude_deg, p.absolute_altitude_m),
-             POSITION_TOL_M),
-            ("attitude", self.attitudes, lambda a: reference.attitude_errors(a.roll_deg, a.pitch_deg, a.yaw_deg),
-             ATTITUDE_TOL_DEG),
-            ("velocity", self.velocities, lambda v: reference.velocity_errors(v.north_m_s, v.east_m_s, v.down_m_s),
-             VELOCITY_TOL_MPS),
+            (
+                "position",
+                self.positions,
+                lambda p: reference.position_errors(p.latitude_deg, p.longitude_deg, p.absolute_altitude_m),
+                POSITION_TOL_M,
+            ),
+            (
+                "attitude",
+                self.attitudes,
+                lambda a: reference.attitude_errors(a.roll_deg, a.pitch_deg, a.yaw_deg),
+                ATTITUDE_TOL_DEG,
+            ),
+            (
+                "velocity",
+                self.velocities,
+                lambda v: reference.velocity_errors(v.north_m_s, v.east_m_s, v.down_m_s),
+                VELOCITY_TOL_MPS,
+            ),
         ):
             assert len(values) >= 20, f"too few {name} reports: {len(values)}"
             stream_lags = []
             for received_s, value in values:
                 matched = reference.latest_match(errors(value), tolerance, start_s + received_s)
-                assert matched is not None, \
+                assert matched is not None, (
                     f"{name} {value} at {received_s:.3f} s matches no playback pose of the {SEARCH_WINDOW_S} s before"
+                )
                 stream_lags.append(start_s + received_s - matched)
                 if name == "position":
                     index = round((matched - reference.times[0]) / GRID_S)
@@ -374,8 +409,11 @@ def test_commands_are_recorded_in_order_and_move_nothing(flavour):
             await gimbal.set_angles(gimbal_id, 0.0, -30.0, 45.0, GimbalMode.YAW_LOCK, SendMode.ONCE)
             attitude = await client.first(
                 gimbal.subscribe_attitude(),
-                lambda a: abs(a.euler_angle_north.pitch_deg + 30.0) < 0.5
-                and abs(wrap_deg(a.euler_angle_north.yaw_deg - 45.0)) < 0.5)
+                lambda a: (
+                    abs(a.euler_angle_north.pitch_deg + 30.0) < 0.5
+                    and abs(wrap_deg(a.euler_angle_north.yaw_deg - 45.0)) < 0.5
+                ),
+            )
             assert attitude.euler_angle_north.pitch_deg == pytest.approx(-30.0, abs=0.5)
 
             await client.offboard.set_velocity_ned(sent[0])
@@ -409,10 +447,12 @@ def test_commands_are_recorded_in_order_and_move_nothing(flavour):
     assert heard == expected
 
     gimbal = [c.message for c in received if c.kind == "gimbal"]
-    configure = [m for m in gimbal if m.get_type() == "COMMAND_LONG"
-                 and m.command == mavlink.MAV_CMD_DO_GIMBAL_MANAGER_CONFIGURE]
-    pitchyaw = [m for m in gimbal if m.get_type() == "COMMAND_LONG"
-                and m.command == mavlink.MAV_CMD_DO_GIMBAL_MANAGER_PITCHYAW]
+    configure = [
+        m for m in gimbal if m.get_type() == "COMMAND_LONG" and m.command == mavlink.MAV_CMD_DO_GIMBAL_MANAGER_CONFIGURE
+    ]
+    pitchyaw = [
+        m for m in gimbal if m.get_type() == "COMMAND_LONG" and m.command == mavlink.MAV_CMD_DO_GIMBAL_MANAGER_PITCHYAW
+    ]
     streamed = [m for m in gimbal if m.get_type() == "GIMBAL_MANAGER_SET_ATTITUDE"]
     assert configure and pitchyaw and streamed
     assert {(m.param1, m.param2) for m in pitchyaw} == {(-30.0, 45.0)}
@@ -424,8 +464,10 @@ def test_commands_are_recorded_in_order_and_move_nothing(flavour):
     assert requested[:2] == ["ARM", spec.offboard_mode] and requested[-2:] == ["RTL", "LAND"], requested
     holds = requested[2:-2]
     assert holds and all(spec.mode_by_name(name).behaviour is Behaviour.HOLD for name in holds), requested
-    print(f"{flavour}: {len(setpoints)} setpoints received for {len(sent)} sent, {len(gimbal)} gimbal commands, "
-          f"mode requests {requested}")
+    print(
+        f"{flavour}: {len(setpoints)} setpoints received for {len(sent)} sent, {len(gimbal)} gimbal commands, "
+        f"mode requests {requested}"
+    )
 
 
 def requested_mode(spec, message) -> str:
@@ -435,22 +477,40 @@ def requested_mode(spec, message) -> str:
     if message.command == mavlink.MAV_CMD_COMPONENT_ARM_DISARM:
         return "ARM" if message.param1 == 1.0 else "DISARM"
     if message.command == mavlink.MAV_CMD_DO_SET_MODE:
-        mode = (spec.mode_from_px4_parts(int(message.param2), int(message.param3)) if spec.params_bytewise
-                else spec.mode_by_custom(int(message.param2)))
+        mode = (
+            spec.mode_from_px4_parts(int(message.param2), int(message.param3))
+            if spec.params_bytewise
+            else spec.mode_by_custom(int(message.param2))
+        )
         return mode.name
-    return {mavlink.MAV_CMD_NAV_RETURN_TO_LAUNCH: "RTL", mavlink.MAV_CMD_NAV_LAND: "LAND",
-            mavlink.MAV_CMD_NAV_TAKEOFF: "TAKEOFF"}[message.command]
+    return {
+        mavlink.MAV_CMD_NAV_RETURN_TO_LAUNCH: "RTL",
+        mavlink.MAV_CMD_NAV_LAND: "LAND",
+        mavlink.MAV_CMD_NAV_TAKEOFF: "TAKEOFF",
+    }[message.command]
 
 
 def write_scene_telemetry(playback: Playback, path) -> None:
     """The playback as a rendered scene's telemetry.jsonl (the renderer writes yaw in 0..360)."""
     with open(path, "w") as out:
         for s in playback.samples:
-            out.write(json.dumps({
-                "time_s": s.time_s, "lat": s.lat_deg, "lon": s.lon_deg, "alt_amsl_m": s.alt_amsl_m,
-                "alt_rel_m": s.alt_rel_m, "roll_deg": s.roll_deg, "pitch_deg": s.pitch_deg,
-                "yaw_deg": s.yaw_deg % 360.0, "gimbal_pitch_deg": -45.0, "gimbal_yaw_deg": 0.0,
-            }) + "\n")
+            out.write(
+                json.dumps(
+                    {
+                        "time_s": s.time_s,
+                        "lat": s.lat_deg,
+                        "lon": s.lon_deg,
+                        "alt_amsl_m": s.alt_amsl_m,
+                        "alt_rel_m": s.alt_rel_m,
+                        "roll_deg": s.roll_deg,
+                        "pitch_deg": s.pitch_deg,
+                        "yaw_deg": s.yaw_deg % 360.0,
+                        "gimbal_pitch_deg": -45.0,
+                        "gimbal_yaw_deg": 0.0,
+                    }
+                )
+                + "\n"
+            )
 
 
 def test_cli_vehicle_flies_a_scene_telemetry_playback(tmp_path, capsys):
@@ -460,8 +520,18 @@ def test_cli_vehicle_flies_a_scene_telemetry_playback(tmp_path, capsys):
         station.bind(("127.0.0.1", 0))
         station.settimeout(3.0)
         port = station.getsockname()[1]
-        argv = ["sim", "vehicle", "--target", f"udp://127.0.0.1:{port}", "--playback", str(tmp_path),
-                "--speedup", "4", "--duration", "1.5"]
+        argv = [
+            "sim",
+            "vehicle",
+            "--target",
+            f"udp://127.0.0.1:{port}",
+            "--playback",
+            str(tmp_path),
+            "--speedup",
+            "4",
+            "--duration",
+            "1.5",
+        ]
         result: list[int] = []
         runner = threading.Thread(target=lambda: result.append(main(argv)))
         runner.start()
@@ -484,8 +554,14 @@ def test_cli_vehicle_flies_a_scene_telemetry_playback(tmp_path, capsys):
     errors = []
     for position in positions:
         expected = playback.at(position.time_boot_ms / 1000.0)  # the scene's clock starts at 0
-        north, east, down = pymap3d.geodetic2ned(position.lat / 1e7, position.lon / 1e7, position.alt / 1e3,
-                                                 expected.lat_deg, expected.lon_deg, expected.alt_amsl_m)
+        north, east, down = pymap3d.geodetic2ned(
+            position.lat / 1e7,
+            position.lon / 1e7,
+            position.alt / 1e3,
+            expected.lat_deg,
+            expected.lon_deg,
+            expected.alt_amsl_m,
+        )
         errors.append(math.hypot(north, east, down))
         assert position.relative_alt / 1e3 == pytest.approx(expected.alt_rel_m, abs=0.002)
     # 1e-7 degree truncation, and time_boot_ms is truncated to 1 ms (1 cm at 10 m/s)
@@ -493,11 +569,14 @@ def test_cli_vehicle_flies_a_scene_telemetry_playback(tmp_path, capsys):
     print(f"largest position error over {len(positions)} GLOBAL_POSITION_INT: {max(errors):.4f} m")
 
 
-@pytest.mark.parametrize("extra, named", [
-    (["--playback", "synthetic:lat=0.1,lon=36.9,alt=50,heading=0,pitch=-45"], "a recording is needed"),
-    (["--playback", "/nonexistent/flight.tlog"], "no such file"),
-    (["--playback", "SCENE", "--home=-1.5,35.2,1650"], "--home and --playback exclude each other"),
-])
+@pytest.mark.parametrize(
+    "extra, named",
+    [
+        (["--playback", "synthetic:lat=0.1,lon=36.9,alt=50,heading=0,pitch=-45"], "a recording is needed"),
+        (["--playback", "/nonexistent/flight.tlog"], "no such file"),
+        (["--playback", "SCENE", "--home=-1.5,35.2,1650"], "--home and --playback exclude each other"),
+    ],
+)
 def test_cli_vehicle_playback_errors_are_one_line(extra, named, tmp_path, capsys):
     write_scene_telemetry(line_and_turn(2.0), tmp_path / "telemetry.jsonl")
     argv = ["sim", "vehicle", "--duration", "0.1"] + [str(tmp_path) if word == "SCENE" else word for word in extra]

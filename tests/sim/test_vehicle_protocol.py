@@ -73,8 +73,17 @@ def test_streams_leave_at_their_rates_from_the_autopilot_and_camera(station_and_
     assert any(h.get_srcComponent() == mavlink.MAV_COMP_ID_CAMERA for h in heartbeats)
     for kind in ("GLOBAL_POSITION_INT", "ATTITUDE"):
         assert len(of_type(messages, kind)) >= 20  # >= 10 Hz over 2 s
-    for kind in ("ATTITUDE_QUATERNION", "LOCAL_POSITION_NED", "GPS_RAW_INT", "SYS_STATUS", "BATTERY_STATUS",
-                 "HOME_POSITION", "EXTENDED_SYS_STATE", "GIMBAL_DEVICE_ATTITUDE_STATUS", "GIMBAL_MANAGER_STATUS"):
+    for kind in (
+        "ATTITUDE_QUATERNION",
+        "LOCAL_POSITION_NED",
+        "GPS_RAW_INT",
+        "SYS_STATUS",
+        "BATTERY_STATUS",
+        "HOME_POSITION",
+        "EXTENDED_SYS_STATE",
+        "GIMBAL_DEVICE_ATTITUDE_STATUS",
+        "GIMBAL_MANAGER_STATUS",
+    ):
         assert of_type(messages, kind), kind
 
 
@@ -82,8 +91,9 @@ def test_every_command_is_acknowledged_and_requests_are_answered(station_and_veh
     station, vehicle = station_and_vehicle
     station.command(mavlink.MAV_CMD_REQUEST_MESSAGE, mavlink.MAVLINK_MSG_ID_AUTOPILOT_VERSION)
     station.command(mavlink.MAV_CMD_REQUEST_MESSAGE, mavlink.MAVLINK_MSG_ID_GIMBAL_MANAGER_INFORMATION)
-    station.command(mavlink.MAV_CMD_REQUEST_MESSAGE, mavlink.MAVLINK_MSG_ID_CAMERA_INFORMATION,
-                    component=mavlink.MAV_COMP_ID_CAMERA)
+    station.command(
+        mavlink.MAV_CMD_REQUEST_MESSAGE, mavlink.MAVLINK_MSG_ID_CAMERA_INFORMATION, component=mavlink.MAV_COMP_ID_CAMERA
+    )
     station.command(mavlink.MAV_CMD_DO_FENCE_ENABLE, 1)  # not implemented: must still be answered
     vehicle.step()
     messages = station.received()
@@ -133,16 +143,43 @@ def test_global_setpoint_and_roi_location(station_and_vehicle):
     run_for(vehicle, 10.0, station)
     lat, lon, alt = pymap3d.ned2geodetic(30.0, -20.0, -15.0, *vehicle.home)
     setpoint = mavlink.MAVLink_set_position_target_global_int_message(
-        0, 1, 1, mavlink.MAV_FRAME_GLOBAL_INT, 0b110111111000, int(lat * 1e7), int(lon * 1e7), alt,
-        0, 0, 0, 0, 0, 0, 0, 0,
+        0,
+        1,
+        1,
+        mavlink.MAV_FRAME_GLOBAL_INT,
+        0b110111111000,
+        int(lat * 1e7),
+        int(lon * 1e7),
+        alt,
+        0,
+        0,
+        0,
+        0,
+        0,
+        0,
+        0,
+        0,
     )
     station.send(setpoint)
     station.command(mavlink.MAV_CMD_DO_SET_MODE, 1, 6, 0)  # PX4 main mode OFFBOARD
     roi_lat, roi_lon, roi_alt = pymap3d.ned2geodetic(30.0, 20.0, 0.0, *vehicle.home)
-    station.send(mavlink.MAVLink_command_int_message(
-        1, 1, mavlink.MAV_FRAME_GLOBAL, mavlink.MAV_CMD_DO_SET_ROI_LOCATION, 0, 0, 1, 0, 0, 0,
-        int(roi_lat * 1e7), int(roi_lon * 1e7), roi_alt,
-    ))
+    station.send(
+        mavlink.MAVLink_command_int_message(
+            1,
+            1,
+            mavlink.MAV_FRAME_GLOBAL,
+            mavlink.MAV_CMD_DO_SET_ROI_LOCATION,
+            0,
+            0,
+            1,
+            0,
+            0,
+            0,
+            int(roi_lat * 1e7),
+            int(roi_lon * 1e7),
+            roi_alt,
+        )
+    )
     for step in range(int(12.0 / vehicle.step_s)):
         if step % 5 == 0:
             station.send(setpoint)

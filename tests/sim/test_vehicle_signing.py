@@ -58,9 +58,14 @@ class RawClient:
         self.socket.sendto(message.pack(self.encoder), self.vehicle)
 
     def arm_and_wait_ack(self, seconds: float = 1.5) -> list:
-        self.send(mavlink.MAVLink_command_long_message(1, 1, mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 0, 1, 0, 0, 0, 0, 0, 0))
-        return [m for m in self.receive(seconds)
-                if m.get_type() == "COMMAND_ACK" and m.command == mavlink.MAV_CMD_COMPONENT_ARM_DISARM]
+        self.send(
+            mavlink.MAVLink_command_long_message(1, 1, mavlink.MAV_CMD_COMPONENT_ARM_DISARM, 0, 1, 0, 0, 0, 0, 0, 0)
+        )
+        return [
+            m
+            for m in self.receive(seconds)
+            if m.get_type() == "COMMAND_ACK" and m.command == mavlink.MAV_CMD_COMPONENT_ARM_DISARM
+        ]
 
     def close(self) -> None:
         self.socket.close()

@@ -19,13 +19,26 @@ SEED = 4
 
 
 def single(species: str, east: float, north: float, heading: float = 0.0) -> HerdConfig:
-    return HerdConfig(species=species, count=1, center_east_m=east, center_north_m=north, spread_m=0.01,
-                      heading_deg=heading, behaviour="graze")
+    return HerdConfig(
+        species=species,
+        count=1,
+        center_east_m=east,
+        center_north_m=north,
+        spread_m=0.01,
+        heading_deg=heading,
+        behaviour="graze",
+    )
 
 
 def test_boxes_are_the_tight_bounds_of_their_masks():
-    world = World([HerdConfig(species="zebra", count=12, spread_m=12.0), single("elephant", 6.0, 5.0),
-                   single("giraffe", -7.0, -4.0)], seed=SEED)
+    world = World(
+        [
+            HerdConfig(species="zebra", count=12, spread_m=12.0),
+            single("elephant", 6.0, 5.0),
+            single("giraffe", -7.0, -4.0),
+        ],
+        seed=SEED,
+    )
     pose = CameraPose(0.0, 0.0, 35.0, gimbal_pitch_deg=-90.0)
     for _ in range(3):
         frame = world.render(pose, SMALL)
@@ -41,8 +54,10 @@ def test_boxes_are_the_tight_bounds_of_their_masks():
 
 
 def test_ids_are_stable_and_follow_their_animals():
-    world = World([HerdConfig(species="zebra", count=8, spread_m=8.0, behaviour="walk", heading_deg=90.0,
-                              speed_m_s=2.0)], seed=SEED)
+    world = World(
+        [HerdConfig(species="zebra", count=8, spread_m=8.0, behaviour="walk", heading_deg=90.0, speed_m_s=2.0)],
+        seed=SEED,
+    )
     pose = CameraPose(0.0, 0.0, 40.0)
     gsd = 40.0 / SMALL.fx
     previous = None
@@ -63,8 +78,14 @@ def test_ids_are_stable_and_follow_their_animals():
 
 def test_animal_positions_project_to_box_centres_at_nadir():
     """Projection is computed here independently: nadir, yaw 0, image up = north."""
-    world = World([HerdConfig(species="zebra", count=10, spread_m=10.0), single("giraffe", 8.0, -6.0, 40.0),
-                   single("elephant", -9.0, 7.0, 300.0)], seed=SEED)
+    world = World(
+        [
+            HerdConfig(species="zebra", count=10, spread_m=10.0),
+            single("giraffe", 8.0, -6.0, 40.0),
+            single("elephant", -9.0, 7.0, 300.0),
+        ],
+        seed=SEED,
+    )
     camera = CameraConfig(width=960, height=540, hfov_deg=70.0)
     altitude = 45.0
     frame = world.render(CameraPose(0.0, 0.0, altitude, gimbal_pitch_deg=-90.0, gimbal_yaw_deg=0.0), camera)
@@ -110,8 +131,10 @@ def test_animals_cut_by_the_frame_edge_are_clipped_and_partly_visible():
 
 
 def test_walking_herd_moves_along_its_heading_and_stays_together():
-    world = World([HerdConfig(species="zebra", count=15, spread_m=10.0, heading_deg=90.0, behaviour="walk",
-                              speed_m_s=1.5)], seed=SEED)
+    world = World(
+        [HerdConfig(species="zebra", count=15, spread_m=10.0, heading_deg=90.0, behaviour="walk", speed_m_s=1.5)],
+        seed=SEED,
+    )
     start = np.array([[a.east_m, a.north_m] for a in world.animals])
     for _ in range(200):
         world.step(0.1)

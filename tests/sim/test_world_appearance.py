@@ -13,8 +13,7 @@ from perception.detector import load_detector
 from sim.scenario import GroundConfig, HerdConfig, load_scenario
 from sim.world import CameraPose, World
 from sim.world import appearance
-from sim.world.appearance import (VIEW_TOLERANCE_DEG, AppearanceLibrary, CutOut, Cycle, default_library,
-                                  view_distance)
+from sim.world.appearance import VIEW_TOLERANCE_DEG, AppearanceLibrary, CutOut, Cycle, default_library, view_distance
 from sim.world.geometry import PinholeView
 from sim.world.ground import sun_shadow_vector
 from sim.world.renderer import SceneRenderer
@@ -41,10 +40,19 @@ def library() -> AppearanceLibrary:
     return built
 
 
-def single(species: str, east: float, north: float, heading: float, behaviour: str = "graze",
-           speed: float | None = None) -> HerdConfig:
-    return HerdConfig(species=species, count=1, center_east_m=east, center_north_m=north, spread_m=0.01,
-                      heading_deg=heading, behaviour=behaviour, speed_m_s=speed)
+def single(
+    species: str, east: float, north: float, heading: float, behaviour: str = "graze", speed: float | None = None
+) -> HerdConfig:
+    return HerdConfig(
+        species=species,
+        count=1,
+        center_east_m=east,
+        center_north_m=north,
+        spread_m=0.01,
+        heading_deg=heading,
+        behaviour=behaviour,
+        speed_m_s=speed,
+    )
 
 
 def test_library_has_masked_cutouts_with_views_for_zebras_and_giraffes(library):
@@ -67,8 +75,9 @@ def test_library_has_masked_cutouts_with_views_for_zebras_and_giraffes(library):
         assert spec.width_m * 0.9 <= extent * cycle.m_per_px <= spec.profile_length_m * 1.1
 
 
-def synthetic_cycle(name: str, azimuth: float, depression: float, gait: str = "walk", frames: int = 1,
-                    head_known: bool = True) -> Cycle:
+def synthetic_cycle(
+    name: str, azimuth: float, depression: float, gait: str = "walk", frames: int = 1, head_known: bool = True
+) -> Cycle:
     cutouts = []
     for k in range(frames):
         bgra = np.zeros((20, 40, 4), np.uint8)
@@ -86,11 +95,13 @@ def test_the_view_chosen_is_the_nearest_in_azimuth_and_depression():
     for _ in range(200):
         azimuth, depression = rng.uniform(0.0, 360.0), rng.uniform(25.0, 70.0)
         choice = library.choose("zebra", azimuth, depression, moving=True, individual=int(rng.integers(100)))
-        distances = [view_distance(v.azimuth_deg, v.cycle.depression_deg, azimuth, depression)
-                     for v in library.views("zebra")]
+        distances = [
+            view_distance(v.azimuth_deg, v.cycle.depression_deg, azimuth, depression) for v in library.views("zebra")
+        ]
         assert choice.distance_deg <= min(distances) + VIEW_TOLERANCE_DEG
         assert choice.distance_deg == pytest.approx(
-            view_distance(choice.azimuth_deg, choice.cycle.depression_deg, azimuth, depression))
+            view_distance(choice.azimuth_deg, choice.cycle.depression_deg, azimuth, depression)
+        )
     assert library.choose("zebra", 92.0, 64.0, True, 0).cycle.name == "steep"
     assert library.choose("zebra", 92.0, 38.0, True, 0).cycle.name == "a90"
     assert library.choose("giraffe", 92.0, 38.0, True, 0) is None
@@ -105,12 +116,17 @@ def test_a_mirrored_view_serves_the_opposite_side_and_an_unknown_head_serves_bot
     assert sorted((v.azimuth_deg, v.mirrored) for v in known.views("zebra")) == [(10.0, False), (350.0, True)]
     unknown = AppearanceLibrary([synthetic_cycle("front?", 10.0, 40.0, head_known=False)])
     assert sorted((v.azimuth_deg, v.mirrored) for v in unknown.views("zebra")) == [
-        (10.0, False), (170.0, True), (190.0, False), (350.0, True)]
+        (10.0, False),
+        (170.0, True),
+        (190.0, False),
+        (350.0, True),
+    ]
 
 
 def test_gait_picks_moving_or_standing_cycles():
-    library = AppearanceLibrary([synthetic_cycle("walk", 90.0, 40.0, "walk"),
-                                 synthetic_cycle("graze", 90.0, 40.0, "graze")])
+    library = AppearanceLibrary(
+        [synthetic_cycle("walk", 90.0, 40.0, "walk"), synthetic_cycle("graze", 90.0, 40.0, "graze")]
+    )
     assert all(library.choose("zebra", 90.0, 40.0, True, i).cycle.name == "walk" for i in range(20))
     assert all(library.choose("zebra", 90.0, 40.0, False, i).cycle.name == "graze" for i in range(20))
 
@@ -149,7 +165,8 @@ def test_standing_boxes_are_their_visible_pixels_and_the_nearer_animal_hides_the
     # The same far zebra (id 2, so the same individual) with the near one moved out of view.
     alone = World([single("zebra", 0.0, AHEAD_M + 300.0, 90.0), far], seed=SEED).render(OBLIQUE, SMALL)
     assert np.count_nonzero(frame.id_map == 2) == pytest.approx(
-        boxes[2].visibility * np.count_nonzero(alone.id_map == 2), rel=0.02)
+        boxes[2].visibility * np.count_nonzero(alone.id_map == 2), rel=0.02
+    )
     # Standing, the zebra rises above its ground point: the box's bottom is at its feet.
     foot = PinholeView(OBLIQUE, SMALL).project([[0.0, AHEAD_M, 0.0]])[0]
     assert abs(boxes[1].y + boxes[1].h - 1 - foot[1]) <= 2.0
@@ -202,8 +219,9 @@ def test_straight_down_and_elephants_stay_sprites(library):
     world = World([single("zebra", 0.0, 0.0, 90.0), single("elephant", 8.0, 0.0, 0.0)], seed=SEED)
     nadir = world.render(CameraPose(0.0, 0.0, 40.0, gimbal_pitch_deg=-90.0), SMALL)
     assert {a.kind for a in nadir.appearance.values()} == {"sprite"}
-    oblique = World([single("zebra", 0.0, AHEAD_M, 90.0), single("elephant", 6.0, AHEAD_M, 0.0)],
-                    seed=SEED).render(OBLIQUE, SMALL)
+    oblique = World([single("zebra", 0.0, AHEAD_M, 90.0), single("elephant", 6.0, AHEAD_M, 0.0)], seed=SEED).render(
+        OBLIQUE, SMALL
+    )
     assert oblique.appearance[1].kind == "cutout" and oblique.appearance[2].kind == "sprite"
     assert oblique.appearance_counts == {"cutout": 1, "sprite": 1}
 
@@ -224,16 +242,27 @@ def test_without_shared_data_animals_are_sprites_and_a_warning_says_why(tmp_path
 
 def test_a_real_model_detects_standing_zebras_it_misses_as_sprites(library):
     detector = load_detector(shared_file("models/yolov8n-seg-320-fp32.onnx"), threads=2)
-    herd = [HerdConfig(species="zebra", count=5, center_east_m=0.0, center_north_m=AHEAD_M, spread_m=6.0,
-                       heading_deg=90.0, behaviour="walk", speed_m_s=1.3)]
+    herd = [
+        HerdConfig(
+            species="zebra",
+            count=5,
+            center_east_m=0.0,
+            center_north_m=AHEAD_M,
+            spread_m=6.0,
+            heading_deg=90.0,
+            behaviour="walk",
+            speed_m_s=1.3,
+        )
+    ]
     found = {}
     for kind in ("real", "sprites"):
         frame = World(herd, seed=SEED, appearance=kind).render(OBLIQUE, HD)
         detections = [d for d in detector.detect_sliced(frame.image) if d.class_id == 22]
         boxes = [b for b in frame.boxes if b.visibility >= 0.5]
         assert len(boxes) >= 4
-        found[kind] = sum(any(_iou(d.box, (b.x, b.y, b.x + b.w, b.y + b.h)) >= 0.5 for d in detections)
-                          for b in boxes) / len(boxes)
+        found[kind] = sum(
+            any(_iou(d.box, (b.x, b.y, b.x + b.w, b.y + b.h)) >= 0.5 for d in detections) for b in boxes
+        ) / len(boxes)
     assert found["sprites"] == 0.0
     assert found["real"] >= 0.6, found
 
@@ -247,8 +276,10 @@ def _iou(a, b) -> float:
 
 def test_an_animal_keeps_its_cycle_while_the_view_allows_and_through_a_stop():
     # Views 20 deg apart: without memory an animal turning past the camera would change coat at each.
-    library = AppearanceLibrary([synthetic_cycle(f"w{a}", a, 40.0) for a in range(0, 360, 20)]
-                                + [synthetic_cycle("graze", 90.0, 40.0, gait="graze")])
+    library = AppearanceLibrary(
+        [synthetic_cycle(f"w{a}", a, 40.0) for a in range(0, 360, 20)]
+        + [synthetic_cycle("graze", 90.0, 40.0, gait="graze")]
+    )
     drawn = library.choose("zebra", 90.0, 40.0, True, individual=3)
     keep = drawn.cycle.name
     for azimuth in range(90, 90 + 41, 5):
@@ -259,8 +290,11 @@ def test_an_animal_keeps_its_cycle_while_the_view_allows_and_through_a_stop():
     assert library.choose("zebra", 90.0, 40.0, True, individual=3, keep="graze").cycle.gait == "walk"
     # Far from its view it changes, to the nearest alike.
     far = library.choose("zebra", 270.0, 10.0, True, individual=3, keep="w0")
-    assert far.distance_deg <= min(v.distance_deg for v in [library.choose("zebra", 270.0, 10.0, True, i)
-                                                            for i in range(30)]) + VIEW_TOLERANCE_DEG
+    assert (
+        far.distance_deg
+        <= min(v.distance_deg for v in [library.choose("zebra", 270.0, 10.0, True, i) for i in range(30)])
+        + VIEW_TOLERANCE_DEG
+    )
 
 
 def test_a_world_keeps_each_animals_cut_out_from_frame_to_frame():

@@ -38,10 +38,19 @@ def angle_gap(a: float, b: float) -> float:
 def scene(path: Path, **trajectory) -> dict:
     """A small scenario along ``path`` with its origin at the log's first position."""
     return {
-        "name": "log_scene", "seed": 3, "duration_s": 2.0, "origin": "from_log",
+        "name": "log_scene",
+        "seed": 3,
+        "duration_s": 2.0,
+        "origin": "from_log",
         "camera": {"width": 320, "height": 180, "hfov_deg": 60.0, "fps": 2.0},
-        "trajectory": {"kind": "log", "path": str(path), "start_s": 56.0, "gimbal_pitch_deg": -70.0,
-                       "gimbal_yaw_deg": 115.0, **trajectory},
+        "trajectory": {
+            "kind": "log",
+            "path": str(path),
+            "start_s": 56.0,
+            "gimbal_pitch_deg": -70.0,
+            "gimbal_yaw_deg": 115.0,
+            **trajectory,
+        },
         "herds": [{"species": "zebra", "count": 2}],
     }
 
@@ -88,11 +97,14 @@ def test_log_time_is_the_replay_clock_of_the_same_tlog_and_ulog():
         assert sample.alt_rel_m == pytest.approx(state.alt_rel_m, abs=1e-4)
 
 
-@pytest.mark.parametrize("name, position_topic, degrees_per_unit", [
-    ("sample_px4_events.ulg", "vehicle_global_position", 1.0),
-    # This log has no position estimate: its GPS receiver's 3D fixes (in 1e-7 degrees) stand in.
-    ("sample_logging_tagged_and_default_params.ulg", "vehicle_gps_position", 1e-7),
-])
+@pytest.mark.parametrize(
+    "name, position_topic, degrees_per_unit",
+    [
+        ("sample_px4_events.ulg", "vehicle_global_position", 1.0),
+        # This log has no position estimate: its GPS receiver's 3D fixes (in 1e-7 degrees) stand in.
+        ("sample_logging_tagged_and_default_params.ulg", "vehicle_gps_position", 1e-7),
+    ],
+)
 def test_ulog_path_is_the_raw_topics_at_their_own_times(name, position_topic, degrees_per_unit):
     path = shared_file(f"telemetry/{name}")
     ulog = ULog(str(path))
@@ -127,15 +139,22 @@ def test_log_poses_are_the_log_at_start_plus_t_about_the_scenario_origin():
     from_log = Scenario.model_validate(scene(tlog))
     assert (from_log.origin.lat_deg, from_log.origin.lon_deg) == (home_lat, home_lon)
     # An origin of the scenario's own, 300 m from the log's start: positions are relative to it.
-    elsewhere = Scenario.model_validate(dict(scene(tlog), origin={"lat_deg": -35.3645, "lon_deg": 149.1680,
-                                                                  "ground_alt_amsl_m": 1200.0}))
+    elsewhere = Scenario.model_validate(
+        dict(scene(tlog), origin={"lat_deg": -35.3645, "lon_deg": 149.1680, "ground_alt_amsl_m": 1200.0})
+    )
     for scenario in (from_log, elsewhere):
         origin = scenario.origin
         for t in (0.0, 0.6, 1.3, 7.9):
             pose = sample_trajectory(scenario.trajectory, t, origin).pose
             logged = log.at(56.0 + t)
-            east, north, _ = pymap3d.geodetic2enu(logged.lat_deg, logged.lon_deg, origin.ground_alt_amsl_m,
-                                                  origin.lat_deg, origin.lon_deg, origin.ground_alt_amsl_m)
+            east, north, _ = pymap3d.geodetic2enu(
+                logged.lat_deg,
+                logged.lon_deg,
+                origin.ground_alt_amsl_m,
+                origin.lat_deg,
+                origin.lon_deg,
+                origin.ground_alt_amsl_m,
+            )
             assert (pose.east_m, pose.north_m) == pytest.approx((east, north), abs=0.01)
             assert pose.up_m == pytest.approx(logged.alt_rel_m, abs=1e-9)
             assert (pose.roll_deg, pose.pitch_deg, pose.yaw_deg) == (logged.roll_deg, logged.pitch_deg, logged.yaw_deg)
@@ -197,7 +216,9 @@ def test_vtol_scene_keeps_zebras_in_view_over_its_whole_length():
     for number in range(scenario.frame_count):
         view = PinholeView(sample_trajectory(scenario.trajectory, number / camera.fps, scenario.origin).pose, camera)
         pixels = view.project(np.array([[a.east_m, a.north_m, a.up_m] for a in world.animals]))
-        inside = (pixels[:, 0] >= 0) & (pixels[:, 0] < camera.width) & (pixels[:, 1] >= 0) & (pixels[:, 1] < camera.height)
+        inside = (
+            (pixels[:, 0] >= 0) & (pixels[:, 0] < camera.width) & (pixels[:, 1] >= 0) & (pixels[:, 1] < camera.height)
+        )
         in_view.append(int(inside.sum()))
         world.step(1.0 / camera.fps)
     assert scenario.frame_count == 48 and min(in_view) >= 2
@@ -213,8 +234,9 @@ def test_geotagging_the_rendered_boxes_with_a_fixed_mount_lands_on_the_animals(v
     """
     telemetry = SyntheticTelemetry(vtol_render)
     scenario = load_scenario(vtol_render / "scenario.yaml")
-    camera = scenario.camera.model_copy(update={"mount": CameraMount.FIXED, "mount_pitch_deg": -70.0,
-                                                "mount_yaw_deg": 115.0})
+    camera = scenario.camera.model_copy(
+        update={"mount": CameraMount.FIXED, "mount_pitch_deg": -70.0, "mount_yaw_deg": 115.0}
+    )
     geotagger = Geotagger(camera)
     back = SPECIES["zebra"].back_height_m
     truth = {}
@@ -285,4 +307,3 @@ def test_start_past_the_log_and_scenes_off_the_log_are_errors_naming_the_key(tmp
         load_scenario(write(tmp_path, hover))
     with pytest.raises(ConfigError, match=r"trajectory\.log\.gimbal_pitch_deg"):
         load_scenario(write(tmp_path, scene(tlog, gimbal_pitch_deg=-95.0)))
-
