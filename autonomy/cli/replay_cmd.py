@@ -184,6 +184,7 @@ def _replay(args, config: AppConfig, telemetry: ReplayTelemetry, source, out: Pa
         if not (Path(truth) / "animals.csv").is_file():
             raise CliError(f"--truth {truth}: not a rendered scene (no animals.csv)")
         summary.update(score_scene_replay(out, truth))
+        summary["truth_scene"] = str(Path(truth).resolve())
     atomic_write_json(out / SUMMARY_JSON, summary)
     return summary
 

@@ -116,7 +116,7 @@ def read_run(folder: Path | str) -> RunRecord:
         notes.append("no home position in events.jsonl: positions are not drawn")
     standoff = config.get("standoff", {}) if isinstance(config.get("standoff"), dict) else {}
     vehicle = _vehicle_csv(folder / layout.VEHICLE_CSV, home) if home else None
-    truth = folder / TRUTH_FOLDER
+    truth = _truth(folder, summary, home) if home else (None, {})
     return RunRecord(
         folder=folder,
         summary=summary,
@@ -125,8 +125,8 @@ def read_run(folder: Path | str) -> RunRecord:
         min_height_m=_number(standoff.get("min_agl_m")),
         geofence_ne=_geofence(config, home, notes) if home else None,
         vehicle=vehicle,
-        truth_vehicle=_truth_vehicle(truth / TRUTH_VEHICLE, home) if home else None,
-        truth_animals=_truth_animals(truth / TRUTH_ANIMALS, home) if home else {},
+        truth_vehicle=truth[0],
+        truth_animals=truth[1],
         geotags=_geotags(folder / layout.GEOTAGS_CSV, home),
         frames=_frames(folder / layout.FRAMES_CSV),
         phases=tuple(
@@ -235,20 +235,28 @@ def _vehicle_csv(path: Path, home: LocalFrame) -> Path2D | None:
     return _path(_csv_rows(path), home, "time_s", "lat", "lon", "alt_amsl", "height_m", "phase")
 
 
-def _truth_vehicle(path: Path, home: LocalFrame) -> Path2D | None:
-    return _path(_json_lines(path), home, "time_s", "lat", "lon", "alt_amsl", "alt_agl", "mode")
+def _truth(folder: Path, summary: dict, home: LocalFrame) -> tuple[Path2D | None, dict[int, Path2D]]:
+    """The true vehicle and animal paths: the demo's ``world/``, or the rendered scene a replay was scored on."""
+    world = folder / TRUTH_FOLDER
+    if world.is_dir():
+        vehicle = _path(_json_lines(world / TRUTH_VEHICLE), home, "time_s", "lat", "lon", "alt_amsl", "alt_agl", "mode")
+        return vehicle, _animal_paths(world / TRUTH_ANIMALS, home, "alt")
+    scene = summary.get("truth_scene")
+    if isinstance(scene, str) and Path(scene).is_dir():
+        telemetry = _json_lines(Path(scene) / "telemetry.jsonl")
+        vehicle = _path(telemetry, home, "time_s", "lat", "lon", "alt_amsl_m", "alt_rel_m", "frame")
+        return vehicle, _animal_paths(Path(scene) / TRUTH_ANIMALS, home, "alt_amsl_m")
+    return None, {}
 
 
-def _truth_animals(path: Path, home: LocalFrame) -> dict[int, Path2D]:
+def _animal_paths(path: Path, home: LocalFrame, alt: str) -> dict[int, Path2D]:
     by_animal: dict[int, list[dict]] = {}
     for row in _csv_rows(path):
-        by_animal.setdefault(int(row["animal_id"]), []).append(row)
-    paths = {}
-    for animal, rows in sorted(by_animal.items()):
-        for row in rows:
-            row["height"] = "0"
-        paths[animal] = _path(rows, home, "time_s", "lat", "lon", "alt", "height", "species")
-    return paths
+        by_animal.setdefault(int(row["animal_id"]), []).append({**row, "height": "0"})
+    return {
+        animal: _path(rows, home, "time_s", "lat", "lon", alt, "height", "species")
+        for animal, rows in sorted(by_animal.items())
+    }
 
 
 def _geotags(path: Path, home: LocalFrame | None) -> Geotags:

@@ -18,6 +18,7 @@ import pymap3d
 import pytest
 
 from autonomy.cli import main
+from autonomy.report import read_run
 from autonomy.cli.demo_score import match_tracks, mot_boxes
 from tests.helpers import REPO, shared_file
 
@@ -144,6 +145,9 @@ def test_a_rendered_scene_replays_with_exact_geotags_and_tracks_on_its_animals(o
     assert (tmp_path / "out" / "map.png").stat().st_size > 0
     with av.open(str(tmp_path / "out" / "annotated.mp4")) as annotated:
         assert sum(1 for _ in annotated.decode(video=0)) == 20
+    # The map draws the scene's truth beside what the app made of it.
+    record = read_run(tmp_path / "out")
+    assert len(record.truth_animals) == 21 and len(record.truth_vehicle) == 20
     assert summary["replay"] is True and summary["telemetry"] == "scene"
     assert summary["frames"] == summary["frames_processed"] == 20
     assert summary["geotag_error_rel_median"] <= 0.01
