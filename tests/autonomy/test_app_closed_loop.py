@@ -108,10 +108,15 @@ def test_perception_failure_holds_logs_and_restarts_the_worker(tmp_path):
     summary = loop.run(time_limit_s=60.0, during=break_perception)
     kinds = [(e["kind"], e.get("condition")) for e in events(tmp_path)]
     error = kinds.index(("perception_error", None))
-    hold = kinds.index(("failsafe", "perception_stalled"))
     restart = kinds.index(("perception_restarted", None))
-    cleared = kinds.index(("failsafe_cleared", "perception_stalled"))
+    stalled, clear = ("failsafe", "perception_stalled"), ("failsafe_cleared", "perception_stalled")
+    # A slow first detection may stall perception at start-up too: the fault's hold is the one in force at the
+    # restart, and it clears after it.
+    hold = max(i for i in range(restart) if kinds[i] == stalled)
+    assert not any(kinds[i] == clear for i in range(hold, restart)), "perception was held until the restart"
+    cleared = next(i for i in range(restart, len(kinds)) if kinds[i] == clear)
     assert hold < restart < cleared and error < cleared
+    assert not any(kinds[i] == clear for i in range(min(hold, error), error)), "held when the fault happened"
     assert summary["perception_failures"] == 1 and summary["perception_restarts"] == 1
     assert loop.app.stats.processed >= counts["after_restart"] + 10, "frames kept flowing after the restart"
     # The mission went on flying after the fault rather than ending.
