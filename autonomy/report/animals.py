@@ -5,6 +5,8 @@ from __future__ import annotations
 from collections import Counter
 from dataclasses import dataclass
 
+import numpy as np
+
 from autonomy.report.run_record import RunRecord
 
 
@@ -25,8 +27,8 @@ def confirmed_animals(record: RunRecord) -> list[AnimalRow]:
     """One row per track that was ever confident, in id order; species is the one most often given."""
     tags = record.geotags
     rows = []
-    for track_id in sorted({int(i) for i in tags.track_id[tags.confident]}):
-        index = [k for k, i in enumerate(tags.track_id) if i == track_id]
+    for track_id in tags.confirmed_ids():
+        index = np.flatnonzero(tags.track_id == track_id)
         last = index[-1]
         lat_lon = None
         if record.home is not None:

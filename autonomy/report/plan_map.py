@@ -19,11 +19,6 @@ MAP_SIZE_IN = (9.0, 9.0)
 MAP_DPI = 110
 
 
-def confirmed_ids(record: RunRecord) -> list[int]:
-    tags = record.geotags
-    return sorted({int(i) for i in tags.track_id[tags.confident]})
-
-
 def draw_map(record: RunRecord):
     """The plan-view figure (matplotlib), not yet saved."""
     plt = pyplot()
@@ -100,7 +95,7 @@ def _animals(ax, record: RunRecord) -> None:
     tags = record.geotags
     plt = pyplot()
     colours = plt.get_cmap("tab20")
-    for k, track_id in enumerate(confirmed_ids(record)):
+    for k, track_id in enumerate(record.geotags.confirmed_ids()):
         rows = tags.track_id == track_id
         east, north, error = tags.east_m[rows], tags.north_m[rows], tags.error_m[rows]
         colour = colours(k % 20)
@@ -121,7 +116,7 @@ def _animals(ax, record: RunRecord) -> None:
                 )
             )
         ax.annotate(str(track_id), (east[-1], north[-1]), fontsize=7, xytext=(3, 3), textcoords="offset points")
-    if record.standoff_m is not None and confirmed_ids(record):
+    if record.standoff_m is not None and record.geotags.confirmed_ids():
         ax.plot([], [], color="tab:red", lw=0.6, ls=":", label=f"standoff {record.standoff_m:g} m")
         ax.plot([], [], color="0.2", lw=0.8, marker="o", ms=4, label="confirmed animals, last error circle")
 

@@ -61,6 +61,10 @@ class Geotags:
     def __len__(self) -> int:
         return len(self.time_s)
 
+    def confirmed_ids(self) -> list[int]:
+        """The ids that were ever confident, ascending."""
+        return [int(i) for i in np.unique(self.track_id[self.confident])]
+
 
 @dataclass(frozen=True)
 class TimedMark:

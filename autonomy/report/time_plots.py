@@ -14,13 +14,11 @@ def animals_panel(record: RunRecord, title: str):
     """Animals in view (geotagged in a frame, tentative included) and confirmed so far."""
     tags = record.geotags
     fig, ax = figure(PANEL_SIZE_IN)
-    times = np.unique(tags.time_s)
-    in_view = np.array([np.count_nonzero(tags.time_s == t) for t in times])
-    first_confident: dict[int, float] = {}
-    for t, i, ok in zip(tags.time_s, tags.track_id, tags.confident):
-        if ok:
-            first_confident.setdefault(int(i), float(t))
-    confirmed = np.searchsorted(np.sort(list(first_confident.values())), times, side="right")
+    times, in_view = np.unique(tags.time_s, return_counts=True)
+    # Rows come in time order, so each confirmed id's first confident row is its first in this selection.
+    ids, first = np.unique(tags.track_id[tags.confident], return_index=True)
+    first_confident = np.sort(tags.time_s[tags.confident][first]) if len(ids) else np.zeros(0)
+    confirmed = np.searchsorted(first_confident, times, side="right")
     ax.step(times, in_view, where="post", label="in view")
     ax.step(times, confirmed, where="post", label="confirmed so far")
     ax.set_ylabel("animals")
@@ -33,16 +31,16 @@ def distance_panel(record: RunRecord, title: str):
     fig, ax = figure(PANEL_SIZE_IN)
     vehicle, tags = record.vehicle, record.geotags
     if vehicle is not None and len(tags):
-        times = np.unique(tags.time_s)
-        nearest = []
-        for t in times:
-            where = vehicle.at(float(t))
-            rows = tags.time_s == t
-            nearest.append(
-                np.nan
-                if where is None
-                else float(np.hypot(tags.north_m[rows] - where[0], tags.east_m[rows] - where[1]).min())
-            )
+        # One pass over every geotag: its distance from where the vehicle was then, and the least per frame time.
+        north = np.interp(tags.time_s, vehicle.time_s, vehicle.north_m)
+        east = np.interp(tags.time_s, vehicle.time_s, vehicle.east_m)
+        distance = np.hypot(tags.north_m - north, tags.east_m - east)
+        flown = (tags.time_s >= vehicle.time_s[0]) & (tags.time_s <= vehicle.time_s[-1])
+        distance[~flown] = np.nan
+        times, frame_of = np.unique(tags.time_s, return_inverse=True)
+        nearest = np.full(len(times), np.inf)
+        np.minimum.at(nearest, frame_of, np.where(np.isnan(distance), np.inf, distance))
+        nearest[np.isinf(nearest)] = np.nan
         ax.plot(times, nearest, label="nearest animal")
     if record.standoff_m is not None:
         ax.axhline(record.standoff_m, color="tab:red", ls="--", label=f"standoff {record.standoff_m:g} m")
