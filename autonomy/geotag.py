@@ -33,6 +33,7 @@ import pymap3d
 from pydantic import Field
 
 from autonomy.geo import bearing_deg, rotation_ned_from_body
+from autonomy.standoff_config import TopSpeeds
 from autonomy.terrain import DemTerrain
 from autonomy.types import GeoTrack, GimbalFrame, VehicleState
 from perception.camera import CameraConfig, CameraMount
@@ -112,6 +113,7 @@ class _TrackMemory:
     lon_deg: float
     alt_amsl_m: float
     vel_ne: np.ndarray
+    error_m: float
 
 
 def camera_ray_ned(u: float, v: float, camera: CameraConfig, state: VehicleState, stabilized: bool) -> np.ndarray:
@@ -162,16 +164,29 @@ def horizontal_error_m(height_m: float, off_nadir_rad: float, config: GeotagConf
 
 
 class Geotagger:
-    """Geotags tracks frame by frame and smooths each track's ground velocity."""
+    """Geotags tracks frame by frame and smooths each track's ground velocity.
+
+    A fix further from the track's last one than its species could run since (``top_speeds``), beyond both
+    fixes' errors, is a tracking error, not a sighting: a box that LK dragged across the ground while the
+    camera turned, say. It is not reported, and the track keeps its last fix, whose keep-out the governor
+    grows with the time since.
+    """
 
     _TERRAIN_ITERATIONS = 20
     _TERRAIN_TOLERANCE_M = 0.05
+    _JUMP_SIGMAS = 3.0
 
     def __init__(
-        self, camera: CameraConfig, config: GeotagConfig | None = None, terrain: Terrain | None = None
+        self,
+        camera: CameraConfig,
+        config: GeotagConfig | None = None,
+        terrain: Terrain | None = None,
+        top_speeds: TopSpeeds | None = None,
     ) -> None:
         self.camera = camera
         self.config = config or GeotagConfig()
+        self.top_speeds = top_speeds or TopSpeeds()
+        self.jumps_rejected = 0
         if terrain is None and self.config.dem_path:
             terrain = DemTerrain.from_geotiff(self.config.dem_path)
         self.terrain = terrain
@@ -255,23 +270,32 @@ class Geotagger:
         for track in tracks:
             fix = self.locate(*self._anchor(track), state)
             if fix is not None:
-                out.append(self._geotrack(track, fix, state.time_s))
+                geotrack = self._geotrack(track, fix, state.time_s)
+                if geotrack is not None:
+                    out.append(geotrack)
         return out
 
-    def _geotrack(self, track: Track, fix: GroundFix, time_s: float) -> GeoTrack:
+    def _geotrack(self, track: Track, fix: GroundFix, time_s: float) -> GeoTrack | None:
         memory = self._memory.get(track.track_id)
         if memory is None:
-            memory = _TrackMemory(time_s, time_s, fix.lat_deg, fix.lon_deg, fix.alt_amsl_m, np.zeros(2))
+            memory = _TrackMemory(time_s, time_s, fix.lat_deg, fix.lon_deg, fix.alt_amsl_m, np.zeros(2), fix.error_m)
             self._memory[track.track_id] = memory
         elif time_s > memory.last_seen_s:
             dt = time_s - memory.last_seen_s
             n, e, _ = pymap3d.geodetic2ned(
                 fix.lat_deg, fix.lon_deg, fix.alt_amsl_m, memory.lat_deg, memory.lon_deg, memory.alt_amsl_m
             )
+            reach = self.top_speeds.of(track.class_name) * dt + self._JUMP_SIGMAS * math.hypot(
+                fix.error_m, memory.error_m
+            )
+            if math.hypot(n, e) > reach:
+                self.jumps_rejected += 1
+                return None
             gain = 1.0 - math.exp(-dt / self.config.velocity_time_constant_s)
             memory.vel_ne = memory.vel_ne + gain * (np.array([n, e]) / dt - memory.vel_ne)
             memory.last_seen_s = time_s
             memory.lat_deg, memory.lon_deg, memory.alt_amsl_m = fix.lat_deg, fix.lon_deg, fix.alt_amsl_m
+            memory.error_m = fix.error_m
         speed = float(np.hypot(*memory.vel_ne))
         return GeoTrack(
             track_id=track.track_id,

@@ -129,7 +129,7 @@ class App:
         self._done_index = -1
         self.slot = LatestFrame()
         self.failsafe = FailsafeMonitor(config.failsafe, profile.battery_reserve_pct)
-        self.geotagger = Geotagger(config.camera, config.geotag)
+        self.geotagger = Geotagger(config.camera, config.geotag, top_speeds=config.standoff.top_speed_mps)
         self.gimbal = GimbalController(config.gimbal)
         self.started = asyncio.Event()
         self.mission_done = asyncio.Event()
@@ -734,6 +734,7 @@ class App:
             "tracks_confirmed": len(self._confirmed_ids),
             "geotags": stats.geotags,
             "frames_not_geotagged_camera_turning": stats.frames_turning,
+            "geotags_rejected_as_jumps": self.geotagger.jumps_rejected,
             "commands": stats.commands,
             "stop_reason": self._stop_reason,
         }

@@ -227,6 +227,30 @@ def test_geotagger_smooths_ground_speed_and_course():
     assert geo.first_seen_s == 0.0 and geo.last_seen_s == pytest.approx(59 * 0.2)
 
 
+def test_a_zebra_at_full_gallop_is_followed_fix_by_fix():
+    tagger = Geotagger(CAMERA, GeotagConfig(velocity_time_constant_s=1.0))
+    for k in range(20):
+        # 17 m/s, just under the 17.9 m/s zebra top speed, due east.
+        (geo,) = tagger.update([box_at(0.0, 17.0 * 0.2 * k, 100.0)], pose(height=100.0, time_s=0.2 * k))
+    assert geo.last_seen_s == pytest.approx(19 * 0.2)
+    assert tagger.jumps_rejected == 0
+
+
+def test_a_fix_further_than_the_animal_could_run_is_a_tracking_error_not_a_sighting():
+    # Walking north at 1 m/s, then one frame's box lands 40 m east (LK dragged onto the ground as the camera
+    # turned): a zebra covers at most 3.6 m in 0.2 s, so that fix is not reported and the track keeps its last.
+    tagger = Geotagger(CAMERA, GeotagConfig(velocity_time_constant_s=1.0))
+    for k in range(10):
+        (walking,) = tagger.update([box_at(0.2 * k, 0.0, 100.0)], pose(height=100.0, time_s=0.2 * k))
+    assert tagger.update([box_at(2.0, 40.0, 100.0)], pose(height=100.0, time_s=2.0)) == []
+    assert tagger.jumps_rejected == 1
+    (back,) = tagger.update([box_at(2.2, 0.0, 100.0)], pose(height=100.0, time_s=2.2))
+    assert back.last_seen_s == pytest.approx(2.2) and back.first_seen_s == 0.0
+    assert ned_of(back, pose(height=100.0)) == pytest.approx((2.2, 0.0), abs=0.05)
+    assert back.ground_speed_mps < 1.5 and back.course_deg == pytest.approx(0.0, abs=5.0)
+    assert walking.last_seen_s == pytest.approx(1.8)
+
+
 def test_geotagger_stops_while_telemetry_is_stale():
     tagger = Geotagger(CAMERA)
     assert tagger.update([box_at(0, 0, 100.0)], pose(height=100.0, stale=True)) == []
