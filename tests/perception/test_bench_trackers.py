@@ -164,6 +164,58 @@ def test_plot_draws_every_tracker_and_rejects_an_empty_plot(tmp_path):
         draw_fps_idf1_plot({"a": {"4k": (math.nan, 0.5)}}, tmp_path / "q.png")
 
 
+def _boxes_iou(gt: np.ndarray, pred: np.ndarray) -> np.ndarray:
+    """IoU of every MOT row pair (x, y, w, h in columns 2-5)."""
+    a, b = gt[:, None, 2:6], pred[None, :, 2:6]
+    iw = np.clip(np.minimum(a[..., 0] + a[..., 2], b[..., 0] + b[..., 2]) - np.maximum(a[..., 0], b[..., 0]), 0, None)
+    ih = np.clip(np.minimum(a[..., 1] + a[..., 3], b[..., 1] + b[..., 3]) - np.maximum(a[..., 1], b[..., 1]), 0, None)
+    inter = iw * ih
+    return inter / (a[..., 2] * a[..., 3] + b[..., 2] * b[..., 3] - inter)
+
+
+def _clear_mota(truth: np.ndarray, tracks: np.ndarray, threshold: float) -> float:
+    """MOTA by Bernardin & Stiefelhagen (2008), written out here, not taken from the project: a truth id keeps
+    last frame's track where they still overlap, the rest are paired by the Hungarian method on IoU."""
+    from scipy.optimize import linear_sum_assignment
+
+    truth = truth[truth[:, 6] >= 1]
+    errors, last = 0, {}
+    for frame in np.unique(np.concatenate([truth[:, 0], tracks[:, 0]])):
+        gt, pred = truth[truth[:, 0] == frame], tracks[tracks[:, 0] == frame]
+        iou = _boxes_iou(gt, pred)
+        pairs = []
+        for i, j in ((i, j) for i in range(len(gt)) for j in range(len(pred))):
+            if last.get(gt[i, 1]) == pred[j, 1] and iou[i, j] >= threshold:
+                pairs.append((i, j))
+        free_gt = [i for i in range(len(gt)) if i not in {p[0] for p in pairs}]
+        free_pred = [j for j in range(len(pred)) if j not in {p[1] for p in pairs}]
+        cost = np.where(iou[np.ix_(free_gt, free_pred)] >= threshold, 1 - iou[np.ix_(free_gt, free_pred)], 1e6)
+        for r, c in zip(*linear_sum_assignment(cost)):
+            if cost[r, c] < 1e6:
+                pairs.append((free_gt[r], free_pred[c]))
+        for i, j in pairs:
+            errors += gt[i, 1] in last and last[gt[i, 1]] != pred[j, 1]
+            last[gt[i, 1]] = pred[j, 1]
+        errors += (len(gt) - len(pairs)) + (len(pred) - len(pairs))
+    return 1.0 - errors / len(truth)
+
+
+def _idf1(truth: np.ndarray, tracks: np.ndarray, threshold: float) -> float:
+    """IDF1 by Ristani et al. (2016): the one-to-one pairing of truth and track ids that maximises the frames
+    on which they overlap by ``threshold``, as 2 IDTP / (truth boxes + track boxes)."""
+    from scipy.optimize import linear_sum_assignment
+
+    truth = truth[truth[:, 6] >= 1]
+    gt_ids, pred_ids = np.unique(truth[:, 1]), np.unique(tracks[:, 1])
+    together = np.zeros((len(gt_ids), len(pred_ids)))
+    for frame in np.unique(truth[:, 0]):
+        gt, pred = truth[truth[:, 0] == frame], tracks[tracks[:, 0] == frame]
+        for i, j in zip(*np.nonzero(_boxes_iou(gt, pred) >= threshold)):
+            together[np.searchsorted(gt_ids, gt[i, 1]), np.searchsorted(pred_ids, pred[j, 1])] += 1
+    rows, cols = linear_sum_assignment(-together)
+    return 2 * together[rows, cols].sum() / (len(truth) + len(tracks))
+
+
 def _bench(out, cache, *extra):
     cmd = [sys.executable, str(SCRIPT), "--quick", "--scenarios", "herd_crossing", "--frames", "3",
            "--cache", str(cache), "--out", str(out), "--json", str(out / "bench.json"), *extra]  # fmt: skip
@@ -181,7 +233,7 @@ def quick_run(tmp_path_factory, cache):
     return out, _bench(out, cache, "--models", "sim-gt")
 
 
-def test_script_runs_the_quick_suite_with_sim_gt_and_writes_json_markdown_and_png(quick_run):
+def test_script_runs_the_quick_suite_with_sim_gt_and_writes_json_markdown_and_png(quick_run, cache):
     out, done = quick_run
     assert done.returncode == 0, done.stderr[-3000:]
     assert "rendering herd_crossing at hd" in done.stderr
@@ -189,10 +241,15 @@ def test_script_runs_the_quick_suite_with_sim_gt_and_writes_json_markdown_and_pn
     result = json.loads((out / "bench.json").read_text())
     assert result == json.loads((out / "results.json").read_text())
     assert [r["tracker"] for r in result["runs"]] == LABELS
+    (scene,) = cache.glob("herd_crossing-hd-3f-*")
+    truth = np.loadtxt(scene / "gt" / "gt.txt", delimiter=",", ndmin=2)
     for run in result["runs"]:
         assert run["frames"] == 3 and run["fps"] > 0 and run["scored_against"] == "truth"
-        assert run["mota"] <= 1 and 0 <= run["idf1"] <= 1 and 0 <= run["hota"] <= 1
-        assert run["mota"] <= run["mota_iou01"] + 1e-9 and 0 <= run["idf1_iou01"] <= 1
+        tracks = np.loadtxt(out / "tracks" / f"herd_crossing-hd-sim-gt-{run['tracker']}.txt", delimiter=",", ndmin=2)
+        for threshold, mota, idf1 in ((0.5, "mota", "idf1"), (0.1, "mota_iou01", "idf1_iou01")):
+            expected = _clear_mota(truth, tracks, threshold), _idf1(truth, tracks, threshold)
+            assert (run[mota], run[idf1]) == pytest.approx(expected, abs=1e-9), (run["tracker"], threshold)
+        assert 0 < run["hota"] <= 1
     table = (out / "table.md").read_text()
     assert "| Tracker | HD fps | HD MOTA | HD IDF1 |" in table and table.strip() in done.stdout
     for label in LABELS:
