@@ -22,7 +22,7 @@ from perception.benchmark import (
 from perception.detection import FrameContext
 from perception.frames import FolderSource
 from perception.types import Detection, Window
-from tests.helpers import REPO, shared_file
+from tests.helpers import REPO, mot_iou, shared_file
 
 SCRIPT = REPO / "scripts" / "bench_trackers.py"
 WIDTH, HEIGHT, SIDE, STEP = 1280, 720, 80, 4
@@ -164,15 +164,6 @@ def test_plot_draws_every_tracker_and_rejects_an_empty_plot(tmp_path):
         draw_fps_idf1_plot({"a": {"4k": (math.nan, 0.5)}}, tmp_path / "q.png")
 
 
-def _boxes_iou(gt: np.ndarray, pred: np.ndarray) -> np.ndarray:
-    """IoU of every MOT row pair (x, y, w, h in columns 2-5)."""
-    a, b = gt[:, None, 2:6], pred[None, :, 2:6]
-    iw = np.clip(np.minimum(a[..., 0] + a[..., 2], b[..., 0] + b[..., 2]) - np.maximum(a[..., 0], b[..., 0]), 0, None)
-    ih = np.clip(np.minimum(a[..., 1] + a[..., 3], b[..., 1] + b[..., 3]) - np.maximum(a[..., 1], b[..., 1]), 0, None)
-    inter = iw * ih
-    return inter / (a[..., 2] * a[..., 3] + b[..., 2] * b[..., 3] - inter)
-
-
 def _clear_mota(truth: np.ndarray, tracks: np.ndarray, threshold: float) -> float:
     """MOTA by Bernardin & Stiefelhagen (2008), written out here, not taken from the project: a truth id keeps
     last frame's track where they still overlap, the rest are paired by the Hungarian method on IoU."""
@@ -182,7 +173,7 @@ def _clear_mota(truth: np.ndarray, tracks: np.ndarray, threshold: float) -> floa
     errors, last = 0, {}
     for frame in np.unique(np.concatenate([truth[:, 0], tracks[:, 0]])):
         gt, pred = truth[truth[:, 0] == frame], tracks[tracks[:, 0] == frame]
-        iou = _boxes_iou(gt, pred)
+        iou = mot_iou(gt, pred)
         pairs = []
         for i, j in ((i, j) for i in range(len(gt)) for j in range(len(pred))):
             if last.get(gt[i, 1]) == pred[j, 1] and iou[i, j] >= threshold:
@@ -210,7 +201,7 @@ def _idf1(truth: np.ndarray, tracks: np.ndarray, threshold: float) -> float:
     together = np.zeros((len(gt_ids), len(pred_ids)))
     for frame in np.unique(truth[:, 0]):
         gt, pred = truth[truth[:, 0] == frame], tracks[tracks[:, 0] == frame]
-        for i, j in zip(*np.nonzero(_boxes_iou(gt, pred) >= threshold)):
+        for i, j in zip(*np.nonzero(mot_iou(gt, pred) >= threshold)):
             together[np.searchsorted(gt_ids, gt[i, 1]), np.searchsorted(pred_ids, pred[j, 1])] += 1
     rows, cols = linear_sum_assignment(-together)
     return 2 * together[rows, cols].sum() / (len(truth) + len(tracks))

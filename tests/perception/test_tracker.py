@@ -32,6 +32,10 @@ def test_tracks_follow_moving_animals_and_keep_their_ids():
     scene = Scene(1280, 720, [(200, 200, 30, 20, 3, 1), (600, 400, 25, 25, -2, 2), (1000, 300, 40, 20, -4, 0)], seed=1)
     tracker = WildLiveTracker((1280, 720))
     history = run(scene, tracker, range(1, 41))
+    first = _ids_by_animal(scene, 1, history[0][1])
+    assert sorted(first) == [1, 2, 3]
+    for index, tracks in history:
+        assert _ids_by_animal(scene, index, tracks) == first, f"frame {index}: an id moved to another animal"
     last_frame, tracks = history[-1]
     _, masks = scene.render(last_frame)
     truth = [d.box for d in scene.detections(masks)]
