@@ -162,7 +162,14 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--max-children", type=int, default=os.cpu_count() or 1, help="mutants tested at once")
     parser.add_argument("--out", type=Path, default=REPO / "runs/mutate")
     args = parser.parse_args(argv)
-    results = [run_module(m, args.out, args.max_children) for m in args.module or MODULES]
+    modules = args.module or list(MODULES)
+    results = []
+    for number, module in enumerate(modules, 1):
+        print(f"[{number}/{len(modules)}] {module}: mutating against {', '.join(MODULES[module])}", file=sys.stderr)
+        result = run_module(module, args.out, args.max_children)
+        outcome = result.error or f"{result.killed} of {len(result.statuses)} killed"
+        print(f"[{number}/{len(modules)}] {module}: {outcome} in {result.seconds / 60:.1f} min", file=sys.stderr)
+        results.append(result)
     text = report(results)
     (args.out / "survivors.md").write_text(text, encoding="utf-8")
     print(text, end="")
