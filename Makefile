@@ -1,6 +1,8 @@
 VENV ?= .venv
 PY := $(VENV)/bin/python
 STAMP := $(VENV)/.installed
+# Two workers, each test file on one (module fixtures built once): CI's two cores. The tests run alone too.
+TEST_WORKERS ?= 2
 
 .PHONY: demo test lint mutate install clean
 
@@ -18,7 +20,7 @@ demo: $(STAMP)
 	$(VENV)/bin/wildlive demo
 
 test: $(STAMP)
-	$(PY) -m pytest
+	$(PY) -m pytest -n $(TEST_WORKERS) --dist loadfile
 
 lint: $(STAMP)
 	$(VENV)/bin/ruff check .

@@ -2,6 +2,10 @@
 
 from __future__ import annotations
 
+import fcntl
+import os
+import shutil
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -58,3 +62,22 @@ def animals_kept_by_one_id(paired: dict[int, dict[int, int]], frames: range) -> 
         under = {(truth_id, track_id) for track_id, truth_id in paired.get(frame, {}).items()}
         kept = under if kept is None else kept & under
     return {truth_id for truth_id, _ in kept or ()}
+
+
+def built_once(tmp_path_factory: pytest.TempPathFactory, name: str, build: Callable[[Path], None]) -> Path:
+    """The folder ``name`` that ``build`` fills, built once per test session even with several xdist workers.
+
+    ``build`` creates the folder. Workers share their base folder's parent; the first to take the lock builds,
+    the others wait and reuse.
+    """
+    worker = os.environ.get("PYTEST_XDIST_WORKER")
+    root = tmp_path_factory.getbasetemp().parent if worker else tmp_path_factory.getbasetemp()
+    folder = root / name
+    with open(root / f"{name}.lock", "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        done = root / f"{name}.built"
+        if not done.exists():
+            shutil.rmtree(folder, ignore_errors=True)
+            build(folder)
+            done.touch()
+    return folder
