@@ -34,7 +34,12 @@ COPIED = ("autonomy", "perception", "sim", "configs", "tests")
 # Each module and the test files that are its own: a mutant has to be killed there, not by some
 # end-to-end test elsewhere that happens to pass through it.
 MODULES: dict[str, tuple[str, ...]] = {
-    "autonomy/standoff.py": ("tests/autonomy/test_standoff*.py",),
+    # Not test_standoff_property.py: its 100 random flights take 17-30 s, which every surviving mutant of the
+    # governor's 1014 would pay again; the scenario files below are where each limit is asserted.
+    "autonomy/standoff.py": tuple(
+        f"tests/autonomy/test_standoff{part}.py"
+        for part in ("", "_config", "_escape", "_fence", "_geometry", "_harness", "_memory", "_terrain", "_unknown")
+    ),
     "autonomy/failsafe.py": ("tests/autonomy/test_failsafe.py",),
     "autonomy/geotag.py": ("tests/autonomy/test_geotag.py",),
     "autonomy/security": ("tests/autonomy/test_signing*.py",),
