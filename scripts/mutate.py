@@ -38,7 +38,18 @@ MODULES: dict[str, tuple[str, ...]] = {
     # governor's 1014 would pay again; the scenario files below are where each limit is asserted.
     "autonomy/standoff.py": tuple(
         f"tests/autonomy/test_standoff{part}.py"
-        for part in ("", "_config", "_escape", "_fence", "_geometry", "_harness", "_memory", "_terrain", "_unknown")
+        for part in (
+            "",
+            "_config",
+            "_escape",
+            "_fence",
+            "_geometry",
+            "_harness",
+            "_memory",
+            "_terrain",
+            "_unknown",
+            "_worked",
+        )
     ),
     "autonomy/failsafe.py": ("tests/autonomy/test_failsafe.py",),
     "autonomy/geotag.py": ("tests/autonomy/test_geotag.py",),

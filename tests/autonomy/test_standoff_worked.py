@@ -1,0 +1,169 @@
+"""One SafetyGovernor step at a time against figures worked out by hand from its documented limits.
+
+Flat ground at home, no fence: the vehicle and each zebra are placed by north/east offsets from home. With
+the default StandoffConfig: min distance 100 m, margin 5 m, braking 1 m/s2, approach 2 m/s less 0.3 m/s
+within 300 m, cruise 8 m/s, climb 3 m/s, descent 2 m/s, command changes 2 m/s2, heights 60-120 m (5 m
+margin), position gain 0.5 /s, retreat 3 m/s after climbing to 70 m.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from autonomy.standoff import SafetyGovernor, StandoffConfig
+from autonomy.types import GeoTrack, Setpoint, SetpointKind, VehicleState
+from tests.autonomy.governor_harness import HOME, ned_to_geodetic
+
+
+def state(north=0.0, east=0.0, agl=80.0, velocity=(0.0, 0.0, 0.0), time_s=10.0) -> VehicleState:
+    lat, lon, alt = ned_to_geodetic(np.array([[north, east, -agl]]))
+    return VehicleState(
+        time_s=time_s,
+        lat_deg=float(lat[0]),
+        lon_deg=float(lon[0]),
+        alt_amsl_m=float(alt[0]),
+        alt_rel_m=agl,
+        vel_ned_mps=velocity,
+        roll_deg=0.0,
+        pitch_deg=0.0,
+        yaw_deg=0.0,
+    )
+
+
+def zebra(north, east, track_id=1, speed=0.0, course=0.0, error=0.0, seen_s=10.0) -> GeoTrack:
+    lat, lon, alt = ned_to_geodetic(np.array([[north, east, 0.0]]))
+    return GeoTrack(
+        track_id, "zebra", True, float(lat[0]), float(lon[0]), float(alt[0]), error, speed, course, 0.0, seen_s
+    )
+
+
+def velocity(north=0.0, east=0.0, down=0.0, time_s=10.0) -> Setpoint:
+    return Setpoint(time_s, SetpointKind.VELOCITY_NED, north, east, down, 0.0)
+
+
+def governed(verdict) -> tuple[float, float, float]:
+    return verdict.setpoint.north, verdict.setpoint.east, verdict.setpoint.down
+
+
+def first_step(proposal: Setpoint, vehicle: VehicleState, tracks=(), config: StandoffConfig | None = None):
+    """The verdict on a first call: no control period yet, so no slew limit."""
+    return SafetyGovernor(HOME, config or StandoffConfig()).filter(proposal, vehicle, list(tracks))
+
+
+def test_far_from_any_animal_only_the_speed_limit_binds():
+    verdict = first_step(velocity(north=12.0), state(), [zebra(-2000.0, 0.0)])
+    assert governed(verdict) == pytest.approx((8.0, 0.0, 0.0), abs=1e-6)
+
+
+@pytest.mark.parametrize(
+    "distance, walking_in, allowed",
+    [
+        # Beyond the 300 m zone the closing speed brakes to 1.7 m/s by its edge: sqrt(1.7^2 + 2 * 1 * 10).
+        (310.0, 0.0, math.sqrt(1.7**2 + 20.0)),
+        # A zebra walking in at 1 m/s takes its speed off: sqrt((1.7 + 1)^2 + 20) - 1.
+        (310.0, 1.0, math.sqrt(2.7**2 + 20.0) - 1.0),
+        # Inside the zone the approach limit itself, 2 m/s less the 0.3 m/s margin.
+        (200.0, 0.0, 1.7),
+        # 1 m beyond the 105 m the standoff braking curve allows sqrt(2 * 1 * 1) = 1.41 m/s.
+        (106.0, 0.0, math.sqrt(2.0)),
+    ],
+)
+def test_the_closing_speed_towards_a_zebra_is_its_braking_curve(distance, walking_in, allowed):
+    # The zebra is due north and walks south at the vehicle; the mission asks for 8 m/s north.
+    track = zebra(distance, 0.0, speed=walking_in, course=180.0)
+    verdict = first_step(velocity(north=8.0), state(), [track])
+    north, east, down = governed(verdict)
+    assert north == pytest.approx(allowed, abs=1e-6) and east == pytest.approx(0.0, abs=1e-6) and down == 0.0
+    assert "standoff track 1" in verdict.reasons
+
+
+def test_the_position_error_counts_against_the_distance():
+    # 111 m away with a 5 m error is 106 m: sqrt(2) m/s, as the exact 106 m above.
+    verdict = first_step(velocity(north=8.0), state(), [zebra(111.0, 0.0, error=5.0)])
+    assert verdict.setpoint.north == pytest.approx(math.sqrt(2.0), abs=1e-6)
+
+
+def test_an_unseen_zebra_keep_out_grows_at_its_top_speed():
+    # Seen 0.2 s ago: 17.9 m/s x 0.2 s = 3.58 m nearer; 109.58 m reads as 106 m.
+    verdict = first_step(velocity(north=8.0), state(time_s=10.2), [zebra(109.58, 0.0, seen_s=10.0)])
+    assert verdict.setpoint.north == pytest.approx(math.sqrt(2.0), abs=1e-4)
+
+
+def test_a_position_setpoint_becomes_the_gain_times_the_error():
+    target = Setpoint(10.0, SetpointKind.POSITION_NED, 4.0, -2.0, -81.0, 0.0)
+    verdict = first_step(target, state(agl=80.0), [zebra(-2000.0, 0.0)])
+    assert governed(verdict) == pytest.approx((2.0, -1.0, -0.5), abs=1e-3)
+    assert verdict.action == "pass"
+
+
+@pytest.mark.parametrize(
+    "agl, asked_down, expected_down, reason",
+    [
+        # Below the 65 m floor: climb at the gain times the shortfall plus 0.2, 0.5 * 4 + 0.2 = 2.2 m/s.
+        (61.0, 2.0, -2.2, "min 60 m AGL"),
+        # Above it a descent brakes to the floor: sqrt(2 * 1 * 1) at 66 m.
+        (66.0, 2.0, math.sqrt(2.0), "min 60 m AGL"),
+        (80.0, 2.0, 2.0, None),
+        # Near the 115 m ceiling a climb brakes to it: sqrt(2 * 1 * 1) at 114 m.
+        (114.0, -3.0, -math.sqrt(2.0), "max 120 m AGL"),
+        # Far from it only the 3 m/s climb rate binds.
+        (90.0, -4.0, -3.0, "max climb 3 m/s"),
+        # Above the ceiling: down at the gain times the excess plus 0.2, 0.5 * 2 + 0.2 = 1.2 m/s.
+        (117.0, 0.0, 1.2, "max 120 m AGL"),
+    ],
+)
+def test_height_limits_brake_the_vertical_speed(agl, asked_down, expected_down, reason):
+    verdict = first_step(velocity(down=asked_down), state(agl=agl), [zebra(-2000.0, 0.0)])
+    assert verdict.setpoint.down == pytest.approx(expected_down, abs=1e-6)
+    if reason is None:
+        assert verdict.reasons == ()
+    else:
+        assert reason in verdict.reasons
+
+
+def test_an_intruder_is_named_with_its_distance_and_the_vehicle_backs_straight_away():
+    verdict = first_step(velocity(north=2.0), state(agl=80.0), [zebra(90.0, 0.0, track_id=7, error=2.0)])
+    assert verdict.action == "retreat"
+    assert "track 7 within 100 m (88.0 m)" in verdict.reasons and "retreat: moving away" in verdict.reasons
+    assert governed(verdict) == pytest.approx((-3.0, 0.0, 0.0), abs=1e-6)
+
+
+def test_a_retreat_climbs_first_below_the_retreat_height():
+    verdict = first_step(velocity(), state(agl=65.0), [zebra(90.0, 0.0)])
+    assert "retreat: climbing first" in verdict.reasons
+    assert governed(verdict) == pytest.approx((0.0, 0.0, -3.0), abs=1e-6)
+
+
+@pytest.mark.parametrize("agl, climbing", [(66.0, True), (68.0, False)])
+def test_the_retreat_height_stays_below_the_ceiling_margin(agl, climbing):
+    # With a 72 m ceiling the retreat climbs to 67 m (ceiling less margin), not to 60 + 10 m.
+    config = StandoffConfig(min_agl_m=60.0, max_agl_m=72.0, retreat_climb_m=10.0)
+    verdict = first_step(velocity(), state(agl=agl), [zebra(90.0, 0.0)], config)
+    assert ("retreat: climbing first" in verdict.reasons) is climbing
+    assert ("retreat: moving away" in verdict.reasons) is not climbing
+
+
+def test_a_command_changes_by_at_most_the_command_acceleration_per_step():
+    governor = SafetyGovernor(HOME, StandoffConfig())
+    far = [zebra(-2000.0, 0.0)]
+    governor.filter(velocity(time_s=10.0), state(time_s=10.0), far)
+    verdict = governor.filter(velocity(north=8.0, time_s=10.1), state(time_s=10.1), far)
+    # 2 m/s2 over 0.1 s.
+    assert governed(verdict) == pytest.approx((0.2, 0.0, 0.0), abs=1e-6)
+
+
+def test_flying_fast_at_a_zebra_the_command_slews_down_towards_the_safe_speed():
+    # At 8 m/s north, 200 m from a zebra: the approach limit, 1.7 m/s, is out of one step's reach, so the
+    # command turns towards it at 2 m/s2: 7.8 m/s after 0.1 s.
+    governor = SafetyGovernor(HOME, StandoffConfig())
+    moving = (8.0, 0.0, 0.0)
+    governor.filter(velocity(north=8.0, time_s=10.0), state(north=-50.0, velocity=moving, time_s=10.0), [])
+    verdict = governor.filter(
+        velocity(north=8.0, time_s=10.1), state(velocity=moving, time_s=10.1), [zebra(200.0, 0.0, seen_s=10.1)]
+    )
+    north, east, _ = governed(verdict)
+    assert north == pytest.approx(7.8, abs=1e-6) and east == pytest.approx(0.0, abs=1e-6)
+    assert verdict.action == "limit" and verdict.reasons == ("standoff track 1",)
