@@ -15,7 +15,7 @@ import pytest
 
 from autonomy.standoff import SafetyGovernor, StandoffConfig
 from autonomy.types import GeoTrack, Setpoint, SetpointKind, VehicleState
-from tests.autonomy.governor_harness import HOME, ned_to_geodetic
+from tests.autonomy.governor_harness import HOME, fence_latlon, ned_to_geodetic, square_fence
 
 
 def state(north=0.0, east=0.0, agl=80.0, velocity=(0.0, 0.0, 0.0), time_s=10.0) -> VehicleState:
@@ -167,3 +167,48 @@ def test_flying_fast_at_a_zebra_the_command_slews_down_towards_the_safe_speed():
     north, east, _ = governed(verdict)
     assert north == pytest.approx(7.8, abs=1e-6) and east == pytest.approx(0.0, abs=1e-6)
     assert verdict.action == "limit" and verdict.reasons == ("standoff track 1",)
+
+
+def fenced(half_side_m: float = 100.0) -> SafetyGovernor:
+    """A governor whose geofence is the square of ``half_side_m`` around home."""
+    return SafetyGovernor(HOME, StandoffConfig(), fence_latlon(square_fence(half_side_m)))
+
+
+@pytest.mark.parametrize(
+    "east, allowed",
+    [
+        # 10 m inside the east edge: an eastward speed that brakes by the 5 m margin, sqrt(2 * 1 * 5).
+        (90.0, math.sqrt(10.0)),
+        # 5.5 m inside: sqrt(2 * 1 * 0.5) = 1 m/s.
+        (94.5, 1.0),
+    ],
+)
+def test_towards_a_fence_edge_the_speed_brakes_by_its_margin(east, allowed):
+    verdict = fenced().filter(velocity(east=8.0), state(east=east), [])
+    north, governed_east, _ = governed(verdict)
+    assert governed_east == pytest.approx(allowed, abs=1e-6) and north == pytest.approx(0.0, abs=1e-6)
+    assert "geofence" in verdict.reasons
+
+
+@pytest.mark.parametrize(
+    "east, inward",
+    [
+        # Within the 5 m margin a hover is pushed back in at the gain times the intrusion: 0.5 * (5 - 3).
+        (97.0, 1.0),
+        # 0.5 m inside the edge: 0.5 * 4.5.
+        (99.5, 2.25),
+    ],
+)
+def test_within_the_fence_margin_the_vehicle_is_pushed_back_in(east, inward):
+    verdict = fenced().filter(velocity(), state(east=east), [])
+    assert verdict.setpoint.east == pytest.approx(-inward, abs=1e-6)
+    assert "geofence" in verdict.reasons
+
+
+def test_outside_the_fence_a_retreat_still_heads_back_in_at_the_retreat_speed():
+    # 10 m outside the east edge, with a zebra 90 m north: the retreat backs off south, and the fence's
+    # one demand from outside, at least the 3 m/s retreat speed inwards (west), holds as well.
+    verdict = fenced().filter(velocity(), state(north=0.0, east=110.0), [zebra(90.0, 110.0)])
+    north, east, _ = governed(verdict)
+    assert east <= -3.0 + 1e-6 and north <= 1e-6
+    assert "geofence" in verdict.reasons
