@@ -103,6 +103,9 @@ class SigningProxy:
             encoder = self._encoder(system_id, component_id)
             catch_up(encoder)
             data = message.pack(encoder)
+            # pack() stamps the sequence number but only MAVLink.send() moves it on: without this every
+            # packet would carry 0, and the autopilot would count the link as losing nearly every packet.
+            encoder.seq = (encoder.seq + 1) % 256
             return self._to_vehicle(data)
 
     def _encoder(self, system_id: int, component_id: int) -> mavlink.MAVLink:

@@ -98,8 +98,10 @@ class MavlinkLink:
             self._encoders[component_id] = encoder
         if self._signing_key is not None:
             encoder.signing.timestamp = max(encoder.signing.timestamp, _signing_now())
+        data = message.pack(encoder)
+        encoder.seq = (encoder.seq + 1) % 256  # as MAVLink.send() would: a real autopilot numbers its packets
         try:
-            self._socket.sendto(message.pack(encoder), (self.target.host, self.target.port))
+            self._socket.sendto(data, (self.target.host, self.target.port))
         except OSError as exc:
             # nobody listening yet (ICMP port unreachable) is normal before the client starts
             log.debug("send to %s:%d failed: %s", self.target.host, self.target.port, exc)

@@ -44,7 +44,7 @@ def test_key_round_trips_through_an_owner_only_file(tmp_path):
 def test_key_readable_by_group_or_others_is_refused(tmp_path, mode):
     path = write_signing_key(tmp_path / "mavlink.key", os.urandom(32))
     path.chmod(mode)
-    with pytest.raises(SigningKeyError, match="chmod 600"):
+    with pytest.raises(SigningKeyError, match=r"mavlink.key: signing key permissions .* run chmod 600"):
         load_signing_key(path)
 
 
@@ -61,13 +61,21 @@ def test_malformed_key_is_refused_naming_the_file(tmp_path, content):
     path = tmp_path / "bad.key"
     path.write_bytes(content)
     path.chmod(0o600)
-    with pytest.raises(SigningKeyError, match="bad.key"):
+    with pytest.raises(SigningKeyError, match=r"bad.key: a signing key is 32 raw bytes or 64 hex characters, got"):
         load_signing_key(path)
 
 
 def test_missing_key_file_is_a_clear_error(tmp_path):
-    with pytest.raises(SigningKeyError, match="missing.key"):
+    with pytest.raises(SigningKeyError, match=r"missing.key: cannot read signing key"):
         load_signing_key(tmp_path / "missing.key")
+
+
+def test_an_empty_passphrase_or_a_short_key_is_refused_saying_why(tmp_path):
+    with pytest.raises(SigningKeyError, match="passphrase must not be empty"):
+        key_from_passphrase("")
+    with pytest.raises(SigningKeyError, match="a signing key is 32 bytes, got 31"):
+        write_signing_key(tmp_path / "short.key", os.urandom(31))
+    assert not (tmp_path / "short.key").exists()
 
 
 def test_passphrase_key_is_sha256_of_the_phrase():

@@ -329,3 +329,40 @@ def _genuine_attitudes(link, count: int) -> list[int]:
     while len(accepted) < count and (batch := link.mavsdk.receive(WAIT_S)):
         accepted.extend(m.time_boot_ms for m, _ in batch if m.get_type() == "ATTITUDE")
     return accepted
+
+
+def test_what_mavsdk_sends_reaches_the_vehicle_as_one_signed_stream_under_mavsdk_s_ids():
+    # A relay on link id 7. The vehicle checks each packet as PX4 does: pymavlink's own verifier, whose
+    # timestamps must rise within a stream (system, component, link).
+    key = os.urandom(32)
+    port = free_udp_port()
+    proxy = SigningProxy(f"udpin://{LOOPBACK}:{port}", key, link_id=7).start()
+    vehicle = Endpoint(1, 1, key=key)
+    mavsdk = Endpoint(245, 190, port=int(proxy.mavsdk_url.rsplit(":", 1)[1]))
+    verifier = mavlink.MAVLink(None)
+    verifier.signing.secret_key = key
+    verifier.robust_parsing = True
+    try:
+        vehicle.send(heartbeat(), (LOOPBACK, port))
+        _, relay = mavsdk.expect("HEARTBEAT")
+        # One datagram of bytes no dialect parses, then a genuine frame: the frame must still go through.
+        mavsdk.send_raw(b"\x00\x01junk" + setpoint(0).pack(mavsdk.encoder), relay)
+        for mark in range(1, 6):
+            mavsdk.send(setpoint(mark), relay)
+        arrived = []
+        end = time.monotonic() + WAIT_S
+        while len(arrived) < 6 and (left := end - time.monotonic()) > 0:
+            ready, _, _ = select.select([vehicle.socket], [], [], left)
+            if ready:
+                data = vehicle.socket.recv(65535)
+                arrived += [m for m in verifier.parse_buffer(data) or [] if m.get_type() != "BAD_DATA"]
+        assert [m.time_boot_ms for m in arrived] == list(range(6))
+        assert all(m._signed and m.get_link_id() == 7 for m in arrived), "each packet signed on link 7"
+        assert {(m.get_srcSystem(), m.get_srcComponent()) for m in arrived} == {(245, 190)}
+        sequence = [m.get_seq() for m in arrived]
+        assert all((b - a) % 256 == 1 for a, b in zip(sequence, sequence[1:])), sequence
+        assert proxy.signed_to_vehicle == 6
+    finally:
+        for endpoint in (vehicle, mavsdk):
+            endpoint.close()
+        proxy.stop()
