@@ -14,7 +14,7 @@ import threading
 import pytest
 
 from autonomy.security import write_signing_key
-from autonomy.security.sockets import ListeningSocket, listening_sockets
+from tests.socket_inspection import ListeningSocket, listening_sockets
 from sim.vehicle import SimVehicle
 from tests.autonomy.test_app_run import onboard_config, start_run, wait_offboard
 from tests.sim.test_vehicle_mavsdk import free_udp_port

@@ -13,7 +13,7 @@ import pytest
 import yaml
 
 from autonomy.security import write_signing_key
-from autonomy.security.sockets import ListeningSocket, listening_sockets
+from tests.socket_inspection import ListeningSocket, listening_sockets
 from sim.vehicle import SimVehicle
 from tests.helpers import REPO, shared_file
 
