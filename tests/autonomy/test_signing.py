@@ -22,6 +22,7 @@ from autonomy.security import (
     key_from_passphrase,
     load_signing_key,
     mavlink_endpoint,
+    sign_outgoing,
     write_signing_key,
 )
 from sim.vehicle import SimVehicle
@@ -81,6 +82,17 @@ def test_an_empty_passphrase_or_a_short_key_is_refused_saying_why(tmp_path):
 def test_passphrase_key_is_sha256_of_the_phrase():
     # the FIPS 180-2 test vector for SHA-256("abc")
     assert key_from_passphrase("abc").hex() == "ba7816bf8f01cfea414140de5dae2223b00361a396177a9cb410ff61f20015ad"
+
+
+@pytest.mark.parametrize("link_id, accepted", [(0, True), (255, True), (256, False), (-1, False)])
+def test_a_signing_link_id_is_one_byte(link_id, accepted):
+    encoder = mavlink.MAVLink(None)
+    if accepted:
+        sign_outgoing(encoder, os.urandom(32), link_id)
+        assert encoder.signing.link_id == link_id and encoder.signing.sign_outgoing
+    else:
+        with pytest.raises(ValueError, match=f"link_id must be 0..255, got {link_id}"):
+            sign_outgoing(encoder, os.urandom(32), link_id)
 
 
 def test_signing_without_key_file_is_a_config_error():

@@ -366,3 +366,35 @@ def test_what_mavsdk_sends_reaches_the_vehicle_as_one_signed_stream_under_mavsdk
         for endpoint in (vehicle, mavsdk):
             endpoint.close()
         proxy.stop()
+
+
+def test_the_newest_genuine_packet_replayed_at_once_is_rejected(link):
+    vehicle, mavsdk, attacker, proxy_address = link.vehicle, link.mavsdk, link.attacker, link.proxy_address
+    captured = vehicle.send(attitude(1), proxy_address)
+    message, _ = mavsdk.expect("ATTITUDE")
+    assert message.time_boot_ms == 1
+    # Its timestamp equals the newest the relay has seen on that stream: not newer, so a replay.
+    attacker.send_raw(captured, proxy_address)
+    assert _passed_before_marker(vehicle, mavsdk, proxy_address, 2) == [2]
+    assert link.proxy.rejected == 1
+
+
+@pytest.mark.parametrize("other", ["component", "link"])
+def test_each_signed_stream_keeps_its_own_timestamps(link, other):
+    # The vehicle's camera (component 100), or the autopilot on a second radio (link 1), signs with a clock
+    # a second behind the autopilot's first link: a stream of its own, new within the minute allowed, so each
+    # of its packets is accepted though older than the other stream's newest.
+    vehicle, mavsdk, proxy_address = link.vehicle, link.mavsdk, link.proxy_address
+    behind = vehicle.encoder.signing.timestamp - 100_000
+    second = Endpoint(1, 100 if other == "component" else 1, key=link.key, timestamp=behind)
+    if other == "link":
+        second.encoder.signing.link_id = 1
+    try:
+        heard = []
+        for mark in range(1, 7):
+            (vehicle if mark % 2 else second).send(attitude(mark), proxy_address)
+            message, _ = mavsdk.expect("ATTITUDE")
+            heard.append(message.time_boot_ms)
+        assert heard == [1, 2, 3, 4, 5, 6] and link.proxy.rejected == 0
+    finally:
+        second.close()
