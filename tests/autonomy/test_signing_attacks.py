@@ -398,3 +398,14 @@ def test_each_signed_stream_keeps_its_own_timestamps(link, other):
         assert heard == [1, 2, 3, 4, 5, 6] and link.proxy.rejected == 0
     finally:
         second.close()
+
+
+def test_the_relay_sends_nothing_before_the_vehicle_is_heard_and_stops_promptly():
+    proxy = SigningProxy(f"udpin://{LOOPBACK}:{free_udp_port()}", os.urandom(32)).start()
+    try:
+        assert proxy.send(heartbeat(), 245, 190) is False and proxy.signed_to_vehicle == 0
+    finally:
+        started = time.monotonic()
+        proxy.stop()
+        # Its thread polls every 0.1 s: it sees the stop well before stop() would give up on it (2 s).
+        assert time.monotonic() - started < 1.0
