@@ -109,6 +109,7 @@ def test_a_position_setpoint_becomes_the_gain_times_the_error():
         (80.0, 2.0, 2.0, None),
         # Near the 115 m ceiling a climb brakes to it: sqrt(2 * 1 * 1) at 114 m.
         (114.0, -3.0, -math.sqrt(2.0), "max 120 m AGL"),
+        (114.5, -3.0, -1.0, "max 120 m AGL"),
         # Far from it only the 3 m/s climb rate binds.
         (90.0, -4.0, -3.0, "max climb 3 m/s"),
         # Above the ceiling: down at the gain times the excess plus 0.2, 0.5 * 2 + 0.2 = 1.2 m/s.
@@ -122,6 +123,16 @@ def test_height_limits_brake_the_vertical_speed(agl, asked_down, expected_down, 
         assert verdict.reasons == ()
     else:
         assert reason in verdict.reasons
+
+
+def test_the_braking_curves_follow_the_configured_deceleration():
+    # At 2 m/s2 the braking speed over 1 m is sqrt(2 * 2 * 1) = 2 m/s, towards the ceiling and towards a zebra.
+    # With the approach zone at the standoff itself, the zone's own limit (sqrt(1.7^2 + 2 * 2 * 6)) is looser.
+    config = StandoffConfig(braking_accel_mps2=2.0, command_accel_mps2=2.5, approach_zone_m=100.0)
+    verdict = first_step(velocity(down=-3.0), state(agl=114.0), [zebra(-2000.0, 0.0)], config)
+    assert verdict.setpoint.down == pytest.approx(-2.0, abs=1e-6)
+    verdict = first_step(velocity(north=8.0), state(), [zebra(106.0, 0.0)], config)
+    assert verdict.setpoint.north == pytest.approx(2.0, abs=1e-6)
 
 
 def test_an_intruder_is_named_with_its_distance_and_the_vehicle_backs_straight_away():
