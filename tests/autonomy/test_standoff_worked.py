@@ -15,7 +15,7 @@ import pytest
 
 from autonomy.standoff import SafetyGovernor, StandoffConfig
 from autonomy.types import GeoTrack, Setpoint, SetpointKind, VehicleState
-from tests.autonomy.governor_harness import HOME, fence_latlon, ned_to_geodetic, square_fence
+from tests.autonomy.governor_harness import HOME, fence_latlon, geodetic_to_ne, ned_to_geodetic, square_fence
 
 
 def state(north=0.0, east=0.0, agl=80.0, velocity=(0.0, 0.0, 0.0), time_s=10.0) -> VehicleState:
@@ -223,3 +223,26 @@ def test_outside_the_fence_a_retreat_still_heads_back_in_at_the_retreat_speed():
     north, east, _ = governed(verdict)
     assert east <= -3.0 + 1e-6 and north <= 1e-6
     assert "geofence" in verdict.reasons
+
+
+class Plateau:
+    """Ground 50 m above home from ``edge_m`` on along one axis (north or east of home), the home plane before."""
+
+    def __init__(self, axis: str, edge_m: float) -> None:
+        self.axis, self.edge_m = axis, edge_m
+
+    def ground_amsl_m(self, lat_deg: float, lon_deg: float) -> float:
+        north, east = geodetic_to_ne(lat_deg, lon_deg)
+        return HOME.alt_amsl_m + (50.0 if (north if self.axis == "north" else east) >= self.edge_m else 0.0)
+
+
+@pytest.mark.parametrize("axis", ["north", "east"])
+@pytest.mark.parametrize("edge_m, seen", [(78.0, True), (82.0, False)])
+def test_the_ground_ahead_counts_as_far_as_the_terrain_look_ahead(axis, edge_m, seen):
+    # At 8 m/s the 10 s look-ahead reaches 80 m: a plateau 50 m high from 78 m on leaves 50 m of the 100 m
+    # height, below the 60 m floor; from 82 m on it is out of reach.
+    moving = (8.0, 0.0, 0.0) if axis == "north" else (0.0, 8.0, 0.0)
+    governor = SafetyGovernor(HOME, StandoffConfig(), terrain=Plateau(axis, edge_m))
+    verdict = governor.filter(velocity(*moving[:2]), state(agl=100.0, velocity=moving), [])
+    assert ("below 60 m AGL (50.0 m)" in verdict.reasons) is seen
+    assert verdict.setpoint.down <= 0.0, "no descent over the ground the vehicle is above"
