@@ -133,12 +133,13 @@ def _mutmut(work: Path, *args: str) -> str:
     return done.stdout
 
 
-def run_module(module: str, out: Path, max_children: int) -> ModuleResult:
+def run_module(module: str, out: Path, max_children: int, patterns: tuple[str, ...] = ()) -> ModuleResult:
+    """mutmut over ``module``; with ``patterns`` (mutant-name globs) only the mutants they match."""
     work = out / _slug(module)
     _prepare(module, work)
     start = time.monotonic()
     try:
-        _mutmut(work, "run", "--max-children", str(max_children))
+        _mutmut(work, "run", "--max-children", str(max_children), *patterns)
     except MutmutFailed as failure:
         # One module's failure (say its tests fail unmutated) must not lose the others' results.
         return ModuleResult(module, {}, {}, time.monotonic() - start, str(failure))
@@ -146,7 +147,7 @@ def run_module(module: str, out: Path, max_children: int) -> ModuleResult:
     statuses = {}
     for line in _mutmut(work, "results", "--all", "true").splitlines():
         name, sep, status = line.strip().rpartition(": ")
-        if sep:
+        if sep and status != "not checked":  # left out by the patterns
             statuses[name] = status
     diffs = {name: _mutmut(work, "show", name) for name, status in statuses.items() if status not in KILLED}
     return ModuleResult(module, statuses, diffs, seconds)
@@ -177,12 +178,20 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--module", action="append", choices=sorted(MODULES), help="only this module (repeatable)")
     parser.add_argument("--max-children", type=int, default=os.cpu_count() or 1, help="mutants tested at once")
     parser.add_argument("--out", type=Path, default=REPO / "runs/mutate")
+    parser.add_argument(
+        "--mutants",
+        action="append",
+        default=[],
+        metavar="GLOB",
+        help="only the mutants whose names match (repeatable): '*__mutmut_*3' takes about one in ten, a sample "
+        "for a module whose whole run is too long",
+    )
     args = parser.parse_args(argv)
     modules = args.module or list(MODULES)
     results = []
     for number, module in enumerate(modules, 1):
         print(f"[{number}/{len(modules)}] {module}: mutating against {', '.join(MODULES[module])}", file=sys.stderr)
-        result = run_module(module, args.out, args.max_children)
+        result = run_module(module, args.out, args.max_children, tuple(args.mutants))
         outcome = result.error or f"{result.killed} of {len(result.statuses)} killed"
         print(f"[{number}/{len(modules)}] {module}: {outcome} in {result.seconds / 60:.1f} min", file=sys.stderr)
         results.append(result)
