@@ -116,3 +116,45 @@ def test_blind_geotagging_with_tracks_in_view_holds_until_geotagging_works_again
     assert [(c.condition, c.active) for c in changes] == [(GEOTAG_UNAVAILABLE, False)]
     status, _ = monitor.update(1.65, GOOD, last_perception_s=1.6, started_s=0.0)
     assert not status.hold
+
+
+def test_every_change_carries_its_time_and_what_happened():
+    from autonomy.failsafe import FailsafeChange
+
+    monitor = FailsafeMonitor(FailsafeConfig(perception_stall_s=1.0, telemetry_stale_s=1.0))
+    assert monitor.perception_failed(12.0, "boom") == [
+        FailsafeChange(12.0, PERCEPTION_STALLED, True, "perception worker failed: boom")
+    ]
+    # A result stamped at the failure itself is not one after it: still stalled.
+    status, changes = monitor.update(12.5, GOOD, last_perception_s=12.0, started_s=0.0)
+    assert status.hold and changes == []
+    _, changes = monitor.update(12.6, GOOD, last_perception_s=12.55, started_s=0.0)
+    assert changes == [FailsafeChange(12.6, PERCEPTION_STALLED, False, "recovered")]
+    _, changes = monitor.update(13.0, dataclasses.replace(GOOD, stale=True), last_perception_s=12.95, started_s=0.0)
+    assert changes == [FailsafeChange(13.0, TELEMETRY_STALE, True, "vehicle state stale or invalid")]
+    assert monitor.geotagging(13.1, True, "no gimbal attitude") == [
+        FailsafeChange(13.1, GEOTAG_UNAVAILABLE, True, "tracks in view but geotagging unavailable: no gimbal attitude")
+    ]
+    _, changes = monitor.update(13.2, dataclasses.replace(GOOD, battery_pct=20.0), last_perception_s=13.15, started_s=0)
+    assert FailsafeChange(13.2, BATTERY_LOW, True, "battery 20% < reserve 25%") in changes
+
+
+def test_a_state_that_is_fresh_but_invalid_is_named_invalid_once_it_has_lasted():
+    from autonomy.failsafe import FailsafeChange
+
+    monitor = FailsafeMonitor(FailsafeConfig(telemetry_stale_s=1.0))
+    invalid = dataclasses.replace(GOOD, position_valid=False)
+    assert monitor.update(20.0, invalid, last_perception_s=19.9, started_s=0.0)[1] == []
+    _, changes = monitor.update(21.0, invalid, last_perception_s=20.9, started_s=0.0)
+    assert changes == [FailsafeChange(21.0, TELEMETRY_STALE, True, "vehicle state invalid")]
+
+
+def test_the_limits_are_strict_where_documented():
+    # Silent for exactly perception_stall_s is not yet a stall; exactly the reserve is not below it.
+    monitor = FailsafeMonitor(FailsafeConfig(perception_stall_s=1.0))
+    status, changes = monitor.update(11.0, GOOD, last_perception_s=10.0, started_s=0.0)
+    assert not status.hold and changes == []
+    status, _ = FailsafeMonitor().update(1.0, dataclasses.replace(GOOD, battery_pct=25.0), 0.9, 0.0)
+    assert not status.return_home, "the default reserve is 25 %"
+    status, _ = FailsafeMonitor().update(1.0, dataclasses.replace(GOOD, battery_pct=24.9), 0.9, 0.0)
+    assert status.return_home
