@@ -60,6 +60,10 @@ MODULES: dict[str, tuple[str, ...]] = {
     "perception/evaluation/hota.py": ("tests/perception/test_evaluation.py",),
 }
 
+# The governor has 1014 mutants, over an hour on 2 cores: by default one in five of them (names ending in 3 or 7),
+# which keeps the whole run near half an hour; --full takes every one.
+SAMPLES: dict[str, tuple[str, ...]] = {"autonomy/standoff.py": ("*__mutmut_*3", "*__mutmut_*7")}
+
 KILLED = ("killed", "timeout", "caught by type check")
 
 
@@ -70,6 +74,11 @@ class ModuleResult:
     diffs: dict[str, str]  # surviving mutant name -> its diff
     seconds: float
     error: str = ""  # why mutmut did not finish, if it did not
+    patterns: tuple[str, ...] = ()  # the mutant-name globs of a sampled run
+
+    @property
+    def label(self) -> str:
+        return f"`{self.module}` (sample {' '.join(self.patterns)})" if self.patterns else f"`{self.module}`"
 
     @property
     def counts(self) -> Counter:
@@ -142,7 +151,7 @@ def run_module(module: str, out: Path, max_children: int, patterns: tuple[str, .
         _mutmut(work, "run", "--max-children", str(max_children), *patterns)
     except MutmutFailed as failure:
         # One module's failure (say its tests fail unmutated) must not lose the others' results.
-        return ModuleResult(module, {}, {}, time.monotonic() - start, str(failure))
+        return ModuleResult(module, {}, {}, time.monotonic() - start, str(failure), patterns)
     seconds = time.monotonic() - start
     statuses = {}
     for line in _mutmut(work, "results", "--all", "true").splitlines():
@@ -150,7 +159,7 @@ def run_module(module: str, out: Path, max_children: int, patterns: tuple[str, .
         if sep and status != "not checked":  # left out by the patterns
             statuses[name] = status
     diffs = {name: _mutmut(work, "show", name) for name, status in statuses.items() if status not in KILLED}
-    return ModuleResult(module, statuses, diffs, seconds)
+    return ModuleResult(module, statuses, diffs, seconds, patterns=patterns)
 
 
 def report(results: list[ModuleResult]) -> str:
@@ -160,10 +169,10 @@ def report(results: list[ModuleResult]) -> str:
     ]
     for r in results:
         if r.error:
-            lines.append(f"| `{r.module}` | failed: {r.error} | | | | {r.seconds / 60:.1f} |")
+            lines.append(f"| {r.label} | failed: {r.error} | | | | {r.seconds / 60:.1f} |")
             continue
         lines.append(
-            f"| `{r.module}` | {len(r.statuses)} | {r.killed} | {r.survived} | {r.score:.1%} | {r.seconds / 60:.1f} |"
+            f"| {r.label} | {len(r.statuses)} | {r.killed} | {r.survived} | {r.score:.1%} | {r.seconds / 60:.1f} |"
         )
     for r in results:
         if r.diffs:
@@ -178,6 +187,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--module", action="append", choices=sorted(MODULES), help="only this module (repeatable)")
     parser.add_argument("--max-children", type=int, default=os.cpu_count() or 1, help="mutants tested at once")
     parser.add_argument("--out", type=Path, default=REPO / "runs/mutate")
+    parser.add_argument("--full", action="store_true", help="every mutant, also of the modules sampled by default")
     parser.add_argument(
         "--mutants",
         action="append",
@@ -191,7 +201,12 @@ def main(argv: list[str] | None = None) -> int:
     results = []
     for number, module in enumerate(modules, 1):
         print(f"[{number}/{len(modules)}] {module}: mutating against {', '.join(MODULES[module])}", file=sys.stderr)
-        result = run_module(module, args.out, args.max_children, tuple(args.mutants))
+        patterns = tuple(args.mutants) or (() if args.full else SAMPLES.get(module, ()))
+        if patterns:
+            print(
+                f"[{number}/{len(modules)}] {module}: only the mutants matching {' '.join(patterns)}", file=sys.stderr
+            )
+        result = run_module(module, args.out, args.max_children, patterns)
         outcome = result.error or f"{result.killed} of {len(result.statuses)} killed"
         print(f"[{number}/{len(modules)}] {module}: {outcome} in {result.seconds / 60:.1f} min", file=sys.stderr)
         results.append(result)
