@@ -54,7 +54,11 @@ MODULES: dict[str, tuple[str, ...]] = {
     "autonomy/failsafe.py": ("tests/autonomy/test_failsafe.py",),
     "autonomy/geotag.py": ("tests/autonomy/test_geotag.py",),
     "autonomy/security": ("tests/autonomy/test_signing*.py",),
-    "perception/tracker/association.py": ("tests/perception/test_tracker_association.py",),
+    # The tracker tests too: the re-identification distance and the overlap pairs are only reached through it.
+    "perception/tracker/association.py": (
+        "tests/perception/test_tracker_association.py",
+        "tests/perception/test_tracker.py",
+    ),
     "perception/detector/slicing.py": ("tests/perception/test_detector_units.py", "tests/perception/test_detector.py"),
     "perception/detector/nms.py": ("tests/perception/test_detector_units.py",),
     "perception/evaluation/hota.py": ("tests/perception/test_evaluation.py",),
