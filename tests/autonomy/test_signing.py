@@ -23,6 +23,7 @@ from autonomy.security import (
     load_signing_key,
     mavlink_endpoint,
     sign_outgoing,
+    signing_timestamp,
     write_signing_key,
 )
 from sim.vehicle import SimVehicle
@@ -93,6 +94,26 @@ def test_a_signing_link_id_is_one_byte(link_id, accepted):
     else:
         with pytest.raises(ValueError, match=f"link_id must be 0..255, got {link_id}"):
             sign_outgoing(encoder, os.urandom(32), link_id)
+
+
+def test_the_signing_clock_counts_10_us_units_from_2015():
+    # 2015-01-01T00:00:00Z is 1420070400 s after the Unix epoch; one day later is 86400 * 100000 units.
+    assert signing_timestamp(1420070400.0 + 86400.0) == 86400 * 100_000
+    assert signing_timestamp(1000.0) == 0, "a clock before 2015 counts as its start"
+
+
+@pytest.mark.parametrize("key", [b"k" * 31, b"k" * 33, "k" * 32])
+def test_a_key_that_is_not_32_bytes_cannot_sign(key):
+    with pytest.raises((ValueError, TypeError)):
+        sign_outgoing(mavlink.MAVLink(None), key)
+
+
+@pytest.mark.parametrize(
+    "url", ["tcp://127.0.0.1:14550", "udp://127.0.0.1:14550", "udpin://127.0.0.1", "udpout://:14550"]
+)
+def test_the_relay_takes_only_a_udpin_or_udpout_url_with_host_and_port(url):
+    with pytest.raises(ValueError, match="udpin://HOST:PORT or udpout://HOST:PORT"):
+        SigningProxy(url, os.urandom(32))
 
 
 def test_signing_without_key_file_is_a_config_error():

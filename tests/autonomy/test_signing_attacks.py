@@ -346,26 +346,46 @@ def test_what_mavsdk_sends_reaches_the_vehicle_as_one_signed_stream_under_mavsdk
         vehicle.send(heartbeat(), (LOOPBACK, port))
         _, relay = mavsdk.expect("HEARTBEAT")
         # One datagram of bytes no dialect parses, then a genuine frame: the frame must still go through.
-        mavsdk.send_raw(b"\x00\x01junk" + setpoint(0).pack(mavsdk.encoder), relay)
-        for mark in range(1, 6):
-            mavsdk.send(setpoint(mark), relay)
         arrived = []
-        end = time.monotonic() + WAIT_S
-        while len(arrived) < 6 and (left := end - time.monotonic()) > 0:
-            ready, _, _ = select.select([vehicle.socket], [], [], left)
-            if ready:
+
+        def read(wait_s: float) -> None:
+            while select.select([vehicle.socket], [], [], wait_s)[0]:
                 data = vehicle.socket.recv(65535)
-                arrived += [m for m in verifier.parse_buffer(data) or [] if m.get_type() != "BAD_DATA"]
-        assert [m.time_boot_ms for m in arrived] == list(range(6))
+                arrived.extend(m for m in verifier.parse_buffer(data) or [] if m.get_type() != "BAD_DATA")
+
+        mavsdk.send_raw(b"\x00\x01junk" + setpoint(0).pack(mavsdk.encoder), relay)
+        # 300, read as they come: the sequence number wraps from 255 to 0.
+        for mark in range(1, 300):
+            mavsdk.send(setpoint(mark), relay)
+            read(0.0)
+        end = time.monotonic() + WAIT_S
+        while len(arrived) < 300 and time.monotonic() < end:
+            read(0.05)
+        assert [m.time_boot_ms for m in arrived] == list(range(300))
         assert all(m._signed and m.get_link_id() == 7 for m in arrived), "each packet signed on link 7"
         assert {(m.get_srcSystem(), m.get_srcComponent()) for m in arrived} == {(245, 190)}
         sequence = [m.get_seq() for m in arrived]
-        assert all((b - a) % 256 == 1 for a, b in zip(sequence, sequence[1:])), sequence
-        assert proxy.signed_to_vehicle == 6
+        assert all(b == (a + 1) % 256 for a, b in zip(sequence, sequence[1:])), sequence
+        assert proxy.signed_to_vehicle == 300
     finally:
         for endpoint in (vehicle, mavsdk):
             endpoint.close()
         proxy.stop()
+
+
+def test_a_forged_frame_ahead_of_a_genuine_one_in_a_datagram_drops_only_itself(link):
+    vehicle, mavsdk, proxy_address = link.vehicle, link.mavsdk, link.proxy_address
+    passed = link.proxy.passed_to_mavsdk
+    data = forged(attitude(98), 1, 1, vehicle.encoder.signing.link_id) + attitude(1).pack(vehicle.encoder)
+    vehicle.send_raw(data, proxy_address)
+    message, _ = mavsdk.expect("ATTITUDE")
+    assert message.time_boot_ms == 1 and link.proxy.rejected == 1
+    assert link.proxy.passed_to_mavsdk == passed + 1
+    # The relay signs on link 0 unless told otherwise.
+    link.mavsdk.send(setpoint(5), link.relay)
+    arrived, _ = vehicle.expect("SET_POSITION_TARGET_LOCAL_NED")
+    # A signed frame ends with link id, 6 timestamp bytes and a 6-byte signature.
+    assert arrived.time_boot_ms == 5 and signed(arrived) and arrived.get_msgbuf()[-13] == 0
 
 
 def test_the_newest_genuine_packet_replayed_at_once_is_rejected(link):
