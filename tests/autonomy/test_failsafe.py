@@ -158,3 +158,13 @@ def test_the_limits_are_strict_where_documented():
     assert not status.return_home, "the default reserve is 25 %"
     status, _ = FailsafeMonitor().update(1.0, dataclasses.replace(GOOD, battery_pct=24.9), 0.9, 0.0)
     assert status.return_home
+
+
+def test_no_vehicle_state_at_all_holds_once_it_has_lasted():
+    monitor = FailsafeMonitor(FailsafeConfig(telemetry_stale_s=1.0))
+    status, changes = monitor.update(5.0, None, last_perception_s=4.9, started_s=0.0)
+    assert not status.hold and changes == []
+    status, changes = monitor.update(6.0, None, last_perception_s=5.9, started_s=0.0)
+    assert status.hold and [(c.condition, c.detail) for c in changes] == [
+        (TELEMETRY_STALE, "vehicle state stale or invalid")
+    ]
