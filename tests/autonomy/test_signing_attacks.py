@@ -352,15 +352,18 @@ def test_what_mavsdk_sends_reaches_the_vehicle_as_one_signed_stream_under_mavsdk
             while select.select([vehicle.socket], [], [], wait_s)[0]:
                 data = vehicle.socket.recv(65535)
                 arrived.extend(m for m in verifier.parse_buffer(data) or [] if m.get_type() != "BAD_DATA")
+                wait_s = 0.0
 
-        mavsdk.send_raw(b"\x00\x01junk" + setpoint(0).pack(mavsdk.encoder), relay)
-        # 300, read as they come: the sequence number wraps from 255 to 0.
-        for mark in range(1, 300):
-            mavsdk.send(setpoint(mark), relay)
-            read(0.0)
-        end = time.monotonic() + WAIT_S
-        while len(arrived) < 300 and time.monotonic() < end:
-            read(0.05)
+        # 300 in lock step, each sent once the one before has arrived (a burst could overflow a socket buffer
+        # on a busy machine): the sequence number wraps from 255 to 0.
+        for mark in range(300):
+            if mark == 0:
+                mavsdk.send_raw(b"\x00\x01junk" + setpoint(0).pack(mavsdk.encoder), relay)
+            else:
+                mavsdk.send(setpoint(mark), relay)
+            end = time.monotonic() + WAIT_S
+            while len(arrived) <= mark and time.monotonic() < end:
+                read(0.05)
         assert [m.time_boot_ms for m in arrived] == list(range(300))
         assert all(m._signed and m.get_link_id() == 7 for m in arrived), "each packet signed on link 7"
         assert {(m.get_srcSystem(), m.get_srcComponent()) for m in arrived} == {(245, 190)}
