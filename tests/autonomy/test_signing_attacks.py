@@ -14,6 +14,7 @@ import select
 import socket
 import threading
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import pytest
@@ -145,6 +146,15 @@ def link():
         for endpoint in (vehicle, mavsdk, attacker):
             endpoint.close()
         proxy.stop()
+
+
+def settled(count: Callable[[], int], expected: int) -> int:
+    """``count()`` once it reaches ``expected`` or WAIT_S has passed: the relay counts a packet just after
+    sending it, so the far end may hear the packet before the count moves."""
+    end = time.monotonic() + WAIT_S
+    while count() < expected and time.monotonic() < end:
+        time.sleep(0.005)
+    return count()
 
 
 def _send_setpoint(link: Link, mark: int) -> tuple[list[int], list[int]]:
@@ -369,7 +379,7 @@ def test_what_mavsdk_sends_reaches_the_vehicle_as_one_signed_stream_under_mavsdk
         assert {(m.get_srcSystem(), m.get_srcComponent()) for m in arrived} == {(245, 190)}
         sequence = [m.get_seq() for m in arrived]
         assert all(b == (a + 1) % 256 for a, b in zip(sequence, sequence[1:])), sequence
-        assert proxy.signed_to_vehicle == 300
+        assert settled(lambda: proxy.signed_to_vehicle, 300) == 300
     finally:
         for endpoint in (vehicle, mavsdk):
             endpoint.close()
@@ -383,7 +393,7 @@ def test_a_forged_frame_ahead_of_a_genuine_one_in_a_datagram_drops_only_itself(l
     vehicle.send_raw(data, proxy_address)
     message, _ = mavsdk.expect("ATTITUDE")
     assert message.time_boot_ms == 1 and link.proxy.rejected == 1
-    assert link.proxy.passed_to_mavsdk == passed + 1
+    assert settled(lambda: link.proxy.passed_to_mavsdk, passed + 1) == passed + 1
     # The relay signs on link 0 unless told otherwise.
     link.mavsdk.send(setpoint(5), link.relay)
     arrived, _ = vehicle.expect("SET_POSITION_TARGET_LOCAL_NED")
