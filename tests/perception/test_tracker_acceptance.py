@@ -1,7 +1,7 @@
 """Synthetic acceptance: the striped herd of herd_crossing at 4K, sim-gt with 10% misses, 2% false positives and
 3 px jitter, scored against the rendered ground truth.
 
-The default suite tracks 30 frames (about 25 s, most of it rendering); the 300-frame run, which renders 300
+The default suite tracks 30 frames (15-20 s here, most of it rendering); the 300-frame run, which renders 300
 4K frames and tracks them twice, is slow: run it with ``pytest -m slow``.
 """
 
