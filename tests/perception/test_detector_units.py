@@ -42,6 +42,45 @@ def test_nms_is_class_aware():
     assert nms(boxes, scores, np.array([1, 1, 2]), 0.5).tolist() == [0, 2]
 
 
+def test_nms_keeps_a_box_whose_iou_is_exactly_the_threshold():
+    # Intersection 2, union 4: IoU 0.5 exactly. Only an IoU that exceeds the threshold suppresses.
+    boxes = np.array([[0, 0, 3, 1], [1, 0, 4, 1], [0.5, 0, 3.5, 1]], dtype=float)
+    scores = np.array([0.9, 0.8, 0.7])
+    assert nms(boxes, scores, np.zeros(3, np.int64), 0.5).tolist() == [0, 1]
+
+
+@pytest.mark.parametrize("offset", [(0.0, 0.0), (300.0, 100.0), (100.0, 300.0)])
+def test_nms_suppresses_a_copy_of_a_box_anywhere_and_of_any_size(offset):
+    # Boxes under a pixel across (down to 0.5 x 1 px, union below 1 px^2) and away from the origin on either
+    # axis: a copy has IoU 1 with its original, whatever the scale or where it lies.
+    ox, oy = offset
+    for width, height in ((0.5, 1.0), (0.5, 40.0), (40.0, 0.5), (30.0, 20.0)):
+        box = [ox, oy, ox + width, oy + height]
+        boxes = np.array([box, box], dtype=float)
+        assert nms(boxes, np.array([0.9, 0.8]), np.zeros(2, np.int64), 0.9).tolist() == [0], (offset, width)
+
+
+def test_nms_never_lets_apart_boxes_suppress_each_other():
+    # At threshold 0 any overlap suppresses, so what is kept is exactly the boxes that touch no higher one:
+    # side by side, one above the other, and diagonally apart.
+    boxes = np.array([[0, 0, 2, 2], [10, 0, 12, 2], [0, 10, 2, 12], [10, 10, 12, 12], [1, 1, 3, 3]], dtype=float)
+    scores = np.array([0.9, 0.8, 0.7, 0.6, 0.5])
+    assert nms(boxes, scores, np.zeros(5, np.int64), 0.0).tolist() == [0, 1, 2, 3]
+
+
+def test_nms_orders_equal_scores_by_index_and_returns_indices():
+    rng = np.random.default_rng(0)
+    scores = rng.integers(0, 3, 200) / 10.0
+    # 200 boxes, none touching another: every one is kept, ties in input order (a sort that is not stable
+    # reorders them, and runs would differ with the order the windows came in).
+    boxes = np.array([[20.0 * i, 0.0, 20.0 * i + 10.0, 10.0] for i in range(200)])
+    keep = nms(boxes, scores, np.zeros(200, np.int64), 0.5)
+    expected = sorted(range(200), key=lambda i: (-scores[i], i))
+    assert keep.tolist() == expected
+    empty = nms(np.zeros((0, 4)), np.zeros(0), np.zeros(0, np.int64), 0.5)
+    assert empty.dtype.kind == "i" and boxes[empty].shape == (0, 4)
+
+
 def _det(box, score, edge=False, mask_value=True):
     x1, y1, x2, y2 = box
     mask = np.full((y2 - y1, x2 - x1), mask_value, dtype=bool)
