@@ -79,9 +79,10 @@ def test_wildlive_at_one_window_confirms_nearly_every_small_animal(survey):
 
 @pytest.mark.xfail(
     strict=True,
-    reason="measured over 120 frames: WildLive MOTA 0.858, IDF1 0.907 at IoU 0.5 against "
-    "ByteTrack's 0.869 / 0.931: LK leaves a 5 px box 0.7 px off its animal on average between "
-    "re-detections, which at this size is IoU 0.5",
+    reason="measured over 120 frames (2026-12-17): WildLive MOTA 0.849, IDF1 0.899 at IoU 0.5 against "
+    "ByteTrack's 0.869 / 0.931: 5.7 % of its matched boxes fall below IoU 0.5, two in three by their centre (4.5 px off on average): "
+    "the points on a small animal of little texture (an elephant) follow the ground between re-detections, "
+    "or a turning animal's box keeps the size it was detected at",
 )
 def test_wildlive_at_one_window_meets_the_small_animal_targets(survey):
     truth, runs = survey
