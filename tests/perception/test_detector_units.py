@@ -31,9 +31,34 @@ def test_slices_cover_the_frame_with_the_overlap_asked(width, height, columns, r
         assert w.kind is (WindowKind.BORDER if on_edge else WindowKind.INTERIOR)
 
 
+def test_slicing_defaults_to_640_px_slices_overlapping_by_a_fifth():
+    assert sliced_windows(3840, 2160) == sliced_windows(3840, 2160, 640, 0.2)
+    assert {(w.width, w.height) for w in sliced_windows(1920, 1080)} == {(640, 640)}
+
+
 def test_a_frame_smaller_than_a_slice_is_one_window():
     (only,) = sliced_windows(500, 300, 640, 0.2)
     assert (only.x, only.y, only.width, only.height) == (0, 0, 500, 300)
+
+
+@pytest.mark.parametrize(
+    "width, height, size, overlap",
+    [(0, 100, 640, 0.2), (100, 0, 640, 0.2), (-1, 100, 640, 0.2), (100, 100, 0, 0.2), (100, 100, 640, 1.0),
+     (100, 100, 640, -0.1), (100, 100, 640, 1.5)],
+)  # fmt: skip
+def test_slicing_refuses_what_has_no_slices_and_names_the_values(width, height, size, overlap):
+    message = "frame size must be positive" if width <= 0 or height <= 0 else "need slice_size > 0"
+    with pytest.raises(ValueError, match=f"{message}.*got"):
+        sliced_windows(width, height, size, overlap)
+
+
+def test_the_smallest_frames_slices_and_overlaps_are_accepted():
+    assert [(w.x, w.y, w.width, w.height) for w in sliced_windows(1, 1, 640, 0.2)] == [(0, 0, 1, 1)]
+    # No overlap is allowed: slices tile the frame edge to edge.
+    assert [w.x for w in sliced_windows(1280, 100, 640, 0.0)] == [0, 640]
+    # A 1 px slice, and a 2 px one overlapping by half, step a pixel at a time.
+    assert [w.x for w in sliced_windows(3, 1, 1, 0.2)] == [0, 1, 2]
+    assert [w.x for w in sliced_windows(4, 2, 2, 0.5)] == [0, 1, 2]
 
 
 def test_nms_is_class_aware():
@@ -169,3 +194,75 @@ def test_config_defaults_keep_elephant_zebra_giraffe():
     assert config.class_filter == (20, 22, 23)
     assert (config.slice_size, config.slice_overlap, config.merge_ios) == (640, 0.2, 0.5)
     assert config.providers[0] == "TensorrtExecutionProvider" and config.providers[-1] == "CPUExecutionProvider"
+
+
+LEFT, RIGHT = Window(0, 0, 640, 640, WindowKind.BORDER), Window(512, 0, 640, 640, WindowKind.BORDER)
+
+
+def test_a_cut_view_joins_a_whole_one_whose_part_in_the_shared_strip_it_half_covers_and_not_less():
+    # The slices share x 512-640. The cut view's part there is x 512-640, y 100-200; the whole view's,
+    # 110 px wide and 100 high, is the smaller part. Its top at y 150 puts half of it under the cut view's
+    # (merged), at y 151 49 % (kept apart).
+    cut = _det((490, 100, 640, 200), 0.9, edge=True)
+    for top, merged_count in ((150, 1), (151, 2)):
+        whole = _det((530, top, 700, top + 100), 0.6)
+        merged = merge_detections([(LEFT, [cut]), (RIGHT, [whole])], ios_threshold=0.5)
+        assert len(merged) == merged_count, top
+    # Measured inside the strip, not over the whole boxes (where this long cut view would hold 32 % of the
+    # whole view): the part left of the strip is not seen by the other slice.
+    long_cut = _det((372, 100, 640, 200), 0.9, edge=True)
+    whole = _det((530, 150, 700, 250), 0.6)
+    assert len(merge_detections([(LEFT, [long_cut]), (RIGHT, [whole])], ios_threshold=0.5)) == 1
+
+
+def test_the_overlap_is_over_the_smaller_part_wherever_the_parts_lie_along_the_strip():
+    top, bottom = Window(0, 0, 640, 640, WindowKind.BORDER), Window(0, 512, 640, 640, WindowKind.BORDER)
+    # The slices share y 512-640. The cut view's part (x 300-400, y 560-640) is the smaller; a whole view
+    # below covering y 600-640 of it covers half of it (merged), one from y 601 49 % (kept apart).
+    cut = _det((300, 560, 400, 640), 0.9, edge=True)
+    for top_y, merged_count in ((600, 1), (601, 2)):
+        whole = _det((0, top_y, 640, top_y + 100), 0.6)
+        assert len(merge_detections([(top, [cut]), (bottom, [whole])], ios_threshold=0.5)) == merged_count
+    # A small cut view wholly inside a large whole view's part: all of the smaller part is covered.
+    small = _det((600, 100, 640, 200), 0.9, edge=True)
+    large = _det((560, 100, 700, 300), 0.6)
+    assert len(merge_detections([(LEFT, [small]), (RIGHT, [large])], ios_threshold=0.5)) == 1
+
+
+def test_a_cut_view_over_a_neighbour_in_the_other_slice_stays_apart():
+    neighbour = _det((600, 100, 760, 200), 0.8)
+    # The neighbour's part in the strip (x 600-640, y 100-200) lies wholly inside this cut view's: the same animal.
+    same = _det((560, 50, 640, 200), 0.9, edge=True)
+    assert len(merge_detections([(LEFT, [same]), (RIGHT, [neighbour])], ios_threshold=0.5)) == 1
+    # This one covers 40 % of it (y 160-200): another animal beside it.
+    beside = _det((560, 160, 640, 300), 0.9, edge=True)
+    apart = merge_detections([(LEFT, [beside]), (RIGHT, [neighbour])], ios_threshold=0.5)
+    assert sorted(d.box for d in apart) == [(560, 160, 640, 300), (600, 100, 760, 200)]
+
+
+def test_of_two_cut_views_in_one_slice_the_stronger_joins_the_whole_view():
+    whole = _det((540, 100, 700, 200), 0.5)
+    strong, weak = _det((520, 100, 640, 200), 0.9, edge=True), _det((530, 105, 640, 195), 0.4, edge=True)
+    for order in ((strong, weak), (weak, strong)):
+        merged = merge_detections([(LEFT, list(order)), (RIGHT, [whole])], ios_threshold=0.5)
+        assert sorted((d.box, d.score) for d in merged) == [((530, 105, 640, 195), 0.4), ((540, 100, 700, 200), 0.9)]
+
+
+def test_a_view_that_only_touches_the_shared_strip_is_kept_apart():
+    top, bottom = Window(0, 0, 640, 640, WindowKind.BORDER), Window(0, 512, 640, 640, WindowKind.BORDER)
+    # Ends exactly where the strip (y 512-640) begins: nothing of it lies in the strip.
+    above = _det((100, 400, 200, 512), 0.9, edge=True)
+    below = _det((100, 512, 200, 700), 0.8)
+    merged = merge_detections([(top, [above]), (bottom, [below])], ios_threshold=0.5)
+    assert sorted(d.box for d in merged) == [(100, 400, 200, 512), (100, 512, 200, 700)]
+
+
+def test_views_without_masks_merge_into_a_maskless_detection_named_as_the_best_view():
+    cut = Detection((500, 100, 640, 200), 0.9, 22, "zebra", at_window_edge=True)
+    whole = Detection((520, 100, 700, 200), 0.6, 23, "giraffe")
+    other = Detection((500, 100, 640, 200), 0.95, 22, "zebra", at_window_edge=True)
+    (merged,) = merge_detections([(LEFT, [cut]), (RIGHT, [Detection(whole.box, 0.6, 22, "zebra")])])
+    assert merged.mask is None and merged.mask_offset == (0, 0) and merged.box == whole.box
+    assert (merged.class_id, merged.class_name, merged.score) == (22, "zebra", 0.9)
+    # A giraffe's whole view is not a zebra's: a cut view merges only with its own class.
+    assert len(merge_detections([(LEFT, [other]), (RIGHT, [whole])])) == 2
