@@ -1,6 +1,19 @@
 import numpy as np
 
-from perception.tracker.association import Candidate, association, box_iou, intersection_over_smaller, point_over_area
+import math
+
+import pytest
+
+from perception.tracker.association import (
+    Candidate,
+    association,
+    body_distance,
+    box_iou,
+    boxes_meet,
+    intersection_over_smaller,
+    overlap_pairs,
+    point_over_area,
+)
 from perception.types import Detection, Window, WindowKind
 
 FULL = Window(0, 0, 1000, 1000, WindowKind.FULL)
@@ -74,3 +87,100 @@ def test_between_detections_holding_the_same_share_of_points_the_higher_iou_wins
     for detections, tight_index in (([tight, loose], 0), ([loose, tight], 1)):
         found = association([track], [(FULL, d) for d in detections], min_poa=0.5, iou_weight=0.5)
         assert found.pairs == [(0, tight_index)]
+
+
+def test_overlap_measures_are_zero_for_boxes_apart_on_either_axis_and_exact_for_slivers():
+    box = (100.0, 200.0, 140.0, 230.0)
+    # Side by side (their heights overlap), one above the other (their widths do), and touching edges.
+    for other in ((150.0, 205.0, 190.0, 225.0), (105.0, 240.0, 135.0, 260.0), (140.0, 200.0, 180.0, 230.0)):
+        assert box_iou(box, other) == 0.0 and box_iou(other, box) == 0.0, other
+        assert intersection_over_smaller(box, other) == 0.0 and intersection_over_smaller(other, box) == 0.0
+    # Half a pixel of overlap on one axis, then on the other: 0.5 x 30 = 15 px^2 of 1200 + 600.
+    sliver_x, sliver_y = (139.5, 200.0, 159.5, 230.0), (100.0, 229.5, 140.0, 244.5)
+    assert box_iou(box, sliver_x) == pytest.approx(15.0 / (1200.0 + 600.0 - 15.0))
+    assert intersection_over_smaller(box, sliver_x) == pytest.approx(15.0 / 600.0)
+    assert box_iou(box, sliver_y) == pytest.approx(20.0 / (1200.0 + 600.0 - 20.0))
+    assert intersection_over_smaller(sliver_y, box) == pytest.approx(20.0 / 600.0)
+
+
+def test_overlap_measures_away_from_the_origin_use_each_boxs_own_sides():
+    a, b = (100.0, 300.0, 160.0, 320.0), (130.0, 305.0, 150.0, 345.0)  # 60 x 20 and 20 x 40
+    inter = 20.0 * 15.0
+    assert box_iou(a, b) == pytest.approx(inter / (1200.0 + 800.0 - inter))
+    assert box_iou(b, a) == pytest.approx(inter / (1200.0 + 800.0 - inter))
+    assert intersection_over_smaller(a, b) == pytest.approx(inter / 800.0)
+    assert intersection_over_smaller(b, a) == pytest.approx(inter / 800.0)
+
+
+@pytest.mark.parametrize(
+    "other, meets",
+    [
+        ((120.0, 310.0, 140.0, 330.0), True),  # inside
+        ((50.0, 310.0, 100.0, 330.0), False),  # left, touching
+        ((160.0, 310.0, 200.0, 330.0), False),  # right, touching
+        ((120.0, 250.0, 140.0, 300.0), False),  # above, touching
+        ((120.0, 320.0, 140.0, 400.0), False),  # below, touching
+        ((99.0, 250.0, 101.0, 301.0), True),  # a corner's pixel
+        ((0.0, 310.0, 90.0, 330.0), False),  # apart on x only
+        ((120.0, 0.0, 140.0, 200.0), False),  # apart on y only
+        ((161.0, 321.0, 170.0, 330.0), False),  # apart on both
+    ],
+)
+def test_boxes_meet_only_where_they_share_area(other, meets):
+    box = (100.0, 300.0, 160.0, 320.0)
+    assert boxes_meet(box, other) is meets and boxes_meet(other, box) is meets
+
+
+def test_poa_of_a_clipped_detection_counts_points_on_the_windows_near_edges_not_its_far_ones():
+    window = Window(100, 200, 300, 100, WindowKind.BORDER)  # x 100-400, y 200-300
+    clipped = det((100.0, 200.0, 400.0, 300.0), edge=True)
+    # On the left and top edges (inside), on the right and bottom edges (outside), and beyond.
+    points = np.array([[100.0, 250.0], [250.0, 200.0], [400.0, 250.0], [250.0, 300.0], [50.0, 250.0], [250.0, 150.0]])
+    # Two points visible, both in the box: 1.0; a third visible point outside the box would lower it.
+    assert point_over_area(points, clipped, window) == 1.0
+    smaller = det((100.0, 200.0, 200.0, 300.0), edge=True)
+    assert point_over_area(points, smaller, window) == 0.5
+    # No point the window can see: nothing to measure, so no overlap (not a share of nothing).
+    assert point_over_area(np.array([[50.0, 250.0], [450.0, 250.0]]), clipped, window) == 0.0
+    assert point_over_area(np.array([[250.0, 150.0]]), clipped, window) == 0.0
+
+
+def test_association_of_nothing_shares_nothing_and_a_track_is_gated_per_window():
+    assert association([], [(FULL, det((0.0, 0.0, 10.0, 10.0)))], 0.5, 0.5).shared == set()
+    assert association([Candidate((0.0, 0.0, 10.0, 10.0), np.zeros((1, 2)))], [], 0.5, 0.5).shared == set()
+    track = Candidate((100.0, 100.0, 150.0, 150.0), np.array([[110.0, 110.0], [120.0, 120.0], [130.0, 130.0]]))
+    elsewhere = Window(600, 600, 100, 100, WindowKind.BORDER)
+    here = Window(0, 0, 640, 640, WindowKind.BORDER)
+    box = (100.0, 100.0, 150.0, 150.0)
+    found = association([track], [(elsewhere, det((600.0, 600.0, 650.0, 650.0))), (here, det(box))], 0.5, 0.5)
+    assert found.pairs == [(0, 1)]
+
+
+def test_a_detection_holding_exactly_the_minimum_share_of_points_matches():
+    track = Candidate((0.0, 0.0, 50.0, 50.0), np.array([[10.0, 10.0], [20.0, 20.0], [40.0, 40.0], [45.0, 45.0]]))
+    half = det((0.0, 0.0, 30.0, 30.0))
+    assert association([track], [(FULL, half)], 0.5, 0.5).pairs == [(0, 0)]
+
+
+def test_body_distance_in_mean_sides_of_the_reference_away_from_the_origin():
+    reference = (100.0, 200.0, 140.0, 220.0)  # 40 x 20: mean side 30, area 800
+    assert body_distance((130.0, 210.0, 170.0, 230.0), reference) == pytest.approx(math.hypot(30.0, 10.0) / 30.0)
+    assert body_distance((100.0, 240.0, 140.0, 260.0), reference) == pytest.approx(40.0 / 30.0)
+    assert body_distance(reference, reference) == 0.0
+    # Within a factor of two of the reference's area, both ends included; beyond it, another animal.
+    assert body_distance((100.0, 200.0, 120.0, 220.0), reference) == pytest.approx(10.0 / 30.0)  # half
+    assert body_distance((100.0, 200.0, 180.0, 220.0), reference) == pytest.approx(20.0 / 30.0)  # double
+    assert body_distance((100.0, 200.0, 119.0, 220.0), reference) == math.inf
+    assert body_distance((100.0, 200.0, 181.0, 220.0), reference) == math.inf
+    # A reference under a pixel is still a size; one without width or height has none.
+    assert body_distance((0.5, 0.0, 1.0, 0.5), (0.0, 0.0, 0.5, 0.5)) == pytest.approx(1.0)
+    assert body_distance((0.0, 0.0, 10.0, 10.0), (0.0, 0.0, 0.0, 10.0)) == math.inf
+
+
+def test_overlap_pairs_take_the_best_one_to_one_overlaps_down_to_the_minimum_itself():
+    boxes = [(0.0, 0.0, 10.0, 10.0), (100.0, 0.0, 110.0, 10.0)]
+    detections = [det((100.0, 0.0, 110.0, 10.0)), det((0.0, 0.0, 10.0, 10.0)), det((5.0, 0.0, 15.0, 10.0))]
+    assert sorted(overlap_pairs(boxes, detections, 0.3)) == [(0, 1), (1, 0)]
+    # IoU 1/3 exactly: at the minimum it pairs, above it it does not.
+    assert overlap_pairs([boxes[0]], [detections[2]], 1.0 / 3.0) == [(0, 0)]
+    assert overlap_pairs([boxes[0]], [detections[2]], 0.34) == []
