@@ -201,3 +201,124 @@ def test_motmetrics_iou_distance_needs_the_shim_on_numpy_2():
     result = _python(IOU_OF_HALF_OVERLAP)
     assert result.returncode != 0
     assert "asfarray" in result.stderr
+
+
+def _mean_over_alphas(low: float, high: float) -> float:
+    """A HOTA figure whose value is ``low`` at the 13 thresholds 0.05-0.65 and ``high`` at the 6 from 0.70."""
+    return (13 * low + 6 * high) / 19
+
+
+def _worked_sequence() -> tuple[np.ndarray, np.ndarray]:
+    """Three animals and six predicted ids over 7 frames, every HOTA term worked by hand below.
+
+    Truth: g1 on frames 1-5, g2 on 2-5, g3 on 6. Predictions: p5 on g1 for frames 2-5 (IoU 1); p6 on g2 for
+    frames 2-3 at IoU 2/3 (4 px to the side) and far from everything on frame 4; p8 on g2 for frames 4-5;
+    p9 far off on frame 2; p10 on g3; p11 alone on frame 7. Frame 1 has no prediction, frame 7 no truth.
+    """
+    truth = rows(
+        *[(f, 1, 0, 10, 20, 40, 1) for f in range(1, 6)],
+        *[(f, 2, 100, 10, 20, 40, 1) for f in range(2, 6)],
+        (6, 3, 200, 10, 20, 40, 1),
+    )
+    prediction = rows(
+        *[(f, 5, 0, 10, 20, 40, 1) for f in range(2, 6)],
+        (2, 6, 104, 10, 20, 40, 1),
+        (3, 6, 104, 10, 20, 40, 1),
+        (4, 6, 400, 10, 20, 40, 1),
+        (4, 8, 100, 10, 20, 40, 1),
+        (5, 8, 100, 10, 20, 40, 1),
+        (2, 9, 300, 10, 20, 40, 1),
+        (6, 10, 200, 10, 20, 40, 1),
+        (7, 11, 500, 10, 20, 40, 1),
+    )
+    return truth, prediction
+
+
+def test_every_hota_term_of_a_hand_worked_sequence():
+    metrics = evaluate_arrays(*_worked_sequence())
+    # 10 true and 12 predicted boxes. Up to alpha 0.65 the IoU-2/3 matches count: 9 TP, 1 FN, 3 FP; from 0.70
+    # they do not: 7 TP, 3 FN, 5 FP.
+    assert metrics.detre == pytest.approx(_mean_over_alphas(9 / 10, 7 / 10), abs=1e-12)
+    assert metrics.detpr == pytest.approx(_mean_over_alphas(9 / 12, 7 / 12), abs=1e-12)
+    assert metrics.deta == pytest.approx(_mean_over_alphas(9 / 13, 7 / 15), abs=1e-12)
+    # Per id pair, matches m over the pair's union (g + p - m boxes of the two ids), summed m^2/union over TP:
+    # g1-p5 16/5, g2-p6 4/5 (low alphas only), g2-p8 4/4, g3-p10 1/1.
+    assa_low, assa_high = (16 / 5 + 4 / 5 + 1 + 1) / 9, (16 / 5 + 1 + 1) / 7
+    assert metrics.assa == pytest.approx(_mean_over_alphas(assa_low, assa_high), abs=1e-12)
+    # Recall over each true id's boxes (5, 4, 1), precision over each predicted id's (4, 3, 2, 1).
+    assert metrics.assre == pytest.approx(_mean_over_alphas((16 / 5 + 1 + 1 + 1) / 9, (16 / 5 + 1 + 1) / 7), abs=1e-12)
+    assert metrics.asspr == pytest.approx(_mean_over_alphas((4 + 4 / 3 + 2 + 1) / 9, (4 + 2 + 1) / 7), abs=1e-12)
+    # Mean IoU of the TPs: (7 + 2 x 2/3) / 9 low, 1 high.
+    assert metrics.loca == pytest.approx(_mean_over_alphas((7 + 4 / 3) / 9, 1.0), abs=1e-12)
+    hota = _mean_over_alphas(np.sqrt(9 / 13 * assa_low), np.sqrt(7 / 15 * assa_high))
+    assert metrics.hota == pytest.approx(hota, abs=1e-12)
+
+
+def test_a_single_match_at_iou_exactly_half_counts_up_to_alpha_one_half():
+    truth = rows((1, 1, 0, 0, 10, 10, 1))
+    half = rows((1, 2, 0, 0, 10, 20, 1))  # 100 / 200
+    metrics = evaluate_arrays(truth, half)
+    # Matched at the 10 thresholds 0.05-0.50, not at the 9 above: one TP there, an FN and an FP elsewhere.
+    assert metrics.deta == pytest.approx(10 / 19, abs=1e-12)
+    assert (metrics.detre, metrics.detpr) == (pytest.approx(10 / 19, abs=1e-12), pytest.approx(10 / 19, abs=1e-12))
+    # Where it matches, its ids agree on their one box: association 1. Where nothing matches it is 0.
+    for name in ("assa", "assre", "asspr"):
+        assert getattr(metrics, name) == pytest.approx(10 / 19, abs=1e-12), name
+    # Localisation is 0.5 where matched and 1 by convention where no box is.
+    assert metrics.loca == pytest.approx((10 * 0.5 + 9 * 1.0) / 19, abs=1e-13)
+    assert metrics.hota == pytest.approx(10 / 19, abs=1e-12)
+
+
+def test_truth_without_predictions_is_all_missed():
+    metrics = evaluate_arrays(rows(*walk(1, 0, range(1, 4))), np.zeros((0, 10)))
+    assert (metrics.hota, metrics.deta, metrics.assa, metrics.detre, metrics.detpr) == (0, 0, 0, 0, 0)
+    assert metrics.loca == 1.0
+
+
+def _write_sequences(root: Path, sequences: dict[str, tuple[np.ndarray, np.ndarray]]) -> tuple[Path, Path]:
+    for name, (truth, prediction) in sequences.items():
+        (root / "gt" / name / "gt").mkdir(parents=True)
+        np.savetxt(root / "gt" / name / "gt" / "gt.txt", truth[:, :9], fmt="%g", delimiter=",")
+        np.savetxt(root / f"{name}.txt", prediction, fmt="%g", delimiter=",")
+    return root / "gt", root
+
+
+def test_pooled_hota_adds_counts_and_weights_association_by_true_positives(tmp_path):
+    worked = _worked_sequence()
+    # Beside the worked sequence: one with a single IoU-1/2 match, and one whose truth nobody predicted.
+    single = (rows((1, 1, 0, 0, 10, 10, 1)), rows((1, 2, 0, 0, 10, 20, 1)))
+    missed = (rows(*walk(1, 0, range(1, 4))), rows((9, 1, 900, 900, 5, 5, 1)))
+    report = evaluate_paths(*_write_sequences(tmp_path, {"a": worked, "b": single, "c": missed}))
+    pooled = report.overall
+    # Low alphas up to 0.50: worked 9 TP 1 FN 3 FP, single 1 TP, missed 3 FN 1 FP. 0.55-0.65: the single match
+    # is an FN and an FP. From 0.70: worked 7 / 3 / 5.
+    tp = np.array([10] * 10 + [9] * 3 + [7] * 6)
+    fn = np.array([4] * 10 + [5] * 3 + [7] * 6)
+    fp = np.array([4] * 10 + [5] * 3 + [7] * 6)
+    assert pooled.deta == pytest.approx(float(np.mean(tp / (tp + fn + fp))), abs=1e-12)
+    assert pooled.detre == pytest.approx(float(np.mean(tp / (tp + fn))), abs=1e-12)
+    # Association and localisation: each sequence's value weighted by its TP at that alpha.
+    assa_low, assa_high = (16 / 5 + 4 / 5 + 1 + 1) / 9, (16 / 5 + 1 + 1) / 7
+    assa = np.array([(9 * assa_low + 1) / 10] * 10 + [assa_low] * 3 + [assa_high] * 6)
+    assert pooled.assa == pytest.approx(float(assa.mean()), abs=1e-12)
+    assre_low, asspr_low = (16 / 5 + 3) / 9, (4 + 4 / 3 + 3) / 9
+    assre = np.array([(9 * assre_low + 1) / 10] * 10 + [assre_low] * 3 + [(16 / 5 + 2) / 7] * 6)
+    asspr = np.array([(9 * asspr_low + 1) / 10] * 10 + [asspr_low] * 3 + [1.0] * 6)
+    assert pooled.assre == pytest.approx(float(assre.mean()), abs=1e-12)
+    assert pooled.asspr == pytest.approx(float(asspr.mean()), abs=1e-12)
+    loca_low = (7 + 4 / 3) / 9
+    loca = np.array([(9 * loca_low + 0.5) / 10] * 10 + [loca_low] * 3 + [1.0] * 6)
+    assert pooled.loca == pytest.approx(float(loca.mean()), abs=1e-12)
+
+
+def test_pooling_one_match_with_nothing_keeps_its_association(tmp_path):
+    single = (rows((1, 1, 0, 0, 10, 10, 1)), rows((1, 2, 0, 0, 10, 20, 1)))
+    missed = (rows(*walk(1, 0, range(1, 4))), rows((9, 1, 900, 900, 5, 5, 1)))
+    unseen = (rows(*walk(1, 0, range(1, 3))), np.zeros((0, 10)))
+    pooled = evaluate_paths(*_write_sequences(tmp_path, {"a": single, "b": missed, "c": unseen})).overall
+    # To alpha 0.50: 1 TP, 3 + 2 FN (the missed and the unseen truth), 1 FP; above it nothing matches.
+    assert pooled.deta == pytest.approx(10 / 19 * 1 / (1 + 5 + 1), abs=1e-12)
+    assert pooled.detre == pytest.approx(10 / 19 * 1 / 6, abs=1e-12)
+    # One TP in all (at the 10 thresholds to 0.50): its association, 1, is the pooled one there.
+    assert pooled.assa == pytest.approx(10 / 19, abs=1e-12)
+    assert pooled.loca == pytest.approx((10 * 0.5 + 9) / 19, abs=1e-13)
