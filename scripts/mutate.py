@@ -52,7 +52,8 @@ MODULES: dict[str, tuple[str, ...]] = {
         )
     ),
     "autonomy/failsafe.py": ("tests/autonomy/test_failsafe.py",),
-    "autonomy/geotag.py": ("tests/autonomy/test_geotag.py",),
+    # The terrain tests too: a DEM named in the configuration is the geotagger's ground.
+    "autonomy/geotag.py": ("tests/autonomy/test_geotag.py", "tests/autonomy/test_terrain.py"),
     "autonomy/security": ("tests/autonomy/test_signing*.py",),
     # The tracker tests too: the re-identification distance and the overlap pairs are only reached through it.
     "perception/tracker/association.py": (

@@ -11,6 +11,7 @@ import pytest
 
 from autonomy.config import load_config
 from autonomy.geotag import GeotagConfig, Geotagger
+from autonomy.standoff_config import TopSpeeds
 from autonomy.telemetry import RawFields, build_state
 from autonomy.types import GimbalFrame, VehicleState
 from perception.camera import CameraConfig, CameraMount
@@ -153,8 +154,10 @@ def scattered_fixes(tagger: Geotagger, state: VehicleState, rng: np.random.Gener
     [
         GeotagConfig(),
         GeotagConfig(attitude_sigma_deg=0.2, yaw_sigma_deg=3.0, altitude_sigma_m=2.0, position_sigma_m=1.5),
+        # The height error dominates: it moves an oblique fix along the line of sight by tan(off nadir) x dh.
+        GeotagConfig(attitude_sigma_deg=0.05, yaw_sigma_deg=0.1, altitude_sigma_m=5.0, position_sigma_m=0.2),
     ],
-    ids=["default", "poor-heading"],
+    ids=["default", "poor-heading", "poor-height"],
 )
 @pytest.mark.parametrize("off_nadir", [30.0, 45.0, 60.0])
 def test_error_estimate_matches_a_monte_carlo_over_the_configured_errors(config, off_nadir):
@@ -396,3 +399,122 @@ def test_a_fixed_camera_on_a_turning_vehicle_turns_with_it():
     # A forward-looking camera on a vehicle yawing 20 degrees in half a second: 40 degrees a second.
     rate = geotagger.camera_rate_deg_s(pose(time_s=0.0, vehicle_yaw=0.0), pose(time_s=0.5, vehicle_yaw=20.0))
     assert rate == pytest.approx(40.0, abs=1e-6)
+
+
+def _followed(tagger: Geotagger, fixes) -> list:
+    """Geotag one zebra at each (time, north, east) from 100 m straight up; what each update returned."""
+    return [tagger.update([box_at(north, east, 100.0)], pose(height=100.0, time_s=t)) for t, north, east in fixes]
+
+
+@pytest.mark.parametrize("axis", [(1.0, 0.0), (0.0, 1.0)], ids=["north", "east"])
+def test_a_jump_is_bounded_by_the_top_speed_and_three_sigma_of_both_fixes(axis):
+    (first,) = Geotagger(CAMERA).update([box_at(0.0, 0.0, 100.0)], pose(height=100.0))
+    # Both fixes have the nadir error: the bound is 17.9 m/s x 0.2 s + 3 x sqrt(2) x error_m (9.2 m here).
+    reach = TopSpeeds().of("zebra") * 0.2 + 3.0 * math.hypot(first.error_m, first.error_m)
+    for distance, accepted in ((reach - 0.3, True), (reach + 0.3, False)):
+        tagger = Geotagger(CAMERA)
+        results = _followed(tagger, [(0.0, 0.0, 0.0), (0.2, distance * axis[0], distance * axis[1])])
+        assert bool(results[1]) is accepted, (distance, reach)
+        assert tagger.jumps_rejected == (0 if accepted else 1)
+
+
+def test_every_rejected_jump_is_counted():
+    tagger = Geotagger(CAMERA)
+    results = _followed(tagger, [(0.0, 0.0, 0.0), (0.2, 40.0, 0.0), (0.4, -40.0, 0.0), (0.6, 0.0, 0.5)])
+    assert [len(r) for r in results] == [1, 0, 0, 1]
+    assert tagger.jumps_rejected == 2
+
+
+def test_a_second_fix_at_the_same_time_leaves_speed_and_course_alone():
+    tagger = Geotagger(CAMERA, GeotagConfig(velocity_time_constant_s=1.0))
+    (_, (moving,), (again,)) = _followed(tagger, [(0.0, 0.0, 0.0), (1.0, 1.0, 0.0), (1.0, 1.2, 0.0)])
+    assert math.isfinite(again.ground_speed_mps)
+    assert (again.ground_speed_mps, again.course_deg) == pytest.approx((moving.ground_speed_mps, moving.course_deg))
+
+
+def test_speed_is_smoothed_with_the_configured_time_constant():
+    # From rest, 1 m north in 0.5 s (2 m/s): the estimate moves (1 - exp(-0.5 / 2)) of the way there.
+    tagger = Geotagger(CAMERA, GeotagConfig(velocity_time_constant_s=2.0))
+    (_, (moved,)) = _followed(tagger, [(0.0, 0.0, 0.0), (0.5, 1.0, 0.0)])
+    assert moved.ground_speed_mps == pytest.approx(2.0 * (1.0 - math.exp(-0.25)), rel=1e-3)
+    assert moved.course_deg == pytest.approx(0.0, abs=1e-6)
+
+
+def test_a_track_is_forgotten_only_once_unseen_for_longer_than_forget_after_s():
+    tagger = Geotagger(CAMERA, GeotagConfig(forget_after_s=20.0))
+    # Seen every 5 s for 30 s: never 20 s unseen, so the first sighting stands.
+    results = _followed(tagger, [(float(t), 0.0, 0.0) for t in range(0, 35, 5)])
+    assert results[-1][0].first_seen_s == 0.0
+    # Unseen for exactly 20 s it is still remembered; for 20.5 s it is a new sighting.
+    assert _followed(tagger, [(50.0, 0.0, 0.0)])[0][0].first_seen_s == 0.0
+    assert _followed(tagger, [(70.5, 0.0, 0.0)])[0][0].first_seen_s == 70.5
+
+
+@pytest.mark.parametrize(
+    "flags, reason",
+    [
+        (dict(position_valid=False), "vehicle position invalid"),
+        (dict(attitude_valid=False), "vehicle attitude invalid"),
+        (dict(gimbal_valid=False), "no fresh gimbal attitude"),
+    ],
+)
+def test_each_reason_geotagging_stops_is_named(flags, reason):
+    tagger = Geotagger(CAMERA)
+    assert tagger.unavailable(pose(height=100.0, **flags)) == reason
+    assert tagger.update([box_at(0, 0, 100.0)], pose(height=100.0, **flags)) == []
+
+
+def test_camera_rate_over_no_time_is_zero_and_a_still_camera_never_errs():
+    tagger = Geotagger(CAMERA)
+    assert tagger.camera_rate_deg_s(pose(time_s=1.0, pitch=-30.0), pose(time_s=1.0, pitch=-60.0)) == 0.0
+    for pitch, yaw in ((-90.0, 0.0), (-37.0, 123.0), (-5.0, -71.0), (-62.5, 179.0)):
+        still = pose(pitch=pitch, yaw=yaw, time_s=0.0)
+        assert tagger.camera_rate_deg_s(still, pose(pitch=pitch, yaw=yaw, time_s=0.1)) == pytest.approx(0.0, abs=1e-5)
+
+
+def test_a_stabilised_gimbal_holds_its_view_while_the_vehicle_pitches():
+    # Gimbal angles reported relative to the vehicle, stabilised (the default): its roll and pitch are
+    # horizon-referenced, so a nose-up pitch of 10 degrees neither moves the nadir fix nor turns the camera.
+    tagger = Geotagger(CAMERA)
+    level, pitched = pose(frame=GimbalFrame.VEHICLE), pose(frame=GimbalFrame.VEHICLE, vehicle_pitch=10.0, time_s=0.2)
+    assert ned_of(tagger.locate(CX, CY, pitched), pitched) == pytest.approx((0.0, 0.0), abs=1e-6)
+    assert tagger.camera_rate_deg_s(level, pitched) == pytest.approx(0.0, abs=1e-6)
+    # Not stabilised, the body's pitch tilts the same view 10 degrees ahead, and the camera turned 50 deg/s.
+    loose = Geotagger(CAMERA, GeotagConfig(gimbal_stabilized=False))
+    ahead = 100.0 * math.tan(math.radians(10.0))
+    assert ned_of(loose.locate(CX, CY, pitched), pitched) == pytest.approx((ahead, 0.0), abs=1e-3)
+    assert loose.camera_rate_deg_s(level, pitched) == pytest.approx(50.0, abs=1e-6)
+    # Angles reported in the earth frame are horizon-referenced whatever the setting.
+    earth = pose(vehicle_pitch=10.0)
+    assert ned_of(loose.locate(CX, CY, earth), earth) == pytest.approx((0.0, 0.0), abs=1e-6)
+
+
+def test_a_fixed_downward_camera_maps_its_whole_image_by_similar_triangles():
+    # The mount has no roll: a pixel at the image's right edge is due east (x = h tan 35 = 70 m), not rotated.
+    state = without_gimbal(height=100.0)
+    fix = Geotagger(fixed(pitch=-90.0, yaw=0.0)).locate(1920.0, CY, state)
+    assert ned_of(fix, state) == pytest.approx((0.0, 100.0 * math.tan(math.radians(35.0))), abs=1e-3)
+
+
+def test_a_camera_half_a_metre_above_the_ground_still_geotags():
+    fix = Geotagger(CAMERA).locate(CX, CY, pose(height=0.5))
+    assert fix is not None and fix.slant_range_m == pytest.approx(0.5)
+
+
+class Slope:
+    """Ground rising 1 m for every 10 m east of home (level north-south)."""
+
+    def ground_amsl_m(self, lat_deg: float, lon_deg: float) -> float:
+        _, east, _ = pymap3d.geodetic2ned(lat_deg, lon_deg, GROUND, LAT, LON, GROUND)
+        return GROUND + 0.1 * float(east)
+
+
+def test_an_oblique_ray_meets_sloping_terrain_where_the_heights_agree():
+    # 45 degrees down towards the east from 100 m: the ground rises to meet the ray at x = 100 - 0.1 x,
+    # x = 90.9 m, 9.09 m above home ground.
+    state = pose(height=100.0, pitch=-45.0, yaw=90.0)
+    fix = Geotagger(CAMERA, terrain=Slope()).locate(CX, CY, state)
+    assert ned_of(fix, state) == pytest.approx((0.0, 100.0 / 1.1), abs=0.05)
+    assert fix.alt_amsl_m == pytest.approx(GROUND + 10.0 / 1.1, abs=0.01)
+    assert fix.off_nadir_deg == pytest.approx(45.0)
+    assert fix.slant_range_m == pytest.approx(math.hypot(100.0 / 1.1, 100.0 / 1.1), abs=0.05)
