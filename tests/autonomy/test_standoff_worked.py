@@ -8,11 +8,14 @@ margin), position gain 0.5 /s, retreat 3 m/s after climbing to 70 m.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
+import pymap3d
 import pytest
 
+from autonomy.geo import LocalFrame
 from autonomy.standoff import SafetyGovernor, StandoffConfig
 from autonomy.types import GeoTrack, Setpoint, SetpointKind, VehicleState
 from tests.autonomy.governor_harness import HOME, fence_latlon, geodetic_to_ne, ned_to_geodetic, square_fence
@@ -246,3 +249,109 @@ def test_the_ground_ahead_counts_as_far_as_the_terrain_look_ahead(axis, edge_m, 
     verdict = governor.filter(velocity(*moving[:2]), state(agl=100.0, velocity=moving), [])
     assert ("below 60 m AGL (50.0 m)" in verdict.reasons) is seen
     assert verdict.setpoint.down <= 0.0, "no descent over the ground the vehicle is above"
+
+
+def test_a_verdict_carries_the_proposal_it_judged():
+    proposal = velocity(north=2.0)
+    assert first_step(proposal, state()).proposed == proposal
+    held = first_step(proposal, dataclasses.replace(state(), position_valid=False))
+    assert (held.action, held.reasons, held.proposed) == ("hold", ("vehicle position invalid or stale",), proposal)
+
+
+def test_outside_the_fence_with_no_animal_the_vehicle_retreats_inside_and_says_so():
+    verdict = fenced().filter(velocity(north=4.0), state(north=0.0, east=110.0), [])
+    assert verdict.action == "retreat"
+    assert "outside: heading for the nearest point inside" in verdict.reasons
+    north, east, _ = governed(verdict)
+    assert east == pytest.approx(-8.0, abs=1e-6) and north == pytest.approx(0.0, abs=1e-6)
+
+
+def test_an_intruder_at_the_height_floor_itself_is_not_reported_below_it():
+    verdict = first_step(velocity(), state(agl=60.0), [zebra(90.0, 0.0)])
+    assert verdict.action == "retreat"
+    assert not any(reason.startswith("below 60 m AGL") for reason in verdict.reasons), verdict.reasons
+
+
+def test_a_climb_command_slews_like_any_other():
+    governor = SafetyGovernor(HOME, StandoffConfig())
+    governor.filter(velocity(time_s=10.0), state(time_s=10.0), [])
+    verdict = governor.filter(velocity(down=-3.0, time_s=10.1), state(time_s=10.1), [])
+    # From hover, 2 m/s2 over 0.1 s: 0.2 m/s up, not the 3 m/s asked.
+    assert governed(verdict) == pytest.approx((0.0, 0.0, -0.2), abs=1e-6)
+
+
+@pytest.mark.parametrize("east, limited", [(310.0, True), (320.0, False)])
+def test_descending_near_a_zebra_keeps_the_approach_angle_from_one_stop_away(east, limited):
+    # Descending at 2 m/s while flying north at 2 m/s: within 300 + 5 m of a zebra, plus the 8 m covered in
+    # the 1 s it takes to stop descending (2 m/s at 2 m/s2), the descent is held to tan(45 - 5 deg) x 2 m/s.
+    verdict = first_step(velocity(north=2.0, down=2.0), state(), [zebra(0.0, east)])
+    allowed = math.tan(math.radians(40.0)) * 2.0
+    assert verdict.setpoint.down == pytest.approx(allowed if limited else 2.0, abs=1e-6)
+    assert ("approach angle 45 deg" in verdict.reasons) is limited
+
+
+@pytest.mark.parametrize(
+    "current, asked, steadiest",
+    [
+        # Slowing from 2 m/s north: the command slews to 1.8 m/s and the horizontal speed never dips below it.
+        ((2.0, 0.0), (1.0, 0.0), 1.8),
+        # Reversing through zero (0.1 north to 0.1 south): the speed passes through 0 on the way.
+        ((0.1, 0.0), (-1.0, 0.0), 0.0),
+    ],
+)
+def test_the_descent_angle_holds_at_the_slowest_point_of_a_turn(current, asked, steadiest):
+    governor = SafetyGovernor(HOME, StandoffConfig())
+    moving = (*current, 2.0)
+    governor.filter(velocity(*current, down=2.0, time_s=10.0), state(velocity=moving, time_s=10.0), [])
+    verdict = governor.filter(
+        velocity(*asked, down=2.0, time_s=10.1), state(velocity=moving, time_s=10.1), [zebra(0.0, 200.0, seen_s=10.1)]
+    )
+    assert verdict.setpoint.down == pytest.approx(math.tan(math.radians(40.0)) * steadiest, abs=1e-6)
+
+
+class Ridge:
+    """Ground 50 m above home between 15 and 25 m north of home, the home plane elsewhere."""
+
+    def ground_amsl_m(self, lat_deg: float, lon_deg: float) -> float:
+        north, _ = geodetic_to_ne(lat_deg, lon_deg)
+        return HOME.alt_amsl_m + (50.0 if 15.0 <= north <= 25.0 else 0.0)
+
+
+class NoData:
+    def ground_amsl_m(self, lat_deg: float, lon_deg: float) -> float:
+        return math.nan
+
+
+def test_the_look_ahead_samples_the_ground_from_here_on_and_says_when_it_has_none():
+    moving = (8.0, 0.0, 0.0)
+    # At 8 m/s the samples lie 0, 20, 40, 60 and 80 m ahead: a ridge 15-25 m ahead is among them.
+    ridge = SafetyGovernor(HOME, StandoffConfig(), terrain=Ridge())
+    assert "below 60 m AGL (50.0 m)" in ridge.filter(velocity(8.0), state(agl=100.0, velocity=moving), []).reasons
+    blank = SafetyGovernor(HOME, StandoffConfig(), terrain=NoData())
+    verdict = blank.filter(velocity(8.0), state(agl=100.0, velocity=moving), [])
+    assert "no terrain height here: ground taken as the home plane" in verdict.reasons
+
+
+@pytest.mark.parametrize("latitude", [-0.35, 60.0])
+@pytest.mark.parametrize("edge_m, seen", [(79.5, True), (80.5, False)])
+def test_the_look_ahead_reaches_its_distance_to_half_a_metre_at_any_latitude(latitude, edge_m, seen):
+    home = LocalFrame(latitude, 10.0, 500.0)
+
+    class Step:
+        def ground_amsl_m(self, lat_deg: float, lon_deg: float) -> float:
+            north, _, _ = pymap3d.geodetic2ned(lat_deg, lon_deg, 500.0, latitude, 10.0, 500.0)
+            return 500.0 + (50.0 if north >= edge_m else 0.0)
+
+    here = VehicleState(
+        time_s=10.0,
+        lat_deg=latitude,
+        lon_deg=10.0,
+        alt_amsl_m=600.0,
+        alt_rel_m=100.0,
+        vel_ned_mps=(8.0, 0.0, 0.0),
+        roll_deg=0.0,
+        pitch_deg=0.0,
+        yaw_deg=0.0,
+    )
+    verdict = SafetyGovernor(home, StandoffConfig(), terrain=Step()).filter(velocity(8.0), here, [])
+    assert ("below 60 m AGL (50.0 m)" in verdict.reasons) is seen
