@@ -355,3 +355,17 @@ def test_the_look_ahead_reaches_its_distance_to_half_a_metre_at_any_latitude(lat
     )
     verdict = SafetyGovernor(home, StandoffConfig(), terrain=Step()).filter(velocity(8.0), here, [])
     assert ("below 60 m AGL (50.0 m)" in verdict.reasons) is seen
+
+
+def test_between_a_fence_edge_and_a_zebra_the_vehicle_escapes_along_the_edge_climbing():
+    # 3 m inside the north edge (within its 5 m margin: 1 m/s inwards demanded) with a zebra 101 m due south
+    # (inside the 105 m keep-out: away demanded): no velocity meets both. The escape runs along the edge at the
+    # 8 m/s cruise speed, keeping the 1 m it has beyond the 100 m limit, and climbs at the 3 m/s maximum.
+    verdict = fenced().filter(velocity(), state(north=97.0, east=0.0), [zebra(-4.0, 0.0)])
+    assert verdict.action == "retreat"
+    assert verdict.reasons[-2:] == (
+        "no safe horizontal velocity",
+        "escaping at 8.0 m/s and climbing (predicted clearance 1.0 m)",
+    )
+    north, east, down = governed(verdict)
+    assert (north, abs(east), down) == pytest.approx((0.0, 8.0, -3.0), abs=1e-6)
