@@ -66,6 +66,10 @@ def test_a_udpout_relay_sends_to_its_vehicle_and_says_when_a_send_fails():
 def test_rejections_are_logged_on_the_first_and_then_every_hundredth(link, caplog):
     unsigned = mavlink.MAVLink(None, srcSystem=1, srcComponent=1)
     with caplog.at_level(logging.WARNING, logger="autonomy.security.proxy"):
+        # Genuine traffic is not worth a warning, however much of it there is.
+        for _ in range(3):
+            link.vehicle.send(heartbeat(), link.proxy_address)
+            link.mavsdk.expect("HEARTBEAT")
         for _ in range(100):
             link.attacker.send_raw(heartbeat().pack(unsigned), link.proxy_address)
             time.sleep(0.001)
@@ -121,6 +125,13 @@ def test_key_errors_say_exactly_what_is_wrong():
     with pytest.raises(ValueError) as short:
         sign_outgoing(mavlink.MAVLink(None), b"k" * 31)
     assert str(short.value) == "a signing key is 32 bytes"
+
+
+def test_mavsdk_talks_to_the_relay_on_unprivileged_loopback_ports(link):
+    # The app runs as an ordinary service user, who cannot bind a port below 1024.
+    host, port = link.relay
+    assert host == LOOPBACK and port >= 1024
+    assert int(link.proxy.mavsdk_url.rsplit(":", 1)[1]) >= 1024
 
 
 def test_a_relay_in_use_reports_its_port_as_taken():
