@@ -14,9 +14,9 @@ from pymavlink.dialects.v20 import common as mavlink
 from autonomy.security import SigningProxy
 from autonomy.security.keys import SigningKeyError, key_from_passphrase
 from autonomy.security.signing import sign_outgoing, signed_parser
-from tests.autonomy.test_signing_attacks import LOOPBACK, Endpoint, free_udp_port, heartbeat, link, settled
+from tests.autonomy.test_signing_attacks import LOOPBACK, Endpoint, free_udp_port, heartbeat, settled
+from tests.autonomy.test_signing_attacks import link  # noqa: F401 (the fixture)
 
-__all__ = ["link"]  # the fixture, used below
 THREAD = "mavlink-signing-proxy"
 NEW_STREAM_LAG = 60 * 100_000  # a minute of 10 us signing ticks
 
