@@ -55,10 +55,13 @@ def test_a_udpout_relay_sends_to_its_vehicle_and_says_when_a_send_fails():
         message, _ = vehicle.expect("HEARTBEAT")
         assert message.get_header().incompat_flags & mavlink.MAVLINK_IFLAG_SIGNED
         vehicle.close()
-        assert proxy.send(heartbeat(), 1, 191)  # nobody there, but the refusal comes back afterwards
-        time.sleep(0.05)
-        assert not proxy.send(heartbeat(), 1, 191)
-        assert proxy.signed_to_vehicle == 2
+        # Nobody there now: the refusal comes back after a send, and the next send reports it.
+        sent = []
+        while len(sent) < 40 and False not in sent:
+            sent.append(proxy.send(heartbeat(), 1, 191))
+            time.sleep(0.05)
+        assert sent[-1] is False
+        assert proxy.signed_to_vehicle == 1 + sent.count(True)
     finally:
         proxy.stop()
 
@@ -74,7 +77,9 @@ def test_rejections_are_logged_on_the_first_and_then_every_hundredth(link, caplo
             link.attacker.send_raw(heartbeat().pack(unsigned), link.proxy_address)
             time.sleep(0.001)
         assert settled(lambda: link.proxy.rejected, 100) == 100
-        time.sleep(0.05)
+        # The relay logs just after counting: wait for the second line, then a little for any line too many.
+        settled(lambda: sum(r.levelno == logging.WARNING for r in caplog.records), 2)
+        time.sleep(0.1)
     warnings = [r.getMessage() for r in caplog.records if r.levelno == logging.WARNING]
     sender = str(link.attacker.address)
     assert warnings == [
