@@ -369,3 +369,62 @@ def test_between_a_fence_edge_and_a_zebra_the_vehicle_escapes_along_the_edge_cli
     )
     north, east, down = governed(verdict)
     assert (north, abs(east), down) == pytest.approx((0.0, 8.0, -3.0), abs=1e-6)
+
+
+def test_a_position_setpoint_below_moves_down_at_the_gain_times_the_error():
+    # 2 m below the vehicle: 0.5 /s x 2 m = 1 m/s down.
+    verdict = first_step(Setpoint(10.0, SetpointKind.POSITION_NED, 0.0, 0.0, -78.0, 0.0), state(agl=80.0))
+    assert governed(verdict) == pytest.approx((0.0, 0.0, 1.0), abs=1e-3)
+
+
+def test_a_held_vehicle_is_told_to_stop_with_a_velocity_setpoint():
+    held = first_step(velocity(north=2.0, down=1.0), dataclasses.replace(state(), stale=True))
+    assert held.setpoint.kind is SetpointKind.VELOCITY_NED
+    assert governed(held) == (0.0, 0.0, 0.0)
+
+
+@pytest.mark.parametrize("vertices", [3, 4])
+def test_a_geofence_needs_three_vertices_and_a_real_polygon(vertices):
+    corners = square_fence(100.0)
+    triangle = corners[:3] if vertices == 3 else corners
+    SafetyGovernor(HOME, StandoffConfig(), fence_latlon(triangle))
+    with pytest.raises(ValueError) as few:
+        SafetyGovernor(HOME, StandoffConfig(), fence_latlon(corners[:2]))
+    assert str(few.value) == "geofence needs at least 3 (lat, lon) vertices, got 2"
+    with pytest.raises(ValueError) as repeated:
+        SafetyGovernor(HOME, StandoffConfig(), fence_latlon(np.array([[0.0, 0.0], [0.0, 0.0], [0.0, 20.0]])))
+    assert str(repeated.value) == "geofence: polygon has repeated consecutive vertices"
+
+
+def test_after_a_long_gap_the_command_still_changes_by_at_most_one_second_of_acceleration():
+    governor = SafetyGovernor(HOME, StandoffConfig())
+    governor.filter(velocity(time_s=10.0), state(time_s=10.0), [])
+    # 1.5 s since the last command: the step counts as 1 s, so 2 m/s of change at 2 m/s2.
+    verdict = governor.filter(velocity(north=8.0, down=2.0, time_s=11.5), state(time_s=11.5), [])
+    assert governed(verdict) == pytest.approx((2.0, 0.0, 2.0), abs=1e-6)
+
+
+def test_a_descent_command_slews_like_any_other():
+    governor = SafetyGovernor(HOME, StandoffConfig())
+    governor.filter(velocity(time_s=10.0), state(time_s=10.0), [])
+    verdict = governor.filter(velocity(down=2.0, time_s=10.1), state(time_s=10.1), [])
+    assert governed(verdict) == pytest.approx((0.0, 0.0, 0.2), abs=1e-6)
+
+
+def test_a_ring_of_zebras_just_outside_the_keep_out_leaves_no_lasting_escape_and_the_governor_says_so():
+    # Eight zebras 103 m round: inside every 105 m keep-out, so any velocity closes on some of them, yet none
+    # is within 100 m. The asked velocity would leave no escape, so the best escape is flown, on the level.
+    ring = [
+        zebra(103.0 * math.cos(k * math.pi / 4), 103.0 * math.sin(k * math.pi / 4), track_id=k + 1) for k in range(8)
+    ]
+    verdict = first_step(velocity(north=2.0), state(agl=80.0), ring)
+    assert verdict.action == "retreat"
+    assert "an escape would close" in verdict.reasons
+    (escaping,) = [r for r in verdict.reasons if r.startswith("escaping at ")]
+    assert " and climbing" not in escaping and escaping.endswith(")")
+    assert verdict.setpoint.down == 0.0
+
+
+def test_a_retreat_at_exactly_the_retreat_height_moves_away_without_climbing():
+    verdict = first_step(velocity(), state(agl=70.0), [zebra(90.0, 0.0)])
+    assert "retreat: moving away" in verdict.reasons and "retreat: climbing first" not in verdict.reasons
