@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import re
 
 import numpy as np
 import pymap3d
@@ -421,10 +422,26 @@ def test_a_ring_of_zebras_just_outside_the_keep_out_leaves_no_lasting_escape_and
     assert verdict.action == "retreat"
     assert "an escape would close" in verdict.reasons
     (escaping,) = [r for r in verdict.reasons if r.startswith("escaping at ")]
-    assert " and climbing" not in escaping and escaping.endswith(")")
+    assert re.fullmatch(r"escaping at \d+\.\d m/s \(predicted clearance -?\d+\.\d m\)", escaping), escaping
     assert verdict.setpoint.down == 0.0
 
 
 def test_a_retreat_at_exactly_the_retreat_height_moves_away_without_climbing():
     verdict = first_step(velocity(), state(agl=70.0), [zebra(90.0, 0.0)])
     assert "retreat: moving away" in verdict.reasons and "retreat: climbing first" not in verdict.reasons
+
+
+def test_trapped_on_a_later_step_the_climb_slews_in_like_any_command():
+    governor = fenced()
+    where, trap = state(north=97.0, east=0.0, time_s=10.0), [zebra(-4.0, 0.0, seen_s=10.0)]
+    governor.filter(velocity(time_s=10.0), where, trap)
+    later = dataclasses.replace(where, time_s=10.1)
+    verdict = governor.filter(velocity(time_s=10.1), later, [zebra(-4.0, 0.0, seen_s=10.1)])
+    assert "no safe horizontal velocity" in verdict.reasons
+    # From hover, 0.1 s at 2 m/s2 towards the 3 m/s climb.
+    assert verdict.setpoint.down == pytest.approx(-0.2, abs=1e-6)
+
+
+def test_without_a_geofence_the_governor_has_none():
+    governor = SafetyGovernor(HOME, StandoffConfig())
+    assert governor.fence_ne is None
