@@ -445,3 +445,22 @@ def test_trapped_on_a_later_step_the_climb_slews_in_like_any_command():
 def test_without_a_geofence_the_governor_has_none():
     governor = SafetyGovernor(HOME, StandoffConfig())
     assert governor.fence_ne is None
+
+
+def test_a_slow_descent_near_a_zebra_keeps_the_approach_angle_too():
+    # 1 m/s down while flying 1 m/s north, 200 m from a zebra: held to tan(40 deg) x 1 m/s.
+    verdict = first_step(velocity(north=1.0, down=1.0), state(), [zebra(0.0, 200.0)])
+    assert verdict.setpoint.down == pytest.approx(math.tan(math.radians(40.0)), abs=1e-6)
+
+
+def test_an_unknown_vehicle_velocity_is_taken_as_hovering():
+    # Telemetry without a velocity (NaN): the governor still limits the command, predicting from a hover.
+    unknown = state(velocity=(math.nan, math.nan, math.nan))
+    verdict = first_step(velocity(north=8.0), unknown, [zebra(106.0, 0.0)])
+    assert governed(verdict) == pytest.approx((math.sqrt(2.0), 0.0, 0.0), abs=1e-6)
+
+
+def test_half_a_metre_inside_the_fence_is_inside_it():
+    verdict = fenced().filter(velocity(), state(north=0.0, east=99.5), [])
+    assert verdict.action == "limit"
+    assert "outside: heading for the nearest point inside" not in verdict.reasons
