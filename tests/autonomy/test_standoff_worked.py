@@ -333,15 +333,16 @@ def test_the_look_ahead_samples_the_ground_from_here_on_and_says_when_it_has_non
     assert "no terrain height here: ground taken as the home plane" in verdict.reasons
 
 
+@pytest.mark.parametrize("axis", [0, 1], ids=["north", "east"])
 @pytest.mark.parametrize("latitude", [-0.35, 60.0])
 @pytest.mark.parametrize("edge_m, seen", [(79.5, True), (80.5, False)])
-def test_the_look_ahead_reaches_its_distance_to_half_a_metre_at_any_latitude(latitude, edge_m, seen):
+def test_the_look_ahead_reaches_its_distance_to_half_a_metre_at_any_latitude(axis, latitude, edge_m, seen):
     home = LocalFrame(latitude, 10.0, 500.0)
 
     class Step:
         def ground_amsl_m(self, lat_deg: float, lon_deg: float) -> float:
-            north, _, _ = pymap3d.geodetic2ned(lat_deg, lon_deg, 500.0, latitude, 10.0, 500.0)
-            return 500.0 + (50.0 if north >= edge_m else 0.0)
+            offset = pymap3d.geodetic2ned(lat_deg, lon_deg, 500.0, latitude, 10.0, 500.0)[axis]
+            return 500.0 + (50.0 if offset >= edge_m else 0.0)
 
     here = VehicleState(
         time_s=10.0,
@@ -349,12 +350,13 @@ def test_the_look_ahead_reaches_its_distance_to_half_a_metre_at_any_latitude(lat
         lon_deg=10.0,
         alt_amsl_m=600.0,
         alt_rel_m=100.0,
-        vel_ned_mps=(8.0, 0.0, 0.0),
+        vel_ned_mps=(8.0, 0.0, 0.0) if axis == 0 else (0.0, 8.0, 0.0),
         roll_deg=0.0,
         pitch_deg=0.0,
         yaw_deg=0.0,
     )
-    verdict = SafetyGovernor(home, StandoffConfig(), terrain=Step()).filter(velocity(8.0), here, [])
+    proposal = velocity(8.0) if axis == 0 else velocity(0.0, 8.0)
+    verdict = SafetyGovernor(home, StandoffConfig(), terrain=Step()).filter(proposal, here, [])
     assert ("below 60 m AGL (50.0 m)" in verdict.reasons) is seen
 
 
@@ -464,3 +466,23 @@ def test_half_a_metre_inside_the_fence_is_inside_it():
     verdict = fenced().filter(velocity(), state(north=0.0, east=99.5), [])
     assert verdict.action == "limit"
     assert "outside: heading for the nearest point inside" not in verdict.reasons
+
+
+def test_beyond_the_zone_and_at_a_fence_the_braking_curves_use_the_configured_deceleration():
+    config = StandoffConfig(braking_accel_mps2=2.0)
+    # 10 m beyond the 300 m zone at 2 m/s2: sqrt(1.7^2 + 2 x 2 x 10) towards the zebra.
+    verdict = first_step(velocity(north=8.0), state(), [zebra(310.0, 0.0)], config)
+    assert verdict.setpoint.north == pytest.approx(math.sqrt(1.7**2 + 40.0), abs=1e-6)
+    # 10 m inside the east edge, 5 m beyond its margin: sqrt(2 x 2 x 5) eastwards.
+    fence = SafetyGovernor(HOME, config, fence_latlon(square_fence(100.0)))
+    assert fence.filter(velocity(east=8.0), state(east=90.0), []).setpoint.east == pytest.approx(
+        math.sqrt(20.0), abs=1e-3
+    )
+
+
+def test_a_change_smaller_than_one_step_is_made_whole_not_overshot():
+    governor = SafetyGovernor(HOME, StandoffConfig())
+    governor.filter(velocity(time_s=10.0), state(time_s=10.0), [])
+    # 0.1 m/s asked, 0.2 m/s of change allowed in the 0.1 s step: the command is 0.1 m/s.
+    verdict = governor.filter(velocity(north=0.1, time_s=10.1), state(time_s=10.1), [])
+    assert governed(verdict) == pytest.approx((0.1, 0.0, 0.0), abs=1e-9)
