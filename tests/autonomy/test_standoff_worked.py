@@ -486,3 +486,17 @@ def test_a_change_smaller_than_one_step_is_made_whole_not_overshot():
     # 0.1 m/s asked, 0.2 m/s of change allowed in the 0.1 s step: the command is 0.1 m/s.
     verdict = governor.filter(velocity(north=0.1, time_s=10.1), state(time_s=10.1), [])
     assert governed(verdict) == pytest.approx((0.1, 0.0, 0.0), abs=1e-9)
+
+
+@pytest.mark.parametrize(
+    "north, east, away",
+    [
+        (0.5, 0.0, (-3.0, 0.0)),  # half a metre north: straight south
+        (0.0, -0.5, (0.0, 3.0)),  # half a metre west: straight east
+        (0.0, 0.0, (3.0, 0.0)),  # right underneath: no bearing is away from it, and the retreat takes north
+    ],
+)
+def test_a_zebra_under_or_beside_the_vehicle_is_backed_away_from_along_its_own_bearing(north, east, away):
+    verdict = first_step(velocity(), state(agl=80.0), [zebra(north, east)])
+    assert verdict.reasons[-1] == "retreat: moving away"
+    assert governed(verdict) == pytest.approx((*away, 0.0), abs=1e-6)
