@@ -141,6 +141,8 @@ def link():
     try:
         vehicle.send(heartbeat(), proxy_address)
         _, relay = mavsdk.expect("HEARTBEAT")
+        # MAVSDK can hear that heartbeat before the relay counts it; a test reading the count must not race it.
+        assert settled(lambda: proxy.passed_to_mavsdk, 1) == 1
         yield Link(proxy, vehicle, mavsdk, attacker, proxy_address, relay, key)
     finally:
         for endpoint in (vehicle, mavsdk, attacker):
