@@ -83,9 +83,9 @@ tracker:  # WildLive tracker
   blank_frame_std: 1.0  # a frame whose grey-level spread is below this is skipped as blank
 pipeline:  # camera-rate decode, detect and track pipeline (the onboard app and wildlive track)
   threaded: true  # decode, detection and tracking in their own threads (false: one loop, detection inline)
-  deterministic: false  # threaded: detect on every detect_every_frames-th frame and apply each result exactly detection_lag_frames later (reproducible); false: detect whenever the detector is free, apply when ready
+  deterministic: true  # threaded: detect on every detect_every_frames-th frame and apply each result exactly detection_lag_frames later, so tracks do not depend on machine load (free-running, on a loaded CI machine, fell 0.011 MOTA below --sync on the real clip); false: detect whenever the detector is free, apply when ready
   detection_lag_frames: 1  # deterministic mode: frames between a detection's frame and the frame it is applied on
-  detect_every_frames: 1  # deterministic mode: detect on every n-th frame
+  detect_every_frames: 2  # deterministic mode: detect on every n-th frame (2 at lag 1: the camera rate free-running reached, side by side 4K 22.7 against 22.0 fps and HD 38.2 against 37.2; every frame held HD to 28)
   max_frames_per_detection: 2  # free-running: wait for the detector once its job is this many frames old; 1 detects every frame and applies it on its own frame before the next is planned, with decoding and LK beside detection; 2 with min_frames_per_detection 2 detects on every other frame (3 let HD fall to one in 2.9)
   min_frames_per_detection: 2  # free-running: start a detection job at most every this many frames, even when the detector is idle, leaving the cores to decoding and LK in between (1 = whenever idle; with 3 decoder threads, 2 gave 4K 28 fps against 27 at 1 here, and on the real clip the same MOTA and IDF1 within 0.01 as --sync)
   decode_thread: false  # threaded: decode in a thread of its own (false: in the tracking thread, beside the decoder's own threads)

@@ -6,13 +6,14 @@ slows all of them alike, so read the ratios):
 - decode-only fps of the real clip (PyAV to the Y plane, no colour
   conversion; the faster of 2 and 3 decoder frame threads);
 - WildLive end-to-end fps at 4K and HD on the real clip with a real ONNX model,
-  in the threaded free-running pipeline (the product: decoding to the Y plane
+  in the default threaded pipeline (the product: decoding to the Y plane
   in the tracking thread with three decoder frame threads, detection in its
-  own thread with one onnxruntime thread, a job every 2 frames (waited
-  for once 2 frames old), BGR only for the detection windows), the
-  same detecting every frame and waiting once 1 frame old ("free1"), the
-  threaded deterministic one (every frame, applied 1 frame late) and the
-  synchronous one. fps is steady state, from the moment the frame-1 full
+  own thread with one onnxruntime thread, a job every 2 frames applied 1
+  frame late, BGR only for the detection windows), the free-running one (a
+  job whenever the detector is free, at most every 2 frames, applied when
+  back: "free"), the same detecting every frame and waiting once 1 frame old
+  ("free1"), the deterministic one detecting every frame, applied 1 frame
+  late ("lag1"), and the synchronous one. fps is steady state, from the moment the frame-1 full
   scan is applied (a flight sees that scan once); the figure with it
   included is reported beside. Per-stage ms, steady-state frame-to-tracks
   latency p50/p99 (the frames waiting for the full scan are reported apart
@@ -26,14 +27,13 @@ slows all of them alike, so read the ratios):
   averaged over several seeds of it (per seed in the JSON).
   COCO models barely see the synthetic sprites, so accuracy uses the sim-gt
   detector (10% misses, 2% false positives, 3 px jitter): WildLive
-  synchronous, free1 (timing-independent), deterministic at lag 1,
-  deterministic at the cadence and lag the real model reached in the
-  free-running run (its stand-in, as sim-gt costs nothing; the headline),
-  synchronous at that cadence (lag 0: what threading alone changes), and
-  the baseline;
+  synchronous, the default threaded pipeline (the headline: it is
+  deterministic, so a free sim-gt detector scores what the real model's run
+  would), synchronous at the default's cadence (lag 0: what threading alone
+  changes), free1, lag1 and the baseline;
 - MOTA / IDF1 on ``oblique_herd``, whose animals stand in real appearance,
-  with the sim-gt detector and with the real model side by side (synchronous,
-  and deterministic at the free-running run's cadence and lag): the real
+  with the sim-gt detector and with the real model side by side (synchronous
+  and the default threaded pipeline): the real
   model's rows are the accuracy a flight would see, the sim-gt ones the
   tracker's alone;
 - peak RSS of the whole process.
@@ -81,7 +81,7 @@ DEFAULT_MODEL = REPO / load_config(None).detector.model
 SCENARIO = REPO / "configs" / "scenarios" / "herd_crossing.yaml"
 # Animals drawn in real appearance, which the real model detects: its accuracy is scored with both detectors.
 REAL_LOOK_SCENARIO = REPO / "configs" / "scenarios" / "oblique_herd.yaml"
-REAL_LOOK_RUNS = ("sync", "free_cadence")
+REAL_LOOK_RUNS = ("sync", "default")
 SIZES = {"4k": (3840, 2160), "hd": (1920, 1080)}
 BITRATES = {"4k": 50_000_000, "hd": 40_000_000}
 DECODER_THREADS = (2, 3)
@@ -133,16 +133,14 @@ def main(argv: list[str] | None = None) -> int:
                 run = {**_baseline_speed(baseline_detector, video, baseline_frames), "onnxruntime": name}
                 _keep_fastest(runs, f"baseline_{name}_{res}", run, "fps")
         runs[f"baseline_{res}"] = max((runs[f"baseline_{name}_{res}"] for name in baselines), key=lambda r: r["fps"])
-        free = runs[f"wildlive_free_{res}"]
-        cadence = max(1, round(free["frames_per_detection"]))
-        lag = max(0, min(round(free["mean_lag_frames"]), TrackerConfig().max_detection_lag_frames))
+        modes = _modes()
         accuracy = {
-            "sync": PipelineConfig(threaded=False),
+            "sync": modes["sync"],
             # Lag 0 is the synchronous loop detecting on the same frames: the effect of threading alone.
-            "sync_cadence": PipelineConfig(deterministic=True, detection_lag_frames=0, detect_every_frames=cadence),
-            "free_cadence": PipelineConfig(deterministic=True, detection_lag_frames=lag, detect_every_frames=cadence),
-            "free1": PipelineConfig(max_frames_per_detection=1, min_frames_per_detection=1),
-            "lag1": PipelineConfig(deterministic=True, detection_lag_frames=1),
+            "sync_cadence": PipelineConfig(detection_lag_frames=0),
+            "default": modes["default"],
+            "free1": modes["free1"],
+            "lag1": modes["lag1"],
         }
         for name, cfg in accuracy.items():
             _say(f"{res}: accuracy, WildLive {name} on the synthetic scenes (sim-gt, seeds {list(seeds)})")
@@ -176,9 +174,10 @@ def _keep_fastest(runs: dict, key: str, run: dict, figure: str) -> None:
 
 def _modes() -> dict[str, PipelineConfig]:
     return {
-        "free": PipelineConfig(),
-        "free1": PipelineConfig(max_frames_per_detection=1, min_frames_per_detection=1),
-        "lag1": PipelineConfig(deterministic=True, detection_lag_frames=1),
+        "default": PipelineConfig(),
+        "free": PipelineConfig(deterministic=False),
+        "free1": PipelineConfig(deterministic=False, max_frames_per_detection=1, min_frames_per_detection=1),
+        "lag1": PipelineConfig(detect_every_frames=1, detection_lag_frames=1),
         "sync": PipelineConfig(threaded=False),
     }
 
@@ -295,8 +294,8 @@ def _scores(scene: Path, rows: np.ndarray) -> dict:
 def _headline(runs: dict) -> dict:
     out = {}
     for res in ("4k", "hd"):
-        out[f"fps_{res}"] = runs[f"wildlive_free_{res}"]["fps"]
-        out[f"fps_with_startup_{res}"] = runs[f"wildlive_free_{res}"]["fps_with_startup"]
+        out[f"fps_{res}"] = runs[f"wildlive_default_{res}"]["fps"]
+        out[f"fps_with_startup_{res}"] = runs[f"wildlive_default_{res}"]["fps_with_startup"]
         out[f"decode_fps_{res}"] = runs[f"decode_{res}"]["fps_gray"]
         out[f"baseline_fps_{res}"] = runs[f"baseline_{res}"]["fps"]
         out[f"speedup_{res}"] = round(out[f"fps_{res}"] / max(out[f"baseline_fps_{res}"], 1e-9), 1)
@@ -310,16 +309,16 @@ def _headline(runs: dict) -> dict:
         out[f"decode_share_needed_for_speedup_{res}"] = round(
             out[f"fps_needed_for_speedup_{res}"] / max(out[f"decode_fps_{res}"], 1e-9), 3
         )
-        out[f"mota_{res}"] = runs[f"accuracy_free_cadence_{res}"]["mota"]
-        out[f"idf1_{res}"] = runs[f"accuracy_free_cadence_{res}"]["idf1"]
+        out[f"mota_{res}"] = runs[f"accuracy_default_{res}"]["mota"]
+        out[f"idf1_{res}"] = runs[f"accuracy_default_{res}"]["idf1"]
         out[f"sync_mota_{res}"] = runs[f"accuracy_sync_{res}"]["mota"]
         out[f"sync_idf1_{res}"] = runs[f"accuracy_sync_{res}"]["idf1"]
         out[f"sync_cadence_mota_{res}"] = runs[f"accuracy_sync_cadence_{res}"]["mota"]
         out[f"sync_cadence_idf1_{res}"] = runs[f"accuracy_sync_cadence_{res}"]["idf1"]
         out[f"baseline_mota_{res}"] = runs[f"accuracy_baseline_{res}"]["mota"]
         out[f"baseline_idf1_{res}"] = runs[f"accuracy_baseline_{res}"]["idf1"]
-        out[f"latency_p50_ms_{res}"] = runs[f"wildlive_free_{res}"]["latency_p50_ms"]
-        out[f"latency_p99_ms_{res}"] = runs[f"wildlive_free_{res}"]["latency_p99_ms"]
+        out[f"latency_p50_ms_{res}"] = runs[f"wildlive_default_{res}"]["latency_p50_ms"]
+        out[f"latency_p99_ms_{res}"] = runs[f"wildlive_default_{res}"]["latency_p99_ms"]
     return out
 
 
@@ -367,7 +366,7 @@ def _markdown(r: dict) -> str:
     row("speedup, first full scan included", "speedup_with_startup")
     row("fps the 20x speedup needs", "fps_needed_for_speedup")
     row("... as a share of decode-only fps (decoding alone leaves the rest)", "decode_share_needed_for_speedup")
-    row("MOTA WildLive threaded (sim-gt, deterministic at the real run's cadence and lag)", "mota", ">= baseline, sync +- 0.01",
+    row("MOTA WildLive threaded (sim-gt, the default pipeline)", "mota", ">= baseline, sync +- 0.01",
         f"{_yes(t['accuracy_vs_baseline_4k'])} / {_yes(t['accuracy_vs_sync_4k'])}")  # fmt: skip
     row("IDF1 WildLive threaded (sim-gt)", "idf1")
     row("MOTA WildLive synchronous (sim-gt)", "sync_mota")
@@ -380,14 +379,14 @@ def _markdown(r: dict) -> str:
     row("latency p50 ms (decoded -> tracks, steady state)", "latency_p50_ms")
     row("latency p99 ms", "latency_p99_ms", "HD < 100", _yes(t["latency_p99_ms_hd"]))
     lines.append(
-        f"| start-up ms (frames waiting for the frame-1 full scan) | {runs['wildlive_free_4k']['startup_ms']} | "
-        f"{runs['wildlive_free_hd']['startup_ms']} | | |"
+        f"| start-up ms (frames waiting for the frame-1 full scan) | {runs['wildlive_default_4k']['startup_ms']} | "
+        f"{runs['wildlive_default_hd']['startup_ms']} | | |"
     )
     lines.append(f"| peak RSS MB (whole process) | {r['rss_peak_mb']} | | < 2048 | {_yes(t['rss_peak_mb'])} |")
     lines += ["", "### WildLive modes on the real clip (real model)", "",
               "| run | fps | frames/detection | mean lag | latency p50/p99 ms | " + " | ".join(
-                  f"{s} ms" for s in runs["wildlive_free_4k"]["stage_ms"]) + " |",
-              "|---" * (5 + len(runs["wildlive_free_4k"]["stage_ms"])) + "|"]  # fmt: skip
+                  f"{s} ms" for s in runs["wildlive_default_4k"]["stage_ms"]) + " |",
+              "|---" * (5 + len(runs["wildlive_default_4k"]["stage_ms"])) + "|"]  # fmt: skip
     for res in ("4k", "hd"):
         for mode in _modes():
             run = runs[f"wildlive_{mode}_{res}"]
@@ -397,7 +396,7 @@ def _markdown(r: dict) -> str:
     lines += ["", "Stage ms are per frame, summed per thread (decode and detect run beside tracking when threaded).",
               "", f"### Accuracy on the synthetic scene (sim-gt detector, IoU 0.5, mean of seeds {r['scene_seeds']})", "",
               "| run | 4K MOTA | 4K IDF1 | HD MOTA | HD IDF1 |", "|---|---|---|---|---|"]  # fmt: skip
-    for name in ("sync", "sync_cadence", "free_cadence", "free1", "lag1", "baseline"):
+    for name in ("sync", "sync_cadence", "default", "free1", "lag1", "baseline"):
         a4, ah = runs[f"accuracy_{name}_4k"], runs[f"accuracy_{name}_hd"]
         lines.append(f"| {name} | {a4['mota']} | {a4['idf1']} | {ah['mota']} | {ah['idf1']} |")
     lines += [

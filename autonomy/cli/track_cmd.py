@@ -6,9 +6,10 @@ Outputs in --out: tracks.txt (MOT rows of confident tracks), summary.json
 for the frames done so far.
 
 The WildLive tracker runs in the same pipeline as on the aircraft: threaded
-and free-running as the pipeline config section says, or with --sync one
-reproducible loop with detection inline. The baselines run that loop too,
-detecting the whole frame on every frame.
+as the pipeline config section says (by default a detection job every 2
+frames, applied 1 frame late, whatever the machine's load), or with --sync
+one loop with detection inline on every frame. The baselines run that loop
+too, detecting the whole frame on every frame.
 """
 
 from __future__ import annotations
@@ -68,7 +69,7 @@ def register(commands: argparse._SubParsersAction) -> None:
         "--sync",
         action="store_true",
         help="wildlive: synchronous pipeline, detection inline on every frame (reproducible); "
-        "default: the config's pipeline section (threaded, free-running)",
+        "default: the config's pipeline section (threaded, a job every 2 frames)",
     )
     parser.set_defaults(func=_run)
 

@@ -12,9 +12,11 @@ class PipelineConfig(StrictModel):
         True, description="decode, detection and tracking in their own threads (false: one loop, detection inline)"
     )
     deterministic: bool = Field(
-        False,
+        True,
         description="threaded: detect on every detect_every_frames-th frame and apply each result exactly "
-        "detection_lag_frames later (reproducible); false: detect whenever the detector is free, apply when ready",
+        "detection_lag_frames later, so tracks do not depend on machine load (free-running, on a loaded CI "
+        "machine, fell 0.011 MOTA below --sync on the real clip); false: detect whenever the detector is "
+        "free, apply when ready",
     )
     detection_lag_frames: int = Field(
         1,
@@ -22,7 +24,13 @@ class PipelineConfig(StrictModel):
         le=120,
         description="deterministic mode: frames between a detection's frame and the frame it is applied on",
     )
-    detect_every_frames: int = Field(1, ge=1, le=1000, description="deterministic mode: detect on every n-th frame")
+    detect_every_frames: int = Field(
+        2,
+        ge=1,
+        le=1000,
+        description="deterministic mode: detect on every n-th frame (2 at lag 1: the camera rate free-running "
+        "reached, side by side 4K 22.7 against 22.0 fps and HD 38.2 against 37.2; every frame held HD to 28)",
+    )
     max_frames_per_detection: int = Field(
         2,
         ge=1,

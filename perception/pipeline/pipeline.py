@@ -19,10 +19,12 @@ decoding into a Python thread of its own instead, feeding a short queue
 computed on (``apply_detections``), and the tracker carries its effect to the
 current frame through the point motion it stored. Two ways to time it:
 
-- ``deterministic``: a detection job on every ``detect_every_frames``-th frame,
-  applied exactly ``detection_lag_frames`` frames later (the main thread waits
-  for it if need be). Results do not depend on machine speed, so its accuracy
-  can be tested against the synchronous pipeline; lag 0 reproduces it.
+- ``deterministic`` (the default): a detection job on every
+  ``detect_every_frames``-th frame, applied exactly ``detection_lag_frames``
+  frames later (the main thread waits for it if need be). Results do not
+  depend on machine speed, so they match the synchronous pipeline's accuracy
+  however loaded the machine is; lag 0 reproduces it. A job every 2 frames
+  applied 1 frame late runs as fast as free-running does.
 - free-running: a new job whenever the detector is idle and at least
   ``min_frames_per_detection`` frames after the last (default 2: detecting
   on every frame would keep a core on the detector that decoding and LK

@@ -64,7 +64,9 @@ def test_synchronous_pipeline_tracks_the_scene(scene_dir):
 
 def test_threaded_at_lag_zero_reproduces_the_synchronous_pipeline_exactly(scene_dir):
     sync, _, _ = track(scene_dir, PipelineConfig(threaded=False))
-    threaded, _, pipeline = track(scene_dir, PipelineConfig(deterministic=True, detection_lag_frames=0))
+    threaded, _, pipeline = track(
+        scene_dir, PipelineConfig(deterministic=True, detection_lag_frames=0, detect_every_frames=1)
+    )
     assert pipeline.stats.applied_lags == [0] * FRAMES
     np.testing.assert_array_equal(sync, threaded)
 
@@ -72,7 +74,9 @@ def test_threaded_at_lag_zero_reproduces_the_synchronous_pipeline_exactly(scene_
 @pytest.mark.parametrize("lag", [1, 2, 4])
 def test_late_detections_keep_accuracy_within_a_hundredth_of_synchronous(scene_dir, lag):
     sync = scores(scene_dir, track(scene_dir, PipelineConfig(threaded=False))[0])
-    rows, _, pipeline = track(scene_dir, PipelineConfig(deterministic=True, detection_lag_frames=lag))
+    rows, _, pipeline = track(
+        scene_dir, PipelineConfig(deterministic=True, detection_lag_frames=lag, detect_every_frames=1)
+    )
     late = scores(scene_dir, rows)
     # Frame 1's full scan is waited for; every later detection is applied exactly `lag` frames after its frame.
     assert pipeline.stats.applied_lags == [0] + [lag] * (FRAMES - 1 - lag)
@@ -87,16 +91,44 @@ def test_deterministic_runs_repeat_exactly(scene_dir):
     assert pipeline.stats.detection_jobs == FRAMES // 2
 
 
+class UnevenDetector:
+    """A detector that takes a random 0-40 ms a call, as one sharing its cores with other work does."""
+
+    def __init__(self, detector, seed: int) -> None:
+        self.detector, self.random = detector, np.random.default_rng(seed)
+
+    def _pause(self) -> None:
+        time.sleep(self.random.uniform(0.0, 0.04))
+
+    def detect_windows(self, frame, windows, context):
+        self._pause()
+        return self.detector.detect_windows(frame, windows, context)
+
+    def detect_sliced(self, frame, context):
+        self._pause()
+        return self.detector.detect_sliced(frame, context)
+
+
+def test_the_default_pipeline_tracks_alike_however_slow_its_detector(scene_dir):
+    fast, _, pipeline = track(scene_dir, PipelineConfig())
+    assert pipeline.stats.detection_jobs == FRAMES // 2
+    slow = TrackingPipeline(UnevenDetector(sim_gt(scene_dir), seed=3), None, PipelineConfig())
+    with slow.open(scene_dir / "video.mp4") as source:
+        run = slow.track(source, TrackingRun(keep_rows=True))
+    np.testing.assert_array_equal(fast, run.rows)
+
+
 def test_free_running_at_one_frame_per_detection_applies_every_frame_on_its_own_frame(scene_dir):
     sync = scores(scene_dir, track(scene_dir, PipelineConfig(threaded=False))[0])
-    rows, _, pipeline = track(scene_dir, PipelineConfig(max_frames_per_detection=1, min_frames_per_detection=1))
+    free1 = PipelineConfig(deterministic=False, max_frames_per_detection=1, min_frames_per_detection=1)
+    rows, _, pipeline = track(scene_dir, free1)
     assert pipeline.stats.detection_jobs == FRAMES and set(pipeline.stats.applied_lags) == {0}
     free = scores(scene_dir, rows)
     assert free[0] >= sync[0] - 0.01 and free[1] >= sync[1] - 0.01, (sync, free)
 
 
 def test_free_running_pipeline_yields_every_frame_and_never_drops_a_detection(scene_dir):
-    config = PipelineConfig()
+    config = PipelineConfig(deterministic=False)
     rows, indices, pipeline = track(scene_dir, config)
     assert indices == list(range(1, FRAMES + 1))
     assert pipeline.tracker.dropped_detections == 0
@@ -106,7 +138,9 @@ def test_free_running_pipeline_yields_every_frame_and_never_drops_a_detection(sc
 
 
 def test_free_running_detection_jobs_keep_their_minimum_spacing(scene_dir):
-    pipeline = TrackingPipeline(sim_gt(scene_dir), None, PipelineConfig(min_frames_per_detection=3))
+    pipeline = TrackingPipeline(
+        sim_gt(scene_dir), None, PipelineConfig(deterministic=False, min_frames_per_detection=3)
+    )
     with pipeline.open(scene_dir / "video.mp4") as source:
         submitted = [result.index for result in pipeline.run(source) if result.windows]
     assert submitted[0] == 1 and len(submitted) == pipeline.stats.detection_jobs
@@ -136,7 +170,7 @@ class SlowDetector(SimGtDetector):
 
 def test_a_slow_detector_is_waited_for_so_detections_do_not_thin_out(scene_dir):
     detector = SlowDetector(SceneTruth(scene_dir), NOISE)
-    config = PipelineConfig(max_frames_per_detection=3)
+    config = PipelineConfig(deterministic=False, max_frames_per_detection=3)
     pipeline = TrackingPipeline(detector, None, config)
     with pipeline.open(scene_dir / "video.mp4") as source:
         assert len(list(pipeline.run(source))) == FRAMES
@@ -186,7 +220,7 @@ def test_full_scans_follow_the_frames_tracked_not_the_source_indices(scene_dir, 
     with VideoFileSource(scene_dir / "video.mp4") as source:
         for index, _, frame in source:
             cv2.imwrite(str(folder / f"{index:06d}.png"), frame)
-    config = PipelineConfig(threaded=threaded, deterministic=True, detection_lag_frames=0)
+    config = PipelineConfig(threaded=threaded, deterministic=True, detection_lag_frames=0, detect_every_frames=1)
     pipeline = TrackingPipeline(sim_gt(scene_dir), TrackerConfig(reinit_interval=4), config)
     full = [
         n

@@ -14,7 +14,9 @@ def test_real_zebras_tracked_with_late_detections_keep_their_ids():
     frames = shared_file("data/wildlive-dji0117/frames")
     model = shared_file("models/yolov8n-seg-320-fp32.onnx")
     detector = load_detector(DetectorConfig(model=str(model)))
-    pipeline = TrackingPipeline(detector, None, PipelineConfig(deterministic=True, detection_lag_frames=2))
+    pipeline = TrackingPipeline(
+        detector, None, PipelineConfig(deterministic=True, detection_lag_frames=2, detect_every_frames=1)
+    )
     rows = [
         (result.index, t.track_id, t.box[0], t.box[1], t.box[2] - t.box[0], t.box[3] - t.box[1])
         for result in pipeline.run(FolderSource(frames))

@@ -69,9 +69,10 @@ def test_default_track_on_the_real_clip_scores_against_the_verified_truth(tmp_pa
     _default_model()
     # The default configuration, as a user runs it: threaded pipeline, one re-detection window, detector.model.
     scores = _track(frames, tmp_path / "threaded")
-    # Measured (yolox-nano-416, 1 window, threaded): MOTA 0.890-0.894, IDF1 0.942-0.944, no id switch, in
-    # three runs. Before, 0.835 / 0.910: zebras 3 and 4 of the tight group sat across the window grid and
-    # were never seen whole, and when seen whole their box held 54 % of zebra 5's.
+    # Measured (yolox-nano-416, 1 window, threaded, a job every 2 frames applied 1 frame late): MOTA 0.894,
+    # IDF1 0.944, no id switch, whatever the machine's load. Free-running gave 0.890-0.894 on a quiet machine
+    # and 0.886 under a loaded CI run. Before, 0.835 / 0.910: zebras 3 and 4 of the tight group sat across the
+    # window grid and were never seen whole, and when seen whole their box held 54 % of zebra 5's.
     assert scores.mota >= 0.85 and scores.idf1 >= 0.9, scores
     assert scores.idsw == 0, scores
     # Threading only moves work between cores: it scores as the synchronous loop does (0.897 / 0.946).
