@@ -11,6 +11,19 @@ import numpy as np
 Box = tuple[float, float, float, float]
 
 
+def box_area(box: Box) -> float:
+    return (box[2] - box[0]) * (box[3] - box[1])
+
+
+def box_iou(a: Box, b: Box) -> float:
+    iw = min(a[2], b[2]) - max(a[0], b[0])
+    ih = min(a[3], b[3]) - max(a[1], b[1])
+    if iw <= 0 or ih <= 0:
+        return 0.0
+    inter = iw * ih
+    return inter / (box_area(a) + box_area(b) - inter)
+
+
 def _check_box(box: Box, name: str) -> Box:
     if len(box) != 4:
         raise ValueError(f"{name} must be (x1, y1, x2, y2), got {box!r}")

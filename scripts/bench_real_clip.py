@@ -112,7 +112,14 @@ def detection_rows(models: list[Path], truth: np.ndarray, frames: list[int]) -> 
                     "sahi_greedy_nmm": greedy_nmm(found),
                 }
             seconds = time.perf_counter() - started
-            for merge in ("wildlive", "sahi_greedy_nmm"):
+            merges = ["wildlive", "sahi_greedy_nmm"]
+            if slice_size > native:
+                refine_started = time.perf_counter()
+                for f, image in images.items():
+                    per_frame[f]["wildlive_native_refine"] = detector.refine(image, per_frame[f]["wildlive"])
+                refine_seconds = time.perf_counter() - refine_started
+                merges.append("wildlive_native_refine")
+            for merge in merges:
                 counts = {f: score_frame(truth, f, _zebra_boxes(per_frame[f][merge])) for f in frames}
                 total, matched, false = (sum(c[k] for c in counts.values()) for k in range(3))
                 row = {
@@ -123,7 +130,7 @@ def detection_rows(models: list[Path], truth: np.ndarray, frames: list[int]) -> 
                     "recall": matched / total,
                     "precision": matched / max(matched + false, 1),
                     "boxes_per_frame": sum(len(_zebra_boxes(per_frame[f][merge])) for f in frames) / len(frames),
-                    "seconds_per_frame": seconds / len(frames),
+                    "seconds_per_frame": (seconds + (refine_seconds if merge.endswith("refine") else 0)) / len(frames),
                 }
                 row.update({f"found_frame_{f}": counts[f][1] for f in CHECK_FRAMES if f in counts})
                 row.update({f"false_frame_{f}": counts[f][2] for f in CHECK_FRAMES if f in counts})

@@ -40,6 +40,20 @@ class DetectorConfig(StrictModel):
         description="a view cut by a slice border is merged with another slice's view of the same animal when their "
         "parts inside both slices overlap by this intersection over the smaller part",
     )
+    refine_native: bool = Field(
+        True,
+        description="sliced scans look again at each detection in a window of the model's input size centred on "
+        "it, and take that view's box where it is tighter (on the 21 real frames, yolox-nano-416: recall 0.908 to "
+        "0.919, precision 0.965 to 0.992, frame 20 11 to 12 of 13 zebras; yolov8n-seg-320: precision 0.943 to "
+        "0.965; yolo11n-320: recall 0.864 to 0.857); no effect when slices are no larger than the input",
+    )
+    refine_min_iou: float = Field(
+        0.3,
+        gt=0.0,
+        le=1.0,
+        description="a native-scale view replaces a sliced detection's box when their IoU is at least this (the "
+        "shadow a shrunk slice takes in leaves the whole-animal box at IoU 0.4 with it)",
+    )
     class_filter: tuple[int, ...] = Field(
         (20, 22, 23), description="COCO class ids kept (elephant, zebra, giraffe); empty keeps all"
     )

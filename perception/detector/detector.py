@@ -20,6 +20,7 @@ from perception.detector.masks import box_mask, mask_logits
 from perception.detector.nms import nms
 from perception.detection import FrameContext
 from perception.detector.runtime import ModelInfo, model_info, open_session
+from perception.detector.refine import refine_detections, refinement_windows
 from perception.detector.slicing import merge_detections, sliced_windows
 from perception.types import Detection, Window, WindowKind
 
@@ -135,7 +136,19 @@ class OnnxDetector:
         if self.config.full_frame_pass:
             windows.append(Window(0, 0, width, height, WindowKind.FULL))
         per_window = self.detect_windows(frame, windows)
-        return merge_detections(list(zip(windows, per_window)), self.config.nms_iou, self.config.merge_ios)
+        merged = merge_detections(list(zip(windows, per_window)), self.config.nms_iou, self.config.merge_ios)
+        if not self.config.refine_native or self.config.slice_size <= max(self.input_size):
+            return merged
+        return self.refine(frame, merged)
+
+    def refine(self, frame: np.ndarray, detections: list[Detection]) -> list[Detection]:
+        """``detections`` with each box a native-scale view tightens replaced (see perception.detector.refine)."""
+        height, width = frame.shape[:2]
+        windows = refinement_windows(detections, self.input_size, (width, height))
+        run = [w for w in windows if w is not None]
+        found = iter(self.detect_windows(frame, run) if run else [])
+        views = [next(found) if w is not None else None for w in windows]
+        return refine_detections(detections, views, self.config.refine_min_iou, self.config.nms_iou)
 
     def _infer(self, tensors: list[np.ndarray]) -> list[list[np.ndarray]]:
         """Per-window outputs (batch axis removed), batching where the model allows."""

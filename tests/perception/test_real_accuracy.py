@@ -69,13 +69,14 @@ def test_default_track_on_the_real_clip_scores_against_the_verified_truth(tmp_pa
     _default_model()
     # The default configuration, as a user runs it: threaded pipeline, one re-detection window, detector.model.
     scores = _track(frames, tmp_path / "threaded")
-    # Measured (yolox-nano-416, 1 window, threaded, a job every 2 frames applied 1 frame late): MOTA 0.894,
-    # IDF1 0.944, no id switch, whatever the machine's load. Free-running gave 0.890-0.894 on a quiet machine
-    # and 0.886 under a loaded CI run. Before, 0.835 / 0.910: zebras 3 and 4 of the tight group sat across the
-    # window grid and were never seen whole, and when seen whole their box held 54 % of zebra 5's.
+    # Measured (yolox-nano-416, 1 window, threaded, a job every 2 frames applied 1 frame late, native-scale
+    # second look in the full scan): MOTA 0.905, IDF1 0.950, no id switch, whatever the machine's load.
+    # Free-running, without the second look, gave 0.890-0.894 on a quiet machine and 0.886 under a loaded CI
+    # run. Before, 0.835 / 0.910: zebras 3 and 4 of the tight group sat across the window grid and were never
+    # seen whole, and when seen whole their box held 54 % of zebra 5's.
     assert scores.mota >= 0.85 and scores.idf1 >= 0.9, scores
     assert scores.idsw == 0, scores
-    # Threading only moves work between cores: it scores as the synchronous loop does (0.897 / 0.946).
+    # Threading only moves work between cores: it scores as the synchronous loop does (0.905 / 0.950).
     inline = _track(frames, tmp_path / "sync", "--sync")
     assert abs(scores.mota - inline.mota) <= 0.01 and abs(scores.idf1 - inline.idf1) <= 0.01, (scores, inline)
 
@@ -85,14 +86,17 @@ def test_default_detector_finds_the_zebras_of_frames_11_and_20(frame):
     detector = load_detector(load_config(None).detector, model=str(_default_model()))
     found = detector.detect_sliced(read_image(shared_file(f"{FRAMES}/{frame:06d}.jpg")))
     matched, false = _found(frame, [d.box for d in found if d.class_id == ZEBRA])
-    assert matched >= (12 if frame == 11 else 11), (matched, false)
+    # Frame 20 gave 11 before the native-scale second look: zebra 7's only whole view, in a shrunk slice,
+    # took in its shadow (IoU 0.41).
+    assert matched >= 12, (matched, false)
     assert matched / (matched + false) >= 0.9, (matched, false)
 
 
 def test_sliced_detection_keeps_zebras_walking_in_file_apart():
     # Frame 20 as yolo11n-320 sees it: SAHI's greedy merging fused the zebra at the left edge (1) with its
     # neighbour's side, and the front of the tight group (5) with the two behind it (8 of 13 zebras found).
-    detector = load_detector(shared_file("models/yolo11n-320-fp32.onnx"))
+    # The merge alone: yolo11n's native-scale second look costs it one zebra on this frame (10 found).
+    detector = load_detector(shared_file("models/yolo11n-320-fp32.onnx"), refine_native=False)
     found = [d.box for d in detector.detect_sliced(read_image(shared_file(f"{FRAMES}/000020.jpg")))]
     matched, false = _found(20, found)
     assert matched >= 11, (matched, false)
