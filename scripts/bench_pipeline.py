@@ -104,12 +104,13 @@ def main(argv: list[str] | None = None) -> int:
     started = time.perf_counter()
     # WildLive's detector runs one window at a time on one core; its start-up scan spreads over both.
     detector = load_detector(args.model, threads=1, concurrent_runs=2)
-    # The baseline gets whichever of its two ways of using both cores is faster here.
+    # The baseline gets whichever of its two ways of using both cores is faster here. It is SAHI's sliced
+    # inference as published: without this project's native-scale second look, which would slow it by a third.
     baselines = {
         f"intra_op_{args.baseline_threads}": load_detector(
-            args.model, threads=args.baseline_threads, concurrent_runs=1
+            args.model, threads=args.baseline_threads, concurrent_runs=1, refine_native=False
         ),
-        "concurrent_2x1": load_detector(args.model, threads=1, concurrent_runs=2),
+        "concurrent_2x1": load_detector(args.model, threads=1, concurrent_runs=2, refine_native=False),
     }
     result: dict = {"model": Path(args.model).name, "frames_real": frames, "frames_synthetic": scene_frames,
                     "scene_seeds": list(seeds),
