@@ -47,6 +47,17 @@ def window_size(across: float, config: TrackerConfig) -> int:
     return max(5, min(config.lk_window, (int(math.ceil(max(across, 1.0))) + 2) | 1))
 
 
+def lk_velocity_trust(across: float, lk_window: int) -> float:
+    """How far an animal ``across`` pixels wide may trust LK's median motion as its own: 0 up to ``lk_window``
+    wide, rising linearly to 1 at twice that.
+
+    Narrower than the window, LK runs on a window fitted to the animal (see window_size), whose texture is
+    mostly the animal's outline against the ground: on a low-contrast 10 px elephant the points hold to the
+    ground, and each frame's median would wear down the motion its detections measured.
+    """
+    return min(1.0, max(0.0, across / lk_window - 1.0))
+
+
 def _flow(
     prev: np.ndarray,
     cur: np.ndarray,

@@ -63,7 +63,7 @@ from perception.tracker.association import Candidate, association, intersection_
 from perception.tracker.camera_motion import STILL, CameraMotion, CameraMotionEstimator
 from perception.tracker.config import TrackerConfig
 from perception.tracker.lost import LostTracks
-from perception.tracker.flow import match_motion, pyramid_levels, track_points, window_size
+from perception.tracker.flow import lk_velocity_trust, match_motion, pyramid_levels, track_points, window_size
 from perception.tracker.points import detection_mask, select_points, to_gray
 from perception.tracker.shape import OrientedShape, moved_box, oriented_shape
 from perception.tracker.windows import WindowScheduler, coverage, full_window, track_window
@@ -392,7 +392,8 @@ class WildLiveTracker:
             survived = keep & self._in_frame(points)
             if survived.any():
                 own = np.median(points[survived] - ground[survived], axis=0)
-                t.velocity = (1.0 - cfg.velocity_lk_weight) * t.velocity + cfg.velocity_lk_weight * own
+                weight = cfg.velocity_lk_weight * lk_velocity_trust(t.across(), cfg.lk_window)
+                t.velocity = (1.0 - weight) * t.velocity + weight * own
                 t.points = points
                 t.keep(survived)
                 alive.add(id(t))

@@ -79,10 +79,9 @@ def test_wildlive_at_one_window_confirms_nearly_every_small_animal(survey):
 
 @pytest.mark.xfail(
     strict=True,
-    reason="measured over 120 frames (2026-12-17): WildLive MOTA 0.849, IDF1 0.899 at IoU 0.5 against "
-    "ByteTrack's 0.869 / 0.931: 5.7 % of its matched boxes fall below IoU 0.5, two in three by their centre (4.5 px off on average): "
-    "the points on a small animal of little texture (an elephant) follow the ground between re-detections, "
-    "or a turning animal's box keeps the size it was detected at",
+    reason="measured over 60 frames (2026-12-17): WildLive MOTA 0.854, IDF1 0.910 at IoU 0.5 against "
+    "ByteTrack's 0.861 / 0.926 (over 120 frames 0.899 / 0.934 against 0.869 / 0.931, from 0.849 / 0.899 before "
+    "LK's motion stopped wearing down the detections' measure of a small animal's own motion)",
 )
 def test_wildlive_at_one_window_meets_the_small_animal_targets(survey):
     truth, runs = survey
