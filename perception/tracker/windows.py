@@ -10,13 +10,18 @@ window is visited at least once every ``coverage_period`` frames (K). At 4K
 with the defaults (2 border, 2 track, 1 interior per cycle) and one window per
 frame K = 40; with 24 or more windows per frame the full frame is scanned
 every frame (K = 1). A track slot with no track to probe goes to the next
-border window, which only shortens the border gaps.
+border window, which only shortens the border gaps. A track window holds its
+animal with a margin and slides to take in as many other waiting animals as
+it can (by summed priority), so a herd of small animals is probed a dozen at
+a time.
 """
 
 from __future__ import annotations
 
 import math
 from collections.abc import Sequence
+
+import numpy as np
 
 from perception.tracker.config import TrackerConfig
 from perception.types import Box, Window, WindowKind
@@ -44,6 +49,57 @@ def track_window(box: Box, width: int, height: int, size: int) -> Window:
     x = min(max(round(cx - win_w / 2.0), 0), width - win_w)
     y = min(max(round(cy - win_h / 2.0), 0), height - win_h)
     return Window(int(x), int(y), win_w, win_h, WindowKind.TRACK)
+
+
+def covering_track_window(box: Box, others: Sequence[tuple[Box, float]], width: int, height: int, size: int) -> Window:
+    """A size x size window holding ``box`` with a margin, placed to probe the most other priority with it.
+
+    ``others`` are (box, priority) of the tracks still waiting. Of the placements that hold ``box`` grown by
+    half its longer side each way (an animal that moves while the window waits stays inside it), the window
+    takes the one holding the largest summed priority of the others, grown alike: where animals are small and
+    many (a herd seen from 400 m), one window probes a dozen of them, not only the one it is for. Ties go to
+    the placement nearest the centred one; a box too large for that gets the centred one.
+    """
+    centred = track_window(box, width, height, size)
+    win_w, win_h = centred.width, centred.height
+    grown = _grown(np.asarray(box, dtype=np.float64).reshape(1, 4))[0]
+    if grown[2] - grown[0] > win_w or grown[3] - grown[1] > win_h or not others:
+        return centred
+    boxes = _grown(np.array([b for b, _ in others], dtype=np.float64).reshape(-1, 4))
+    weights = np.array([p for _, p in others], dtype=np.float64)
+    # Only a box within one window of this one can share a window with it.
+    near = (
+        (boxes[:, 0] >= grown[2] - win_w)
+        & (boxes[:, 2] <= grown[0] + win_w)
+        & (boxes[:, 1] >= grown[3] - win_h)
+        & (boxes[:, 3] <= grown[1] + win_h)
+    )
+    boxes, weights = boxes[near], weights[near]
+    xs = _placements(grown[0], grown[2], boxes[:, 0], boxes[:, 2], win_w, width, centred.x)
+    ys = _placements(grown[1], grown[3], boxes[:, 1], boxes[:, 3], win_h, height, centred.y)
+    inside_x = (boxes[None, :, 0] >= xs[:, None]) & (boxes[None, :, 2] <= xs[:, None] + win_w)
+    inside_y = (boxes[None, :, 1] >= ys[:, None]) & (boxes[None, :, 3] <= ys[:, None] + win_h)
+    # gain[i, j]: the priority a window at (xs[i], ys[j]) holds whole.
+    gain = (inside_x * weights[None, :]) @ inside_y.T.astype(np.float64)
+    gx, gy = (axis.ravel() for axis in np.meshgrid(xs, ys, indexing="ij"))
+    distance = np.abs(gx - centred.x) + np.abs(gy - centred.y)
+    best = np.lexsort((distance, -gain.ravel()))[0]
+    return Window(int(gx[best]), int(gy[best]), win_w, win_h, WindowKind.TRACK)
+
+
+def _grown(boxes: np.ndarray) -> np.ndarray:
+    half = np.maximum(boxes[:, 2] - boxes[:, 0], boxes[:, 3] - boxes[:, 1])[:, None] / 2.0
+    return boxes + np.concatenate([-half, -half, half, half], axis=1)
+
+
+def _placements(lo: float, hi: float, starts: np.ndarray, ends: np.ndarray, size: int, length: int, centred: int):
+    """Window origins along one axis that hold [lo, hi] (as far as it lies in the frame): the centred one, and
+    those that put another box's near or far side on the window's edge."""
+    first = max(0, math.ceil(min(hi, length) - size))
+    last = min(int(math.floor(max(lo, 0))), length - size)
+    candidates = np.concatenate([np.floor(starts), np.ceil(ends - size)])
+    candidates = candidates[(candidates >= first) & (candidates <= last)]
+    return np.unique(np.concatenate([[centred], candidates]).astype(np.int64))
 
 
 def full_window(width: int, height: int) -> Window:
@@ -122,7 +178,8 @@ class WindowScheduler:
         """Windows for the next frame; ``tracks`` is (track id, box, priority), highest priority probed first."""
         if self.full_frame_each_frame:
             return [full_window(self.width, self.height)]
-        queue = [box for _, box, _ in sorted(tracks, key=lambda t: (-t[2], t[0]))]
+        ranked = sorted(tracks, key=lambda t: (-t[2], t[0]))
+        queue = [box for _, box, _ in ranked]
         windows: list[Window] = []
         for _ in range(self.config.windows_per_frame):
             kind = self.cycle[self._slot % len(self.cycle)]
@@ -135,7 +192,14 @@ class WindowScheduler:
                 else:
                     box = None
                 if box is not None:
-                    windows.append(track_window(box, self.width, self.height, self.config.window_size))
+                    waiting = [
+                        (b, p)
+                        for _, b, p in ranked
+                        if b is not box and all(coverage(b, w) < self.config.probe_min_coverage for w in windows)
+                    ]
+                    windows.append(
+                        covering_track_window(box, waiting, self.width, self.height, self.config.window_size)
+                    )
                     continue
                 kind = WindowKind.BORDER if self.border else WindowKind.INTERIOR
             windows.append(self._next_grid(kind))

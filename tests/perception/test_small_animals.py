@@ -15,7 +15,6 @@ from perception.evaluation import evaluate_arrays
 from perception.motio import read_mot
 from tests.helpers import REPO
 
-pytestmark = pytest.mark.slow
 FRAMES = 60
 DETECTIONS = "miss_rate=0.1&false_positive_rate=0&box_jitter_px=0"
 
@@ -77,14 +76,12 @@ def test_wildlive_at_one_window_confirms_nearly_every_small_animal(survey):
     assert len(np.unique(runs["wildlive"][:, 1])) <= 1.15 * animals
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="measured over 60 frames (2026-12-17): WildLive MOTA 0.854, IDF1 0.910 at IoU 0.5 against "
-    "ByteTrack's 0.861 / 0.926 (over 120 frames 0.899 / 0.934 against 0.869 / 0.931, from 0.849 / 0.899 before "
-    "LK's motion stopped wearing down the detections' measure of a small animal's own motion)",
-)
 def test_wildlive_at_one_window_meets_the_small_animal_targets(survey):
     truth, runs = survey
     wildlive = evaluate_arrays(truth, runs["wildlive"], iou_threshold=0.5)
     bytetrack = evaluate_arrays(truth, runs["bytetrack"], iou_threshold=0.5)
+    # Measured (60 frames): WildLive 0.930 / 0.963 against ByteTrack's 0.861 / 0.926 (120 frames: 0.922 / 0.949
+    # against 0.869 / 0.931). Before track windows slid to take in the animals waiting beside theirs, and before
+    # LK's median stopped wearing down a small animal's own motion, 0.849 / 0.899: an animal waited up to 54
+    # frames for a window, its box drifting and keeping the width it had before it turned.
     assert wildlive.mota >= 0.9 and wildlive.idf1 >= bytetrack.idf1, (wildlive, bytetrack)

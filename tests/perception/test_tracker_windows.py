@@ -2,7 +2,8 @@ import numpy as np
 import pytest
 
 from perception.tracker import TrackerConfig
-from perception.tracker.windows import WindowScheduler, coverage, grid_windows, track_window
+from perception.tracker.windows import WindowScheduler, coverage, covering_track_window, grid_windows, track_window
+from perception.types import Window
 from perception.types import WindowKind
 from tests.perception.tracker_scenes import Scene
 
@@ -98,3 +99,53 @@ def test_clamped_track_window_maps_detections_back_exactly():
         r, c = np.nonzero((crop >= 130) & near)
         found = (c.min() + w.x, r.min() + w.y, c.max() + 1 + w.x, r.max() + 1 + w.y)
         assert found == truth
+
+
+def test_a_track_window_slides_to_take_in_a_waiting_herd_beside_its_animal():
+    zebra = (1000.0, 1000.0, 1015.0, 1006.0)
+    # A herd 300 px east: a window centred on the zebra (x 688-1328) holds none of it whole.
+    herd = [((1300.0 + 20 * k, 1000.0, 1315.0 + 20 * k, 1006.0), 1.0) for k in range(10)]
+    w = covering_track_window(zebra, herd, 3840, 2160, 640)
+    assert all(coverage(b, w) == 1.0 for b, _ in herd)
+    # The zebra itself stays inside with half its length (7.5 px) to spare on the west.
+    assert w.x <= zebra[0] - 7.5 and w.x + w.width >= zebra[2] + 7.5
+    assert coverage(zebra, w) == 1.0
+
+
+def test_of_two_groups_a_track_window_takes_in_the_one_waiting_longer():
+    zebra = (1000.0, 1000.0, 1015.0, 1006.0)
+    east = [((1500.0, 1000.0, 1515.0, 1006.0), 1.0), ((1520.0, 1000.0, 1535.0, 1006.0), 1.0)]
+    west = [((500.0, 1000.0, 515.0, 1006.0), 3.0)]
+    w = covering_track_window(zebra, east + west, 3840, 2160, 640)
+    assert coverage(west[0][0], w) == 1.0 and coverage(east[0][0], w) == 0.0
+
+
+def test_with_nobody_waiting_nearby_a_track_window_stays_centred():
+    zebra = (1000.0, 1000.0, 1015.0, 1006.0)
+    far = [((3000.0, 100.0, 3015.0, 106.0), 9.0)]
+    assert covering_track_window(zebra, far, 3840, 2160, 640) == track_window(zebra, 3840, 2160, 640)
+    assert covering_track_window(zebra, [], 3840, 2160, 640) == track_window(zebra, 3840, 2160, 640)
+
+
+def test_an_animal_too_large_for_a_margin_gets_the_centred_window():
+    elephant = (1000.0, 1000.0, 1500.0, 1300.0)  # 500 px: grown by 250 px each way it no longer fits in 640
+    others = [((1600.0, 1000.0, 1615.0, 1006.0), 5.0)]
+    assert covering_track_window(elephant, others, 3840, 2160, 640) == track_window(elephant, 3840, 2160, 640)
+
+
+def test_a_track_window_for_an_animal_at_the_frame_edge_stays_in_the_frame():
+    zebra = (-4.0, 2150.0, 11.0, 2160.0)
+    others = [((200.0, 1700.0, 215.0, 1706.0), 1.0)]
+    w = covering_track_window(zebra, others, 3840, 2160, 640)
+    assert w == Window(0, 2160 - 640, 640, 640, WindowKind.TRACK)
+    assert coverage(others[0][0], w) == 1.0
+
+
+def test_the_scheduler_probes_a_small_herd_in_fewer_windows_than_one_per_animal():
+    config = TrackerConfig()
+    scheduler = WindowScheduler(3840, 2160, config)
+    herd = [(k, (1000.0 + 40 * k, 1000.0 + 30 * (k % 3), 1015.0 + 40 * k, 1006.0 + 30 * (k % 3)), 10.0 + k)
+            for k in range(12)]  # fmt: skip
+    track_windows = [w for w in scheduler.plan(herd) if w.kind is WindowKind.TRACK]
+    # The first track slot goes to the highest priority (id 11, at x 1440) and holds the whole herd (x 1000-1455).
+    assert track_windows and all(coverage(box, track_windows[0]) == 1.0 for _, box, _ in herd)
