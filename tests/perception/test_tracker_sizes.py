@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 from perception.tracker import TrackerConfig, WildLiveTracker
+from perception.tracker.flow import lk_velocity_trust
 from perception.tracker.points import select_points, to_gray
 from perception.types import Detection
 from tests.perception.tracker_scenes import Scene
@@ -72,3 +73,11 @@ def test_points_keep_off_the_outline_by_a_margin_that_fits_the_animal(across):
     # Three points are what the median-motion check needs; five fit an animal 9 px across.
     assert len(points) >= (3 if across < 9 else config.points_per_track), points
     assert min(depth) > margin, (margin, depth)
+
+
+@pytest.mark.parametrize(
+    "across, trust", [(5, 0.0), (21, 0.0), (31.5, 0.5), (42, 1.0), (120, 1.0)], ids=lambda v: str(v)
+)
+def test_lk_motion_counts_towards_an_animals_own_motion_only_once_it_is_wider_than_the_window(across, trust):
+    # With the default 21 px window: nothing at the window's width or below, all from twice it.
+    assert lk_velocity_trust(across, TrackerConfig().lk_window) == pytest.approx(trust)
