@@ -80,7 +80,7 @@ def test_wildlive_at_one_window_meets_the_small_animal_targets(survey):
     truth, runs = survey
     wildlive = evaluate_arrays(truth, runs["wildlive"], iou_threshold=0.5)
     bytetrack = evaluate_arrays(truth, runs["bytetrack"], iou_threshold=0.5)
-    # Measured (60 frames): WildLive 0.930 / 0.963 against ByteTrack's 0.861 / 0.926 (120 frames: 0.922 / 0.949
+    # Measured (60 frames): WildLive 0.920 / 0.954 against ByteTrack's 0.861 / 0.926 (120 frames: 0.927 / 0.952
     # against 0.869 / 0.931). Before track windows slid to take in the animals waiting beside theirs, and before
     # LK's median stopped wearing down a small animal's own motion, 0.849 / 0.899: an animal waited up to 54
     # frames for a window, its box drifting and keeping the width it had before it turned.

@@ -107,8 +107,8 @@ def test_a_track_window_slides_to_take_in_a_waiting_herd_beside_its_animal():
     herd = [((1300.0 + 20 * k, 1000.0, 1315.0 + 20 * k, 1006.0), 1.0) for k in range(10)]
     w = covering_track_window(zebra, herd, 3840, 2160, 640)
     assert all(coverage(b, w) == 1.0 for b, _ in herd)
-    # The zebra itself stays inside with half its length (7.5 px) to spare on the west.
-    assert w.x <= zebra[0] - 7.5 and w.x + w.width >= zebra[2] + 7.5
+    # The zebra itself stays inside with its own length (15 px) to spare on the west.
+    assert w.x <= zebra[0] - 15 and w.x + w.width >= zebra[2] + 15
     assert coverage(zebra, w) == 1.0
 
 
@@ -128,7 +128,7 @@ def test_with_nobody_waiting_nearby_a_track_window_stays_centred():
 
 
 def test_an_animal_too_large_for_a_margin_gets_the_centred_window():
-    elephant = (1000.0, 1000.0, 1500.0, 1300.0)  # 500 px: grown by 250 px each way it no longer fits in 640
+    elephant = (1000.0, 1000.0, 1300.0, 1200.0)  # 300 px: grown by 300 px each way it no longer fits in 640
     others = [((1600.0, 1000.0, 1615.0, 1006.0), 5.0)]
     assert covering_track_window(elephant, others, 3840, 2160, 640) == track_window(elephant, 3840, 2160, 640)
 
