@@ -41,9 +41,12 @@ def survey(tmp_path_factory):
     )
     truth = read_mot(scene / "gt" / "gt.txt")
     runs = {}
-    for tracker in ("wildlive", "bytetrack"):
-        out = root / tracker
-        extra = ["--sync", "--windows", "1"] if tracker == "wildlive" else []
+    for run, tracker, extra in (
+        ("wildlive", "wildlive", ["--sync", "--windows", "1"]),
+        ("wildlive_threaded", "wildlive", ["--windows", "1"]),
+        ("bytetrack", "bytetrack", []),
+    ):
+        out = root / run
         assert (
             main(
                 [
@@ -60,7 +63,7 @@ def survey(tmp_path_factory):
             )
             == 0
         )
-        runs[tracker] = read_mot(out / "tracks.txt")
+        runs[run] = read_mot(out / "tracks.txt")
     return truth, runs
 
 
@@ -84,4 +87,17 @@ def test_wildlive_at_one_window_meets_the_small_animal_targets(survey):
     # against 0.869 / 0.931). Before track windows slid to take in the animals waiting beside theirs, and before
     # LK's median stopped wearing down a small animal's own motion, 0.849 / 0.899: an animal waited up to 54
     # frames for a window, its box drifting and keeping the width it had before it turned.
+    assert wildlive.mota >= 0.9 and wildlive.idf1 >= bytetrack.idf1, (wildlive, bytetrack)
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="measured over 60 frames (2026-12-17): the default threaded pipeline detects one window every other "
+    "frame, half the synchronous loop's windows, and scores MOTA 0.695, IDF1 0.834 (with --windows 2, a window a "
+    "frame on average: 0.916 / 0.958, but HD then falls below its 30 fps target)",
+)
+def test_the_default_threaded_pipeline_at_one_window_meets_the_small_animal_targets(survey):
+    truth, runs = survey
+    wildlive = evaluate_arrays(truth, runs["wildlive_threaded"], iou_threshold=0.5)
+    bytetrack = evaluate_arrays(truth, runs["bytetrack"], iou_threshold=0.5)
     assert wildlive.mota >= 0.9 and wildlive.idf1 >= bytetrack.idf1, (wildlive, bytetrack)
