@@ -41,7 +41,7 @@ tracker:  # WildLive tracker
   lk_max_deviation_px: 4.0  # reject a point whose motion differs from its animal's median motion by more
   lk_motion_prior: true  # start LK from each animal's last motion instead of zero
   velocity_gain_frames: 8.0  # a trusted re-detection d frames after the last corrects the motion prior by d/(d + this) of its miss
-  velocity_lk_weight: 0.5  # weight of each frame's LK median motion in the motion prior (0 = detections only) for an animal at least twice lk_window wide, falling to 0 at lk_window wide and below: a window fitted to a small animal measures the ground at its edges (nadir scene, 4-18 px wide: MOTA 0.849 to 0.899 at 1 window; herd_crossing 4K unchanged, HD 20 px wide 0.900 to 0.931 synchronous)
+  velocity_lk_weight: 0.5  # weight of each frame's LK median motion in the motion prior (0 = detections only) for an animal at least twice lk_window wide, falling to 0 at lk_window wide and below: a window fitted to a small animal measures the ground at its edges (sim-gt detections, nadir scene, 4-18 px wide: MOTA 0.849 to 0.899 at 1 window; herd_crossing 4K unchanged, HD 20 px wide 0.900 to 0.931 synchronous; the real clip's zebras, wider than 42 px, unchanged)
   lk_use_crops: true  # run LK on crops around the tracks instead of the whole frame
   lk_crop_margin_px: 128  # crop margin around a track's points; bounds the motion LK can follow
   max_coast_frames: 20  # frames a tracklet whose points LK lost all at once moves on its motion prior, waiting for a re-detection to give it new points (0 = it ends at once)

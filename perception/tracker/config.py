@@ -91,8 +91,9 @@ class TrackerConfig(StrictModel):
         le=1.0,
         description="weight of each frame's LK median motion in the motion prior (0 = detections only) for an "
         "animal at least twice lk_window wide, falling to 0 at lk_window wide and below: a window fitted to a "
-        "small animal measures the ground at its edges (nadir scene, 4-18 px wide: MOTA 0.849 to 0.899 at 1 "
-        "window; herd_crossing 4K unchanged, HD 20 px wide 0.900 to 0.931 synchronous)",
+        "small animal measures the ground at its edges (sim-gt detections, nadir scene, 4-18 px wide: MOTA 0.849 to "
+        "0.899 at 1 window; herd_crossing 4K unchanged, HD 20 px wide 0.900 to 0.931 synchronous; the real clip's "
+        "zebras, wider than 42 px, unchanged)",
     )
     lk_use_crops: bool = Field(True, description="run LK on crops around the tracks instead of the whole frame")
     lk_crop_margin_px: int = Field(

@@ -56,7 +56,7 @@ def covering_track_window(box: Box, others: Sequence[tuple[Box, float]], width: 
 
     ``others`` are (box, priority) of the tracks still waiting. Of the placements that hold ``box`` grown by
     its longer side each way (an animal that moves while the window waits stays inside it, and the model sees
-    it with ground around it: half that margin cost the real model 0.06 MOTA on oblique_herd in HD), the window
+    it with ground around it: with half that margin the real model scored 0.04 MOTA less on oblique_herd in HD), the window
     takes the one holding the largest summed priority of the others, grown alike: where animals are small and
     many (a herd seen from 400 m), one window probes a dozen of them, not only the one it is for. Ties go to
     the placement nearest the centred one; a box too large for that gets the centred one.
