@@ -55,7 +55,7 @@ tracker:  # WildLive tracker
   camera_motion_cut_response: 0.1  # a frame whose corners cannot be followed and whose phase-correlation peak against the frame before is below this shares no ground with it (a cut, glare, a turn past the field of view): every tracklet coasts (static ground gives about 1, real drone video 0.95, frames 20 degrees of gimbal apart 0.03)
   box_rotation: true  # turn a tracklet's box with its points' rotation since the anchor, using the mask's oriented rectangle (a turning animal changes its box's shape); false moves the box only, as in the paper
   box_rotation_min_spread_px: 8.0  # points closer than this (RMS distance from their centroid) give no rotation: its angle would be noise
-  windows_per_frame: 1  # re-detection windows per frame (24 = full 4K frame)
+  windows_per_frame: null  # re-detection windows per frame, on average (24 = full 4K frame): a detection job standing for several frames carries theirs; empty: 0.5 for frames from HD's pixels up to below 4K's, 1 otherwise (see perception.tracker.windows.default_windows_per_frame)
   window_size: 640  # re-detection window size in pixels
   border_slots: 2  # border windows in each round-robin cycle of the scheduler
   track_slots: 2  # track-centred windows in each round-robin cycle of the scheduler

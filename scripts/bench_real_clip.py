@@ -159,7 +159,7 @@ def tracking_rows(models: list[Path], truth: np.ndarray, windows: list[int]) -> 
                     out = Path(tmp) / f"{model.stem}-{n}-{mode}"
                     flags = ["--sync"] if mode == "sync" else []
                     code = wildlive(
-                        ["track", str(FRAMES), "--model", str(model), "--windows", str(n), "--out", str(out), *flags]
+                        ["track", str(FRAMES), "--model", str(model), "--windows", f"{n:g}", "--out", str(out), *flags]
                     )
                     if code != 0:
                         raise SystemExit(f"wildlive track exited {code} for {model.name}, {n} windows, {mode}")
@@ -213,7 +213,7 @@ def markdown(detection: list[dict], tracking: list[dict]) -> str:
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--models", nargs="+", help="model file names in ../shared/models (default: all)")
-    parser.add_argument("--windows", type=int, nargs="+", default=[1, 4], help="re-detection windows per frame")
+    parser.add_argument("--windows", type=float, nargs="+", default=[1, 4], help="re-detection windows per frame")
     parser.add_argument("--frames", type=int, nargs="+", help="frames for the detection table (default: all 21)")
     parser.add_argument("--no-detection", action="store_true", help="skip the detection table")
     parser.add_argument("--no-tracking", action="store_true", help="skip the tracking table")

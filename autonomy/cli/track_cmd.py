@@ -58,7 +58,10 @@ def register(commands: argparse._SubParsersAction) -> None:
     )
     parser.add_argument("--tracker", choices=TRACKERS, default="wildlive", help="tracker (default wildlive)")
     parser.add_argument(
-        "--windows", type=int, help="re-detection windows per frame: 1, 2, 4, 8, 16 or 24 (= full 4K frame)"
+        "--windows",
+        type=float,
+        help="re-detection windows per frame, on average: 0.5, 1, 2, 4 ... 24 (= full 4K frame); "
+        "default: tracker.windows_per_frame (0.5 from HD up to below 4K, else 1)",
     )
     parser.add_argument("--out", default="runs/track", help="output folder (default runs/track)")
     parser.add_argument("--render", action="store_true", help="also write annotated.mp4")
@@ -89,7 +92,7 @@ def _run(args: argparse.Namespace) -> int:
         args.model = model_or_default(args.model, config.detector)
 
     if args.windows is not None:
-        config = override(config, {"tracker.windows_per_frame": args.windows}, source=f"--windows {args.windows}")
+        config = override(config, {"tracker.windows_per_frame": args.windows}, source=f"--windows {args.windows:g}")
     # The baselines take no late detections: they always run the synchronous loop.
     if args.sync or args.tracker != "wildlive":
         config = override(config, {"pipeline.threaded": False}, source="--sync")
@@ -197,6 +200,7 @@ class _Run:
         )
         if isinstance(pipeline.tracker, WildLiveTracker):
             self.extra["coverage_period_frames"] = pipeline.tracker.coverage_period
+            self.extra["windows_per_frame"] = pipeline.tracker.windows_per_frame
             self.extra["blank_frames"] = pipeline.tracker.blank_frames
 
     def _render(self, result: FrameResult, fps: float) -> None:

@@ -13,9 +13,9 @@ that stops being detected ends after at most
 false positive at 0.3-0.5 ends after one or two.
 
 Scheduling (see perception.tracker.windows): every grid window is visited at
-least once every K frames, K = 40 at 4K and 12 at HD with one window per
-frame, K = 1 from 24 (4K) or 6 (HD) windows per frame, which scan the full
-frame every frame.
+least once every K frames, K = 40 at 4K with one window per frame and 24 at
+HD with one every other frame (the defaults), K = 1 from 24 (4K) or 6 (HD)
+windows per frame, which scan the full frame every frame.
 """
 
 from __future__ import annotations
@@ -161,7 +161,14 @@ class TrackerConfig(StrictModel):
         le=1000.0,
         description="points closer than this (RMS distance from their centroid) give no rotation: its angle would be noise",
     )
-    windows_per_frame: int = Field(1, ge=1, le=64, description="re-detection windows per frame (24 = full 4K frame)")
+    windows_per_frame: float | None = Field(
+        None,
+        gt=0.0,
+        le=64.0,
+        description="re-detection windows per frame, on average (24 = full 4K frame): a detection job standing for "
+        "several frames carries theirs; empty: 0.5 for frames from HD's pixels up to below 4K's, 1 otherwise (see "
+        "perception.tracker.windows.default_windows_per_frame)",
+    )
     window_size: int = Field(640, ge=64, le=4096, description="re-detection window size in pixels")
     border_slots: int = Field(2, ge=0, le=32, description="border windows in each round-robin cycle of the scheduler")
     track_slots: int = Field(

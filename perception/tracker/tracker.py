@@ -192,10 +192,16 @@ class WildLiveTracker:
         self._cut_sightings: list[Box] = []
         self._served: list[tuple[int, Box]] = []
         self._plans = 0
+        self._planned_through = 0
 
     @property
     def coverage_period(self) -> int:
         return self.scheduler.coverage_period
+
+    @property
+    def windows_per_frame(self) -> float:
+        """Re-detection windows per frame: the configured rate, or the default for this frame size."""
+        return self.scheduler.windows_per_frame
 
     @property
     def frame_number(self) -> int:
@@ -209,8 +215,11 @@ class WildLiveTracker:
     def plan_windows(self, frame_index: int) -> list[Window]:
         """Windows the caller should run the detector on for frame ``frame_index`` (1-based).
 
-        A FULL window asks for a sliced full-frame detection (frame 1 and re-initialisation).
+        A FULL window asks for a sliced full-frame detection (frame 1 and re-initialisation). A plan carries
+        the windows of every frame since the last one planned for, so a caller that detects every other
+        frame still gets windows_per_frame on average.
         """
+        frames, self._planned_through = frame_index - self._planned_through, frame_index
         if self.needs_full_scan(frame_index):
             return [full_window(self.width, self.height)]
         # Tracklets unconfirmed or seen only once, and those whose points are running out, wait less for a
@@ -227,15 +236,13 @@ class WildLiveTracker:
             )
             for t in self._tracklets
         ]
-        windows = self.scheduler.plan(priorities)
+        windows = self.scheduler.plan(priorities, max(frames, 0))
         # Sightings are few (an animal stops being one once it is tracked), so they get windows beyond the
-        # schedule's instead of its slots: the grid's coverage period holds, and no sighting waits a cycle.
-        # A region just served is not chased again within a cycle, which bounds the extra windows.
+        # schedule's instead of its slots, as many as the schedule's own: the grid's coverage period holds,
+        # and no sighting waits a cycle. A region just served is not chased again within a cycle, which bounds
+        # the extra windows.
         self._plans += 1
-        serve, self._cut_sightings = (
-            self._cut_sightings[: cfg.windows_per_frame],
-            self._cut_sightings[cfg.windows_per_frame :],
-        )
+        serve, self._cut_sightings = self._cut_sightings[: len(windows)], self._cut_sightings[len(windows) :]
         for box in serve:
             if all(coverage(box, w) < 1.0 for w in windows):
                 windows.append(track_window(box, self.width, self.height, cfg.window_size))
@@ -292,6 +299,9 @@ class WildLiveTracker:
         if frame_number < 1 or frame_number > self._frame:
             raise ValueError(f"frame_number must be in 1..{self._frame} (frames seen), got {frame_number}")
         pairs = detection_pairs(detections_by_window)
+        if any(w.kind is WindowKind.FULL for w, _ in pairs):
+            # A full scan sees every window: the windows due from the frames up to it are no longer owed.
+            self._planned_through = max(self._planned_through, frame_number)
         if frame_number not in self._grays:
             self.dropped_detections += 1
             return self.tracks()

@@ -9,7 +9,10 @@ interleaved (T B I T B with the defaults); every category walks its own windows 
 window is visited at least once every ``coverage_period`` frames (K). At 4K
 with the defaults (2 border, 2 track, 1 interior per cycle) and one window per
 frame K = 40; with 24 or more windows per frame the full frame is scanned
-every frame (K = 1). A track slot with no track to probe goes to the next
+every frame (K = 1). The rate is windows per frame on average: a plan made
+for several frames at once (a threaded detection job every other frame)
+carries the windows of all of them, and at half a window per frame every
+other plan is empty. A track slot with no track to probe goes to the next
 border window, which only shortens the border gaps. A track window holds its
 animal with a margin and slides to take in as many other waiting animals as
 it can (by summed priority), so a herd of small animals is probed a dozen at
@@ -118,12 +121,28 @@ def coverage(box: Box, window: Window) -> float:
     return iw * ih / area
 
 
+# The default rate spends what the camera-rate targets leave of two cores. Decoding and LK cost in proportion to
+# the pixels, a window 20 core-ms. HD at 30 fps has 66 core-ms a frame: decoding takes 24, LK 14, so a window
+# every frame ran at 25 fps, one every other frame at 33. 4K at 15 fps has 133 and smaller frames need little
+# else: both get the paper's window every frame.
+_HD_PIXELS = 1920 * 1080
+_4K_PIXELS = 3840 * 2160
+
+
+def default_windows_per_frame(width: int, height: int) -> float:
+    """The re-detection windows per frame used when the configuration leaves them empty."""
+    return 0.5 if _HD_PIXELS <= width * height < _4K_PIXELS else 1.0
+
+
 class WindowScheduler:
     """Chooses the windows of each frame; stateful but deterministic given the same inputs."""
 
     def __init__(self, width: int, height: int, config: TrackerConfig) -> None:
         self.width, self.height = width, height
         self.config = config
+        rate = config.windows_per_frame
+        self.windows_per_frame = default_windows_per_frame(width, height) if rate is None else float(rate)
+        self._credit = 0.0
         grid = grid_windows(width, height, config.window_size)
         self.border = [w for w in grid if w.kind is WindowKind.BORDER]
         self.interior = [w for w in grid if w.kind is WindowKind.INTERIOR]
@@ -134,7 +153,7 @@ class WindowScheduler:
 
     @property
     def full_frame_each_frame(self) -> bool:
-        return self.config.windows_per_frame >= len(self.grid)
+        return self.windows_per_frame >= len(self.grid)
 
     def _cycle(self) -> list[WindowKind]:
         """One cycle of slot kinds, categories spread evenly (e.g. T B I T B)."""
@@ -156,33 +175,38 @@ class WindowScheduler:
         """K: the longest gap, in frames, between two visits of any grid window."""
         if self.full_frame_each_frame:
             return 1
-        wpf = self.config.windows_per_frame
+        rate = self.windows_per_frame
         pools = {WindowKind.BORDER: len(self.border), WindowKind.INTERIOR: len(self.interior)}
         horizon = 2 * len(self.cycle) * max(pools.values()) + len(self.cycle)
         used = {kind: 0 for kind in pools}
         last_seen: dict[tuple[WindowKind, int], int] = {}
         worst = 0
         # Worst case: every track slot finds a track, so grid windows get only their own slots.
-        for slot in range(horizon * wpf):
+        for slot in range(math.ceil(horizon * max(rate, 1.0))):
             kind = self.cycle[slot % len(self.cycle)]
             if kind is WindowKind.TRACK:
                 continue
             key = (kind, used[kind] % pools[kind])
             used[kind] += 1
-            frame = slot // wpf
+            frame = math.ceil((slot + 1) / rate - 1e-9) - 1  # the first frame whose plans reach this slot
             if key in last_seen:
                 worst = max(worst, frame - last_seen[key])
             last_seen[key] = frame
         return max(worst, 1)
 
-    def plan(self, tracks: Sequence[tuple[int, Box, float]]) -> list[Window]:
-        """Windows for the next frame; ``tracks`` is (track id, box, priority), highest priority probed first."""
+    def plan(self, tracks: Sequence[tuple[int, Box, float]], frames: int = 1) -> list[Window]:
+        """Windows for the next ``frames`` frames; ``tracks`` is (track id, box, priority), highest priority first."""
         if self.full_frame_each_frame:
             return [full_window(self.width, self.height)]
+        if frames < 0:
+            raise ValueError(f"frames must be >= 0, got {frames}")
+        self._credit += frames * self.windows_per_frame
+        count = math.floor(self._credit + 1e-9)
+        self._credit -= count
         ranked = sorted(tracks, key=lambda t: (-t[2], t[0]))
         queue = [box for _, box, _ in ranked]
         windows: list[Window] = []
-        for _ in range(self.config.windows_per_frame):
+        for _ in range(count):
             kind = self.cycle[self._slot % len(self.cycle)]
             self._slot += 1
             if kind is WindowKind.TRACK:

@@ -1,3 +1,4 @@
+import math
 import time
 from pathlib import Path
 
@@ -89,6 +90,18 @@ def test_deterministic_runs_repeat_exactly(scene_dir):
     second, _, _ = track(scene_dir, config)
     np.testing.assert_array_equal(first, second)
     assert pipeline.stats.detection_jobs == FRAMES // 2
+
+
+@pytest.mark.parametrize("rate", [0.5, 1, 2])
+def test_a_job_every_other_frame_detects_as_many_windows_as_the_synchronous_loop(scene_dir, rate):
+    tracker = TrackerConfig(windows_per_frame=rate, cut_sighting_windows=False)
+    sync = track(scene_dir, PipelineConfig(threaded=False), tracker)[2].stats
+    threaded = track(scene_dir, PipelineConfig(detect_every_frames=2), tracker)[2].stats
+    assert threaded.detection_jobs == FRAMES // 2
+    # Frame 1's full scan, then the windows of frames 2-60; the threaded loop's last job (frame 59) carries
+    # frames 58 and 59.
+    assert sync.windows_detected == 1 + math.floor((FRAMES - 1) * rate)
+    assert threaded.windows_detected == 1 + math.floor((FRAMES - 2) * rate)
 
 
 class UnevenDetector:

@@ -90,14 +90,10 @@ def test_wildlive_at_one_window_meets_the_small_animal_targets(survey):
     assert wildlive.mota >= 0.9 and wildlive.idf1 >= bytetrack.idf1, (wildlive, bytetrack)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="measured over 60 frames (2026-12-17): the default threaded pipeline detects one window every other "
-    "frame, half the synchronous loop's windows, and scores MOTA 0.695, IDF1 0.834 (with --windows 2, a window a "
-    "frame on average: 0.916 / 0.958, but HD then falls below its 30 fps target)",
-)
 def test_the_default_threaded_pipeline_at_one_window_meets_the_small_animal_targets(survey):
     truth, runs = survey
+    # A job every other frame carries both frames' windows. Measured (60 frames): 0.916 / 0.958; when a job
+    # carried one frame's window, half the synchronous loop's, 0.695 / 0.834.
     wildlive = evaluate_arrays(truth, runs["wildlive_threaded"], iou_threshold=0.5)
     bytetrack = evaluate_arrays(truth, runs["bytetrack"], iou_threshold=0.5)
     assert wildlive.mota >= 0.9 and wildlive.idf1 >= bytetrack.idf1, (wildlive, bytetrack)

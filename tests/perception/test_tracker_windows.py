@@ -1,3 +1,5 @@
+import math
+
 import numpy as np
 import pytest
 
@@ -25,7 +27,7 @@ def test_grid_is_evenly_spaced_and_touches_every_edge(size, grid, border):
 
 
 @pytest.mark.parametrize("size", [(3840, 2160), (1920, 1080)])
-@pytest.mark.parametrize("per_frame", [1, 2, 4, 8, 16])
+@pytest.mark.parametrize("per_frame", [0.5, 1, 2, 4, 8, 16])
 def test_every_grid_window_is_visited_within_k_frames(size, per_frame):
     config = TrackerConfig(windows_per_frame=per_frame)
     scheduler = WindowScheduler(*size, config)
@@ -34,8 +36,9 @@ def test_every_grid_window_is_visited_within_k_frames(size, per_frame):
     # A track that is always there takes every track slot: the worst case for grid coverage.
     tracks = [(1, (100.0, 100.0, 150.0, 150.0), 1.0)]
     frames = [scheduler.plan(tracks) for _ in range(4 * k + 7)]
-    for plan in frames:
-        assert len(plan) == (1 if scheduler.full_frame_each_frame else per_frame)
+    if not scheduler.full_frame_each_frame:
+        assert sum(len(plan) for plan in frames) == int(len(frames) * per_frame)
+        assert all(len(plan) in {math.floor(per_frame), math.ceil(per_frame)} for plan in frames)
     if scheduler.full_frame_each_frame:
         assert k == 1 and all(p[0].kind is WindowKind.FULL for p in frames)
         return
@@ -46,6 +49,36 @@ def test_every_grid_window_is_visited_within_k_frames(size, per_frame):
 
 def test_documented_period_at_4k_one_window():
     assert WindowScheduler(3840, 2160, TrackerConfig()).coverage_period == 40
+
+
+@pytest.mark.parametrize("size,rate", [((3840, 2160), 1.0), ((4096, 2160), 1.0), ((1920, 1080), 0.5), ((2704, 1520), 0.5),
+                                       ((1280, 720), 1.0), ((640, 480), 1.0)])  # fmt: skip
+def test_the_default_rate_is_a_window_a_frame_except_from_hd_up_to_4k(size, rate):
+    assert WindowScheduler(*size, TrackerConfig()).windows_per_frame == rate
+    assert WindowScheduler(*size, TrackerConfig(windows_per_frame=2)).windows_per_frame == 2
+
+
+def test_at_half_a_window_a_frame_every_other_plan_is_empty_and_the_period_doubles():
+    half = WindowScheduler(1920, 1080, TrackerConfig())
+    assert [len(half.plan([])) for _ in range(6)] == [0, 1, 0, 1, 0, 1]
+    assert half.coverage_period == 2 * WindowScheduler(1920, 1080, TrackerConfig(windows_per_frame=1)).coverage_period
+    assert half.coverage_period == 24
+
+
+@pytest.mark.parametrize("rate", [0.5, 1, 3])
+@pytest.mark.parametrize("span", [2, 3])
+def test_a_plan_for_several_frames_carries_the_windows_of_each(rate, span):
+    config = TrackerConfig(windows_per_frame=rate)
+    # More animals, farther apart than a window, than a plan has track slots: every track slot finds one.
+    tracks = [(i, (x, y, x + 50.0, y + 40.0), 1.0 + i) for i, (x, y) in enumerate(
+        [(100, 100), (1500, 100), (3000, 100), (100, 1800), (1500, 1800), (3000, 1800)], start=1)]  # fmt: skip
+    single, joint = WindowScheduler(3840, 2160, config), WindowScheduler(3840, 2160, config)
+    frames = 12 * span
+    each = [w for _ in range(frames) for w in single.plan(tracks) if w.kind is not WindowKind.TRACK]
+    together = [joint.plan(tracks, span) for _ in range(frames // span)]
+    assert sum(len(p) for p in together) == round(frames * rate)
+    # The grid windows come in the same order: a job every other frame covers the frame as fast.
+    assert [w for p in together for w in p if w.kind is not WindowKind.TRACK] == each
 
 
 def test_schedule_is_deterministic_and_probes_tracks():
