@@ -8,8 +8,10 @@ slows all of them alike, so read the ratios):
 - WildLive end-to-end fps at 4K and HD on the real clip with a real ONNX model,
   in the default threaded pipeline (the product: decoding to the Y plane
   in the tracking thread with three decoder frame threads, detection in its
-  own thread with one onnxruntime thread, a job every 2 frames applied 1
-  frame late, BGR only for the detection windows), the free-running one (a
+  own thread with one onnxruntime thread, a job every 2 frames carrying
+  both frames' windows, applied on its own frame with LK beside it, BGR
+  only for the detection windows), the same applied 1 frame late ("late"),
+  the free-running one (a
   job whenever the detector is free, at most every 2 frames, applied when
   back: "free"), the same detecting every frame and waiting once 1 frame old
   ("free1"), the deterministic one detecting every frame, applied 1 frame
@@ -29,8 +31,8 @@ slows all of them alike, so read the ratios):
   detector (10% misses, 2% false positives, 3 px jitter): WildLive
   synchronous, the default threaded pipeline (the headline: it is
   deterministic, so a free sim-gt detector scores what the real model's run
-  would), synchronous at the default's cadence (lag 0: what threading alone
-  changes), free1, lag1 and the baseline;
+  would), the same applied 1 frame late ("late"), free1, lag1 and the
+  baseline;
 - MOTA / IDF1 on ``oblique_herd``, whose animals stand in real appearance,
   with the sim-gt detector and with the real model side by side (synchronous
   and the default threaded pipeline): the real
@@ -137,9 +139,8 @@ def main(argv: list[str] | None = None) -> int:
         modes = _modes()
         accuracy = {
             "sync": modes["sync"],
-            # Lag 0 is the synchronous loop detecting on the same frames: the effect of threading alone.
-            "sync_cadence": PipelineConfig(detection_lag_frames=0),
             "default": modes["default"],
+            "late": modes["late"],
             "free1": modes["free1"],
             "lag1": modes["lag1"],
         }
@@ -176,6 +177,7 @@ def _keep_fastest(runs: dict, key: str, run: dict, figure: str) -> None:
 def _modes() -> dict[str, PipelineConfig]:
     return {
         "default": PipelineConfig(),
+        "late": PipelineConfig(detection_lag_frames=1),
         "free": PipelineConfig(deterministic=False),
         "free1": PipelineConfig(deterministic=False, max_frames_per_detection=1, min_frames_per_detection=1),
         "lag1": PipelineConfig(detect_every_frames=1, detection_lag_frames=1),
@@ -314,8 +316,8 @@ def _headline(runs: dict) -> dict:
         out[f"idf1_{res}"] = runs[f"accuracy_default_{res}"]["idf1"]
         out[f"sync_mota_{res}"] = runs[f"accuracy_sync_{res}"]["mota"]
         out[f"sync_idf1_{res}"] = runs[f"accuracy_sync_{res}"]["idf1"]
-        out[f"sync_cadence_mota_{res}"] = runs[f"accuracy_sync_cadence_{res}"]["mota"]
-        out[f"sync_cadence_idf1_{res}"] = runs[f"accuracy_sync_cadence_{res}"]["idf1"]
+        out[f"late_mota_{res}"] = runs[f"accuracy_late_{res}"]["mota"]
+        out[f"late_idf1_{res}"] = runs[f"accuracy_late_{res}"]["idf1"]
         out[f"baseline_mota_{res}"] = runs[f"accuracy_baseline_{res}"]["mota"]
         out[f"baseline_idf1_{res}"] = runs[f"accuracy_baseline_{res}"]["idf1"]
         out[f"latency_p50_ms_{res}"] = runs[f"wildlive_default_{res}"]["latency_p50_ms"]
@@ -332,8 +334,6 @@ def _targets(r: dict) -> dict:
         "accuracy_vs_baseline_4k": r["mota_4k"] >= r["baseline_mota_4k"] and r["idf1_4k"] >= r["baseline_idf1_4k"],
         "accuracy_vs_sync_4k": abs(r["mota_4k"] - r["sync_mota_4k"]) <= 0.01
         and abs(r["idf1_4k"] - r["sync_idf1_4k"]) <= 0.01,
-        "accuracy_vs_sync_same_cadence_4k": abs(r["mota_4k"] - r["sync_cadence_mota_4k"]) <= 0.01
-        and abs(r["idf1_4k"] - r["sync_cadence_idf1_4k"]) <= 0.01,
         "rss_peak_mb": r["rss_peak_mb"] < TARGETS["rss_peak_mb"],
         "latency_p99_ms_hd": r["latency_p99_ms_hd"] < TARGETS["latency_p99_ms_hd"],
     }
@@ -372,9 +372,8 @@ def _markdown(r: dict) -> str:
     row("IDF1 WildLive threaded (sim-gt)", "idf1")
     row("MOTA WildLive synchronous (sim-gt)", "sync_mota")
     row("IDF1 WildLive synchronous (sim-gt)", "sync_idf1")
-    row("MOTA synchronous at the threaded run's detection cadence (threading's own effect)", "sync_cadence_mota",
-        "+- 0.01", _yes(t["accuracy_vs_sync_same_cadence_4k"]))  # fmt: skip
-    row("IDF1 synchronous at the threaded run's detection cadence", "sync_cadence_idf1")
+    row("MOTA threaded, each job applied 1 frame late (sim-gt)", "late_mota")
+    row("IDF1 threaded, each job applied 1 frame late (sim-gt)", "late_idf1")
     row("MOTA baseline (sim-gt)", "baseline_mota")
     row("IDF1 baseline (sim-gt)", "baseline_idf1")
     row("latency p50 ms (decoded -> tracks, steady state)", "latency_p50_ms")
@@ -397,7 +396,7 @@ def _markdown(r: dict) -> str:
     lines += ["", "Stage ms are per frame, summed per thread (decode and detect run beside tracking when threaded).",
               "", f"### Accuracy on the synthetic scene (sim-gt detector, IoU 0.5, mean of seeds {r['scene_seeds']})", "",
               "| run | 4K MOTA | 4K IDF1 | HD MOTA | HD IDF1 |", "|---|---|---|---|---|"]  # fmt: skip
-    for name in ("sync", "sync_cadence", "default", "free1", "lag1", "baseline"):
+    for name in ("sync", "default", "late", "free1", "lag1", "baseline"):
         a4, ah = runs[f"accuracy_{name}_4k"], runs[f"accuracy_{name}_hd"]
         lines.append(f"| {name} | {a4['mota']} | {a4['idf1']} | {ah['mota']} | {ah['idf1']} |")
     lines += [

@@ -7,7 +7,8 @@ for the frames done so far.
 
 The WildLive tracker runs in the same pipeline as on the aircraft: threaded
 as the pipeline config section says (by default a detection job every 2
-frames, applied 1 frame late, whatever the machine's load), or with --sync
+frames carrying both frames' windows, applied on its own frame while LK runs
+beside it, whatever the machine's load), or with --sync
 one loop with detection inline on every frame. The baselines run that loop
 too, detecting the whole frame on every frame.
 """

@@ -19,17 +19,21 @@ class PipelineConfig(StrictModel):
         "free, apply when ready",
     )
     detection_lag_frames: int = Field(
-        1,
+        0,
         ge=0,
         le=120,
-        description="deterministic mode: frames between a detection's frame and the frame it is applied on",
+        description="deterministic mode: frames between a detection's frame and the frame it is applied on (0: "
+        "LK runs beside the detector, and the frame waits for it: 4K 22.3 against 22.8 fps at 1, HD 39.8 against "
+        "40.8; the rendered nadir survey over 120 frames, 3 seeds, MOTA 0.927 / 0.927 / 0.896 against 0.885 / 0.883 "
+        "/ 0.882 at 1)",
     )
     detect_every_frames: int = Field(
         2,
         ge=1,
         le=1000,
-        description="deterministic mode: detect on every n-th frame (2 at lag 1: the camera rate free-running "
-        "reached, side by side 4K 22.7 against 22.0 fps and HD 38.2 against 37.2; every frame held HD to 28)",
+        description="deterministic mode: detect on every n-th frame, each job carrying the windows of the n frames "
+        "(2 at lag 1 ran as fast as free-running, side by side 4K 22.7 against 22.0 fps and HD 38.2 against 37.2; "
+        "every frame held HD to 28)",
     )
     max_frames_per_detection: int = Field(
         2,

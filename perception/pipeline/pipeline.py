@@ -23,8 +23,10 @@ current frame through the point motion it stored. Two ways to time it:
   ``detect_every_frames``-th frame, applied exactly ``detection_lag_frames``
   frames later (the main thread waits for it if need be). Results do not
   depend on machine speed, so they match the synchronous pipeline's accuracy
-  however loaded the machine is; lag 0 reproduces it. A job every 2 frames
-  applied 1 frame late runs as fast as free-running does.
+  however loaded the machine is; lag 0 (the default) reproduces the
+  synchronous loop at the same cadence, with LK running beside the detector.
+  A job carries the windows of every frame it stands for (the tracker's
+  ``windows_per_frame`` is per frame whatever the cadence).
 - free-running: a new job whenever the detector is idle and at least
   ``min_frames_per_detection`` frames after the last (default 2: detecting
   on every frame would keep a core on the detector that decoding and LK
