@@ -83,7 +83,7 @@ def test_wildlive_at_one_window_meets_the_small_animal_targets(survey):
     truth, runs = survey
     wildlive = evaluate_arrays(truth, runs["wildlive"], iou_threshold=0.5)
     bytetrack = evaluate_arrays(truth, runs["bytetrack"], iou_threshold=0.5)
-    # Measured (60 frames): WildLive 0.920 / 0.954 against ByteTrack's 0.861 / 0.926 (120 frames: 0.927 / 0.952
+    # Measured (60 frames): WildLive 0.922 / 0.960 against ByteTrack's 0.861 / 0.926 (120 frames: 0.924 / 0.954
     # against 0.869 / 0.931). Before track windows slid to take in the animals waiting beside theirs, and before
     # LK's median stopped wearing down a small animal's own motion, 0.849 / 0.899: an animal waited up to 54
     # frames for a window, its box drifting and keeping the width it had before it turned.
@@ -92,8 +92,9 @@ def test_wildlive_at_one_window_meets_the_small_animal_targets(survey):
 
 def test_the_default_threaded_pipeline_at_one_window_meets_the_small_animal_targets(survey):
     truth, runs = survey
-    # A job every other frame carries both frames' windows. Measured (60 frames): 0.916 / 0.958; when a job
-    # carried one frame's window, half the synchronous loop's, 0.695 / 0.834.
+    # A job every other frame carries both frames' windows, applied on its own frame. Measured (60 frames):
+    # 0.926 / 0.962; applied a frame late 0.916 / 0.958; when a job carried one frame's window, half the
+    # synchronous loop's, 0.695 / 0.834.
     wildlive = evaluate_arrays(truth, runs["wildlive_threaded"], iou_threshold=0.5)
     bytetrack = evaluate_arrays(truth, runs["bytetrack"], iou_threshold=0.5)
     assert wildlive.mota >= 0.9 and wildlive.idf1 >= bytetrack.idf1, (wildlive, bytetrack)
