@@ -186,7 +186,7 @@ def markdown(detection: list[dict], tracking: list[dict]) -> str:
     if tracking:
         lines += ["| model | windows | pipeline | MOTA | IDF1 | id switches |", "|---|---|---|---|---|---|"]
         lines += [
-            f"| {r['model']} | {r['windows']} | {r['pipeline']} | {r['mota']:.3f} | {r['idf1']:.3f} | {r['idsw']} |"
+            f"| {r['model']} | {r['windows']:g} | {r['pipeline']} | {r['mota']:.3f} | {r['idf1']:.3f} | {r['idsw']} |"
             for r in tracking
         ]
         lines.append("")
