@@ -25,7 +25,7 @@ class PipelineConfig(StrictModel):
         description="deterministic mode: frames between a detection's frame and the frame it is applied on (0: "
         "LK runs beside the detector, and the frame waits for it: 4K 22.3 against 22.8 fps at 1, HD 39.8 against "
         "40.8; the rendered nadir survey over 120 frames, 3 seeds, MOTA 0.927 / 0.927 / 0.896 against 0.885 / 0.883 "
-        "/ 0.882 at 1)",
+        "/ 0.882 at 1; oblique_herd HD with the real model the other way, 0.772 against 0.812)",
     )
     detect_every_frames: int = Field(
         2,
