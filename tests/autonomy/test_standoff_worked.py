@@ -292,6 +292,28 @@ def test_descending_near_a_zebra_keeps_the_approach_angle_from_one_stop_away(eas
 
 
 @pytest.mark.parametrize(
+    "speed, course, east, limited",
+    [
+        # Walking straight at the vehicle at 2 m/s: the stop takes 1 s, in which the gap closes by 8 + 2 m, so the
+        # angle holds from 305 + 10 = 315 m.
+        (2.0, 270.0, 314.5, True),
+        (2.0, 270.0, 315.5, False),
+        # Walking away at 2 m/s: it opens no room (the vehicle may still fly at it), so the reach stays 313 m.
+        (2.0, 90.0, 312.5, True),
+        (2.0, 90.0, 313.5, False),
+        # Standing still: 313 m, as for any animal.
+        (0.0, 0.0, 313.5, False),
+    ],
+)
+def test_a_zebra_walking_in_brings_the_approach_angle_out_by_its_closing_speed(speed, course, east, limited):
+    zebras = [zebra(0.0, east, speed=speed, course=course)]
+    verdict = first_step(velocity(north=2.0, down=2.0), state(), zebras)
+    allowed = math.tan(math.radians(40.0)) * 2.0
+    assert verdict.setpoint.down == pytest.approx(allowed if limited else 2.0, abs=1e-6)
+    assert ("approach angle 45 deg" in verdict.reasons) is limited
+
+
+@pytest.mark.parametrize(
     "current, asked, steadiest",
     [
         # Slowing from 2 m/s north: the command slews to 1.8 m/s and the horizontal speed never dips below it.
