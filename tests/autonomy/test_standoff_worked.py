@@ -252,6 +252,37 @@ def test_the_ground_ahead_counts_as_far_as_the_terrain_look_ahead(axis, edge_m, 
     assert verdict.setpoint.down <= 0.0, "no descent over the ground the vehicle is above"
 
 
+NORTHERN = LocalFrame(60.0, 10.0, 200.0)
+
+
+class NorthernPlateau:
+    """Ground 50 m up from ``edge_m`` north or east of NORTHERN, placed by pymap3d's exact geodesy."""
+
+    def __init__(self, axis: str, edge_m: float) -> None:
+        self.axis, self.edge_m = axis, edge_m
+
+    def ground_amsl_m(self, lat_deg: float, lon_deg: float) -> float:
+        home = NORTHERN
+        north, east, _ = pymap3d.geodetic2ned(
+            lat_deg, lon_deg, home.alt_amsl_m, home.lat_deg, home.lon_deg, home.alt_amsl_m
+        )
+        return home.alt_amsl_m + (50.0 if (north if self.axis == "north" else east) >= self.edge_m else 0.0)
+
+
+@pytest.mark.parametrize("axis", ["north", "east"])
+@pytest.mark.parametrize("edge_m, seen", [(79.99, True), (80.01, False)])
+def test_at_60_degrees_north_the_look_ahead_ends_within_a_centimetre_of_80_m(axis, edge_m, seen):
+    # Where a degree of longitude is half as long as at the equator and the meridian's radius of curvature
+    # differs from the equator's by 1 %, the 10 s look-ahead at 8 m/s still ends 80 m ahead to a centimetre (the
+    # local radii of curvature are exact to far less over 80 m; ellipsoid terms wrong by a tenth move it 3-8 cm).
+    moving = (8.0, 0.0, 0.0) if axis == "north" else (0.0, 8.0, 0.0)
+    vehicle = VehicleState(10.0, NORTHERN.lat_deg, NORTHERN.lon_deg, NORTHERN.alt_amsl_m + 100.0, 100.0, moving,
+                           0.0, 0.0, 0.0)  # fmt: skip
+    governor = SafetyGovernor(NORTHERN, StandoffConfig(), terrain=NorthernPlateau(axis, edge_m))
+    verdict = governor.filter(velocity(*moving[:2]), vehicle, [])
+    assert ("below 60 m AGL (50.0 m)" in verdict.reasons) is seen
+
+
 def test_a_verdict_carries_the_proposal_it_judged():
     proposal = velocity(north=2.0)
     assert first_step(proposal, state()).proposed == proposal
