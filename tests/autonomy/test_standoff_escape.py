@@ -113,6 +113,23 @@ def test_with_no_velocity_meeting_every_limit_it_escapes_at_full_speed_and_climb
     assert sp.down < 0.0  # climbing towards the ceiling
 
 
+def test_an_escape_already_nearly_flown_is_commanded_exactly_never_past_the_speed_limit():
+    # The same two zebras. A step later the vehicle flies at 99 % of the escape velocity, within one step's
+    # change (2 m/s2 over 0.1 s) of it: the command is the escape itself, not a step past it to 8.08 m/s.
+    cfg = StandoffConfig()
+    governor = SafetyGovernor(HOME, cfg)
+    tracks = [_zebra(1, 103.0, 0.0, 3.0, 180.0), _zebra(2, -103.0, 0.0, 3.0, 0.0)]
+    hover = VehicleState(0.0, HOME.lat_deg, HOME.lon_deg, HOME.alt_amsl_m + 80, 80.0, (0.0, 0.0, 0.0), 0.0, 0.0, 0.0)
+    first = governor.filter(Setpoint(0.0, SetpointKind.VELOCITY_NED, 0.0, 0.0, 0.0, 0.0), hover, tracks).setpoint
+    flying = (0.99 * first.north, 0.99 * first.east, 0.0)
+    later = VehicleState(0.1, HOME.lat_deg, HOME.lon_deg, HOME.alt_amsl_m + 80, 80.0, flying, 0.0, 0.0, 0.0)
+    verdict = governor.filter(Setpoint(0.1, SetpointKind.VELOCITY_NED, 0.0, 0.0, 0.0, 0.0), later, tracks)
+    sp = verdict.setpoint
+    assert verdict.action == "retreat"
+    assert math.hypot(sp.north, sp.east) <= cfg.cruise_speed_mps + 1e-9
+    assert math.hypot(sp.north - flying[0], sp.east - flying[1]) <= cfg.command_accel_mps2 * 0.1 + 1e-9
+
+
 def test_inside_one_keep_out_the_escape_does_not_trade_it_for_another():
     # The vehicle is 30 m inside the keep-out of an animal standing 70 m west, and a herd walks in
     # from 160 m east. Flying straight out of the first would fly at the herd.
