@@ -192,6 +192,7 @@ class SafetyGovernor:
         speed = float(np.hypot(*wanted_h))
         if speed > cfg.cruise_speed_mps:
             wanted_h = wanted_h * cfg.cruise_speed_mps / speed
+            reasons.append("speed limit")
         if slew is not None:
             wanted_down = float(np.clip(wanted_down, velocity[2] - slew, velocity[2] + slew))
         down = self._vertical(wanted_down, floor_agl, ceiling_agl, reasons)
@@ -238,7 +239,7 @@ class SafetyGovernor:
             action = "limit"
         else:
             action = "pass"
-        return GovernorVerdict(setpoint, action, tuple(reasons), proposed)
+        return GovernorVerdict(setpoint, action, tuple(dict.fromkeys(reasons)), proposed)
 
     def _animals(self, tracks: Sequence[GeoTrack], where: np.ndarray, pos: np.ndarray, now_s: float) -> _Animals:
         cfg = self.config

@@ -60,6 +60,23 @@ def first_step(proposal: Setpoint, vehicle: VehicleState, tracks=(), config: Sta
 def test_far_from_any_animal_only_the_speed_limit_binds():
     verdict = first_step(velocity(north=12.0), state(), [zebra(-2000.0, 0.0)])
     assert governed(verdict) == pytest.approx((8.0, 0.0, 0.0), abs=1e-6)
+    # The mission's 12 m/s was cut: a log that said "pass" would hide it.
+    assert (verdict.action, verdict.reasons) == ("limit", ("speed limit",))
+
+
+def test_a_proposal_at_the_cruise_speed_itself_passes_unchanged():
+    verdict = first_step(velocity(north=8.0), state(), [zebra(-2000.0, 0.0)])
+    assert governed(verdict) == pytest.approx((8.0, 0.0, 0.0), abs=1e-9)
+    assert (verdict.action, verdict.reasons) == ("pass", ())
+
+
+def test_too_fast_a_proposal_is_limited_as_the_same_heading_at_cruise_speed():
+    # A zebra 150 m north binds the northward speed; asking 16 m/s north-east or 8 m/s the same way is one thing.
+    zebras = [zebra(150.0, 0.0)]
+    fast = first_step(velocity(north=16.0 / math.sqrt(2), east=16.0 / math.sqrt(2)), state(), zebras)
+    cruise = first_step(velocity(north=8.0 / math.sqrt(2), east=8.0 / math.sqrt(2)), state(), zebras)
+    assert governed(fast) == pytest.approx(governed(cruise), abs=1e-9)
+    assert "standoff track 1" in fast.reasons and "speed limit" in fast.reasons
 
 
 @pytest.mark.parametrize(
