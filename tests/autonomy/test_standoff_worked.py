@@ -361,6 +361,25 @@ def test_a_zebra_walking_in_brings_the_approach_angle_out_by_its_closing_speed(s
     assert ("approach angle 45 deg" in verdict.reasons) is limited
 
 
+@pytest.mark.parametrize("east, limited", [(316.5, True), (317.5, False)])
+def test_a_faster_descent_takes_longer_to_stop_and_keeps_the_approach_angle_from_farther(east, limited):
+    # At 3 m/s of descent the stop takes 1.5 s (at 2 m/s2), in which the vehicle covers 12 m at cruise speed:
+    # the angle holds from 305 + 12 = 317 m.
+    config = StandoffConfig(max_descent_mps=3.0)
+    verdict = first_step(velocity(north=2.0, down=2.0), state(), [zebra(0.0, east)], config)
+    allowed = math.tan(math.radians(40.0)) * 2.0
+    assert verdict.setpoint.down == pytest.approx(allowed if limited else 2.0, abs=1e-6)
+
+
+def test_an_intruder_walking_in_while_the_vehicle_climbs_first_is_outpaced():
+    # 90 m from a zebra walking in at 2 m/s, 65 m up: the retreat climbs to 70 m before it moves away, but
+    # hovering meanwhile would let the zebra close in, so the vehicle backs off at least at its speed.
+    verdict = first_step(velocity(), state(agl=65.0), [zebra(90.0, 0.0, speed=2.0, course=180.0)])
+    assert verdict.action == "retreat" and "retreat: climbing first" in verdict.reasons
+    north, east, down = governed(verdict)
+    assert -north >= 2.0 - 1e-6 and down < 0.0
+
+
 @pytest.mark.parametrize(
     "current, asked, steadiest",
     [
