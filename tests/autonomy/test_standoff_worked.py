@@ -70,6 +70,16 @@ def test_a_proposal_at_the_cruise_speed_itself_passes_unchanged():
     assert (verdict.action, verdict.reasons) == ("pass", ())
 
 
+def test_only_the_limit_that_binds_is_named_not_one_with_half_a_metre_a_second_to_spare():
+    # Zebra 1, 150 m north, holds the northward speed to its zone's 1.7 m/s. Zebra 2, 310 m east, allows
+    # sqrt(1.7^2 + 2 * 1 * 10) = 4.8 m/s towards it, and the 4.3 m/s east asked (with 6 north, within the
+    # cruise speed) stays 0.5 m/s below that.
+    zebras = [zebra(150.0, 0.0, track_id=1), zebra(0.0, 310.0, track_id=2)]
+    verdict = first_step(velocity(north=6.0, east=4.3), state(), zebras)
+    assert governed(verdict) == pytest.approx((1.7, 4.3, 0.0), abs=1e-6)
+    assert (verdict.action, verdict.reasons) == ("limit", ("standoff track 1",))
+
+
 def test_too_fast_a_proposal_is_limited_as_the_same_heading_at_cruise_speed():
     # A zebra 150 m north binds the northward speed; asking 16 m/s north-east or 8 m/s the same way is one thing.
     zebras = [zebra(150.0, 0.0)]
