@@ -80,6 +80,24 @@ def test_only_the_limit_that_binds_is_named_not_one_with_half_a_metre_a_second_t
     assert (verdict.action, verdict.reasons) == ("limit", ("standoff track 1",))
 
 
+@pytest.mark.parametrize(
+    "trot, expected",
+    [
+        # 110 m from a zebra trotting in at 5 m/s, the braking curve leaves sqrt(2 * 1 * 5) - 5 = -1.84 m/s: the
+        # vehicle must back off at 1.84 m/s, and the 7.9 m/s east asked then meets the 8 m/s speed limit.
+        (5.0, ((-(5.0 - math.sqrt(10.0)), math.sqrt(64.0 - (5.0 - math.sqrt(10.0)) ** 2), 0.0),
+               ("speed limit", "standoff track 1"))),
+        # Trotting at 4 m/s: 0.84 m/s back, and 7.9 m/s east still fits inside the speed limit.
+        (4.0, ((-(4.0 - math.sqrt(10.0)), 7.9, 0.0), ("standoff track 1",))),
+    ],
+)  # fmt: skip
+def test_a_limit_that_pushes_the_command_onto_the_speed_limit_names_both(trot, expected):
+    velocity_ned, reasons = expected
+    verdict = first_step(velocity(east=7.9), state(), [zebra(110.0, 0.0, speed=trot, course=180.0)])
+    assert governed(verdict) == pytest.approx(velocity_ned, abs=1e-6)
+    assert (verdict.action, verdict.reasons) == ("limit", reasons)
+
+
 def test_too_fast_a_proposal_is_limited_as_the_same_heading_at_cruise_speed():
     # A zebra 150 m north binds the northward speed; asking 16 m/s north-east or 8 m/s the same way is one thing.
     zebras = [zebra(150.0, 0.0)]
