@@ -415,6 +415,8 @@ def test_an_intruder_walking_in_while_the_vehicle_climbs_first_is_outpaced():
         ((2.0, 0.0), (1.0, 0.0), 1.8),
         # Reversing through zero (0.1 north to 0.1 south): the speed passes through 0 on the way.
         ((0.1, 0.0), (-1.0, 0.0), 0.0),
+        # Speeding up from 1 m/s north to 1.2: the slowest point is where it starts, not before it.
+        ((1.0, 0.0), (2.0, 0.0), 1.0),
     ],
 )
 def test_the_descent_angle_holds_at_the_slowest_point_of_a_turn(current, asked, steadiest):
