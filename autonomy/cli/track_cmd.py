@@ -127,6 +127,8 @@ class _Run:
         self.out = out
         self.args = args
         self.tracker_config = tracker_config
+        # The configured rate until the tracker, which knows the frame size, resolves an empty one.
+        self.windows_per_frame = tracker_config.windows_per_frame
         self.tracks_file = (out / "tracks.txt").open("w")
         self.writer: VideoWriter | None = None
         self.frames = 0
@@ -201,7 +203,7 @@ class _Run:
         )
         if isinstance(pipeline.tracker, WildLiveTracker):
             self.extra["coverage_period_frames"] = pipeline.tracker.coverage_period
-            self.extra["windows_per_frame"] = pipeline.tracker.windows_per_frame
+            self.windows_per_frame = pipeline.tracker.windows_per_frame
             self.extra["blank_frames"] = pipeline.tracker.blank_frames
 
     def _render(self, result: FrameResult, fps: float) -> None:
@@ -224,7 +226,7 @@ class _Run:
             "seconds": round(seconds, 3),
             "fps": round(self.frames / seconds, 3) if seconds > 0 else 0.0,
             "tracks_confirmed": len(self.confirmed),
-            "windows_per_frame": self.tracker_config.windows_per_frame if self.args.tracker == "wildlive" else None,
+            "windows_per_frame": self.windows_per_frame if self.args.tracker == "wildlive" else None,
             "model": self.model or None,
             "tracker": self.args.tracker,
             "decode_errors": self.decode_errors,

@@ -113,6 +113,13 @@ def test_a_detector_failing_mid_run_is_a_failed_run_with_the_frames_done(tmp_pat
     assert read_mot(out / "tracks.txt")[:, 0].max() == 12
 
 
+def test_the_summary_gives_the_window_rate_the_frame_size_resolved_when_none_was_configured(scene_dir, tmp_path):
+    # No --windows and an empty tracker.windows_per_frame: a 640x480 frame gets one window a frame.
+    assert track([scene_dir / "frames", "--model", f"sim-gt:{scene_dir}", "--out", tmp_path]) == 0
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert summary["windows_per_frame"] == 1.0
+
+
 def test_bad_model_and_bad_windows_are_one_line_errors(scene_dir, tmp_path, capsys):
     assert track([scene_dir / "frames", "--model", tmp_path / "absent.onnx", "--out", tmp_path]) == 2
     assert "absent.onnx" in capsys.readouterr().err
