@@ -97,7 +97,9 @@ class _MediaWriter:
             stream.width, stream.height = camera.width, camera.height
             stream.pix_fmt = "yuv420p"
             stream.bit_rate = bitrate_for(camera)
-            # Constant bitrate, as drone cameras record: x264 pads easy (hovering) scenes up to it.
+            # Constant bitrate, as drone cameras record: x264 pads easy (hovering) scenes up to it. One encoder
+            # thread: x264's frame threads share the bitrate budget as they finish, so two renders of one
+            # scenario decoded to different pixels, and a small animal's track with them.
             rate = str(stream.bit_rate)
             stream.options = {
                 "preset": "veryfast",
@@ -105,6 +107,7 @@ class _MediaWriter:
                 "maxrate": rate,
                 "bufsize": str(stream.bit_rate // 2),
                 "x264-params": "nal-hrd=cbr",
+                "threads": "1",
             }
             self._stream = stream
         else:

@@ -83,7 +83,7 @@ def test_wildlive_at_one_window_meets_the_small_animal_targets(survey):
     truth, runs = survey
     wildlive = evaluate_arrays(truth, runs["wildlive"], iou_threshold=0.5)
     bytetrack = evaluate_arrays(truth, runs["bytetrack"], iou_threshold=0.5)
-    # Measured (60 frames): WildLive 0.922 / 0.960 against ByteTrack's 0.861 / 0.926 (120 frames: 0.924 / 0.954
+    # Measured (60 frames): WildLive 0.936 / 0.967 against ByteTrack's 0.861 / 0.926 (120 frames: 0.924 / 0.954
     # against 0.869 / 0.931). Before track windows slid to take in the animals waiting beside theirs, and before
     # LK's median stopped wearing down a small animal's own motion, 0.849 / 0.899: an animal waited up to 54
     # frames for a window, its box drifting and keeping the width it had before it turned.
@@ -93,7 +93,8 @@ def test_wildlive_at_one_window_meets_the_small_animal_targets(survey):
 def test_the_default_threaded_pipeline_at_one_window_meets_the_small_animal_targets(survey):
     truth, runs = survey
     # A job every other frame carries both frames' windows, applied on its own frame. Measured (60 frames):
-    # 0.926 / 0.962; applied a frame late 0.916 / 0.958; when a job carried one frame's window, half the
+    # 0.933 / 0.965. The margin is thin: before the renderer encoded on one thread, renders of this scene
+    # differed in their pixels, and one of six scored 0.896. When a job carried one frame's window, half the
     # synchronous loop's, 0.695 / 0.834.
     wildlive = evaluate_arrays(truth, runs["wildlive_threaded"], iou_threshold=0.5)
     bytetrack = evaluate_arrays(truth, runs["bytetrack"], iou_threshold=0.5)
