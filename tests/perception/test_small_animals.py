@@ -94,7 +94,7 @@ def test_the_default_threaded_pipeline_at_one_window_meets_the_small_animal_targ
     truth, runs = survey
     # A job every other frame carries both frames' windows, applied on its own frame. Measured (60 frames):
     # 0.933 / 0.965. The margin is thin: before the renderer encoded on one thread, renders of this scene
-    # differed in their pixels, and one of six scored 0.896. When a job carried one frame's window, half the
+    # differed in their pixels, and one of five scored 0.896. When a job carried one frame's window, half the
     # synchronous loop's, 0.695 / 0.834.
     wildlive = evaluate_arrays(truth, runs["wildlive_threaded"], iou_threshold=0.5)
     bytetrack = evaluate_arrays(truth, runs["bytetrack"], iou_threshold=0.5)
