@@ -45,6 +45,7 @@ MODULES: dict[str, tuple[str, ...]] = {
             "_fence",
             "_geometry",
             "_harness",
+            "_lookahead",
             "_memory",
             "_terrain",
             "_unknown",
