@@ -45,7 +45,9 @@ if TYPE_CHECKING:
 __all__ = ["GovernorVerdict", "SafetyGovernor", "StandoffConfig", "TopSpeeds", "point_in_polygon"]
 
 _FIRST_STEP_S = 0.1  # the step assumed before a second call shows the control period
-_TERRAIN_SAMPLES = 5
+# Look-ahead ground samples this far apart, so a knoll or rock outcrop wider than this is seen wherever
+# it lies on the path (5 samples over 10 s at cruise speed left 20 m gaps).
+_TERRAIN_SPACING_M = 5.0
 _WGS84_A = 6378137.0
 _WGS84_E2 = 6.69437999014e-3
 
@@ -262,7 +264,9 @@ class SafetyGovernor:
         """Height above ground for the floor (highest ground nearby) and for the ceiling (lowest)."""
         if self.terrain is None:
             return state.alt_rel_m, state.alt_rel_m
-        ahead = np.linspace(0.0, self.config.terrain_lookahead_s, _TERRAIN_SAMPLES)[:, None] * moving
+        travel_m = float(np.hypot(*moving)) * self.config.terrain_lookahead_s
+        samples = math.ceil(travel_m / _TERRAIN_SPACING_M) + 1
+        ahead = np.linspace(0.0, self.config.terrain_lookahead_s, samples)[:, None] * moving
         # Offsets of a few hundred metres: the local radii of curvature place them to well under a centimetre.
         lat = math.radians(state.lat_deg)
         w = 1.0 - _WGS84_E2 * math.sin(lat) ** 2
