@@ -311,7 +311,8 @@ class SafetyGovernor:
         reasons.append("retreat: moving away")
         away = animals.away[intruders].sum(axis=0)
         heading = self.planner.best(here, moving, threats, fence_gap, cfg.retreat_speed_mps * away).velocity
-        return cfg.retreat_speed_mps * heading / max(float(np.hypot(*heading)), 1e-9), 0.0
+        # Never zero: every candidate flies at least the approach limit, which the config keeps positive.
+        return cfg.retreat_speed_mps * heading / float(np.hypot(*heading)), 0.0
 
     def _climb_room(self, agl: float) -> float:
         cfg = self.config

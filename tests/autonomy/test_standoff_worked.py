@@ -619,3 +619,16 @@ def test_a_zebra_under_or_beside_the_vehicle_is_backed_away_from_along_its_own_b
     verdict = first_step(velocity(), state(agl=80.0), [zebra(north, east)])
     assert verdict.reasons[-1] == "retreat: moving away"
     assert governed(verdict) == pytest.approx((*away, 0.0), abs=1e-6)
+
+
+@pytest.mark.parametrize("fleeing", [0.5, 2.0, 4.0])
+def test_a_fleeing_intruder_is_never_followed_even_when_an_animal_behind_pushes_the_vehicle_at_it(fleeing):
+    # Zebra 1 is 95 m north, inside the standoff, running off north; zebra 2 stands at the keep-out's
+    # edge 105 m south, walking in at 1 m/s. Keeping zebra 2 off needs 1 m/s northwards, which is
+    # following zebra 1: within 100 m, flying at a fleeing animal is the chase the standoff exists to
+    # prevent, so no velocity meets both limits, and the governor escapes sideways and climbs instead.
+    tracks = [zebra(95.0, 0.0, track_id=1, speed=fleeing, course=0.0), zebra(-105.0, 0.0, track_id=2, speed=1.0)]
+    verdict = first_step(velocity(), state(agl=80.0), tracks)
+    north, east, down = governed(verdict)
+    assert "no safe horizontal velocity" in verdict.reasons
+    assert north <= 1e-9 and abs(east) > abs(north) and down < 0.0
