@@ -632,3 +632,14 @@ def test_a_fleeing_intruder_is_never_followed_even_when_an_animal_behind_pushes_
     north, east, down = governed(verdict)
     assert "no safe horizontal velocity" in verdict.reasons
     assert north <= 1e-9 and abs(east) > abs(north) and down < 0.0
+
+
+def test_right_above_a_zebra_with_another_north_east_the_retreat_still_takes_north():
+    # No bearing is away from the zebra underneath, so the retreat asks for 3 m/s north. A second zebra
+    # stands 120 m north-east (bearing 60 deg): flying north closes on it at cos 60 = half the speed, so
+    # its 1.7 m/s approach limit lets the north heading fly 3.4 m/s, the candidate nearest 3 m/s north.
+    # (Asking for more than 3 m/s would pick a heading west of north, which that limit slows less.)
+    ne = 120.0 * np.array([math.cos(math.radians(60.0)), math.sin(math.radians(60.0))])
+    verdict = first_step(velocity(), state(agl=80.0), [zebra(0.0, 0.0, track_id=1), zebra(*ne, track_id=2)])
+    assert verdict.reasons[-1] == "retreat: moving away"
+    assert governed(verdict) == pytest.approx((3.0, 0.0, 0.0), abs=1e-6)
