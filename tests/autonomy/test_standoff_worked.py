@@ -155,7 +155,11 @@ def test_a_position_setpoint_becomes_the_gain_times_the_error():
         (61.0, 2.0, -2.2, "min 60 m AGL"),
         # Above it a descent brakes to the floor: sqrt(2 * 1 * 1) at 66 m.
         (66.0, 2.0, math.sqrt(2.0), "min 60 m AGL"),
+        # At the floor itself a descent stops there; nothing to climb back.
+        (65.0, 2.0, 0.0, "min 60 m AGL"),
         (80.0, 2.0, 2.0, None),
+        # At the ceiling itself a climb stops there; nothing to descend back.
+        (115.0, -3.0, 0.0, "max 120 m AGL"),
         # Near the 115 m ceiling a climb brakes to it: sqrt(2 * 1 * 1) at 114 m.
         (114.0, -3.0, -math.sqrt(2.0), "max 120 m AGL"),
         (114.5, -3.0, -1.0, "max 120 m AGL"),
@@ -579,6 +583,25 @@ def test_an_unknown_vehicle_velocity_is_taken_as_hovering():
     unknown = state(velocity=(math.nan, math.nan, math.nan))
     verdict = first_step(velocity(north=8.0), unknown, [zebra(106.0, 0.0)])
     assert governed(verdict) == pytest.approx((math.sqrt(2.0), 0.0, 0.0), abs=1e-6)
+
+
+class _FlatGround:
+    def ground_amsl_m(self, lat_deg: float, lon_deg: float) -> float:
+        return HOME.alt_amsl_m
+
+
+def test_with_a_dem_and_a_zebra_near_an_unknown_velocity_is_judged_as_a_hover():
+    # The terrain look-ahead and the escape's prediction both start from the velocity: NaN in either would
+    # poison the verdict, so an unknown one is a hover all through.
+    cfg = StandoffConfig()
+    tracks = [zebra(107.0, 0.0, speed=2.0, course=180.0)]
+    verdicts = [
+        SafetyGovernor(HOME, cfg, terrain=_FlatGround()).filter(velocity(north=1.5), state(velocity=v), tracks)
+        for v in ((math.nan, math.nan, math.nan), (0.0, 0.0, 0.0))
+    ]
+    assert verdicts[0].reasons == verdicts[1].reasons
+    assert governed(verdicts[0]) == pytest.approx(governed(verdicts[1]), abs=1e-12)
+    assert all(math.isfinite(x) for x in governed(verdicts[0]))
 
 
 def test_half_a_metre_inside_the_fence_is_inside_it():
