@@ -8,14 +8,14 @@ slows all of them alike, so read the ratios):
 - WildLive end-to-end fps at 4K and HD on the real clip with a real ONNX model,
   in the default threaded pipeline (the product: decoding to the Y plane
   in the tracking thread with three decoder frame threads, detection in its
-  own thread with one onnxruntime thread, a job every 2 frames carrying
-  both frames' windows, applied on its own frame with LK beside it, BGR
-  only for the detection windows), the same applied 1 frame late ("late"),
-  the free-running one (a
-  job whenever the detector is free, at most every 2 frames, applied when
-  back: "free"), the same detecting every frame and waiting once 1 frame old
-  ("free1"), the deterministic one detecting every frame, applied 1 frame
-  late ("lag1"), and the synchronous one. fps is steady state, from the moment the frame-1 full
+  own thread with one onnxruntime thread, a job on every frame that has
+  windows planned, applied on its own frame with LK beside it, BGR only
+  for the detection windows), the same applied 1 frame late ("late"), a
+  job every 2 frames carrying both frames' windows ("every2", the default
+  before 2026-12-18), the free-running one (a job whenever the detector is
+  free, at most every 2 frames, applied when back: "free"), the same
+  detecting every frame and waiting once 1 frame old ("free1"), and the
+  synchronous one. fps is steady state, from the moment the frame-1 full
   scan is applied (a flight sees that scan once); the figure with it
   included is reported beside. Per-stage ms, steady-state frame-to-tracks
   latency p50/p99 (the frames waiting for the full scan are reported apart
@@ -31,7 +31,7 @@ slows all of them alike, so read the ratios):
   detector (10% misses, 2% false positives, 3 px jitter): WildLive
   synchronous, the default threaded pipeline (the headline: it is
   deterministic, so a free sim-gt detector scores what the real model's run
-  would), the same applied 1 frame late ("late"), free1, lag1 and the
+  would), the same applied 1 frame late ("late"), free1, every2 and the
   baseline;
 - MOTA / IDF1 on ``oblique_herd``, whose animals stand in real appearance,
   with the sim-gt detector and with the real model side by side (synchronous
@@ -142,7 +142,7 @@ def main(argv: list[str] | None = None) -> int:
             "default": modes["default"],
             "late": modes["late"],
             "free1": modes["free1"],
-            "lag1": modes["lag1"],
+            "every2": modes["every2"],
         }
         for name, cfg in accuracy.items():
             _say(f"{res}: accuracy, WildLive {name} on the synthetic scenes (sim-gt, seeds {list(seeds)})")
@@ -180,7 +180,7 @@ def _modes() -> dict[str, PipelineConfig]:
         "late": PipelineConfig(detection_lag_frames=1),
         "free": PipelineConfig(deterministic=False),
         "free1": PipelineConfig(deterministic=False, max_frames_per_detection=1, min_frames_per_detection=1),
-        "lag1": PipelineConfig(detect_every_frames=1, detection_lag_frames=1),
+        "every2": PipelineConfig(detect_every_frames=2),
         "sync": PipelineConfig(threaded=False),
     }
 
@@ -396,7 +396,7 @@ def _markdown(r: dict) -> str:
     lines += ["", "Stage ms are per frame, summed per thread (decode and detect run beside tracking when threaded).",
               "", f"### Accuracy on the synthetic scene (sim-gt detector, IoU 0.5, mean of seeds {r['scene_seeds']})", "",
               "| run | 4K MOTA | 4K IDF1 | HD MOTA | HD IDF1 |", "|---|---|---|---|---|"]  # fmt: skip
-    for name in ("sync", "default", "late", "free1", "lag1", "baseline"):
+    for name in ("sync", "default", "late", "free1", "every2", "baseline"):
         a4, ah = runs[f"accuracy_{name}_4k"], runs[f"accuracy_{name}_hd"]
         lines.append(f"| {name} | {a4['mota']} | {a4['idf1']} | {ah['mota']} | {ah['idf1']} |")
     lines += [

@@ -28,12 +28,14 @@ class PipelineConfig(StrictModel):
         "/ 0.882 at 1; oblique_herd HD with the real model the other way, 0.772 against 0.812)",
     )
     detect_every_frames: int = Field(
-        2,
+        1,
         ge=1,
         le=1000,
-        description="deterministic mode: detect on every n-th frame, each job carrying the windows of the n frames "
-        "(2 at lag 1 ran as fast as free-running, side by side 4K 22.7 against 22.0 fps and HD 38.2 against 37.2; "
-        "every frame held HD to 28)",
+        description="deterministic mode: detect on every n-th frame, each job carrying the windows of the n frames; "
+        "a frame planned no windows (every other one at half a window a frame) sends no job and is applied empty, so "
+        "1 at lag 0 reproduces the synchronous loop at any rate (side by side, 4K 21.5 fps against 20.1 at 2, and HD "
+        "at its half window the same jobs; the rendered nadir survey at one window, MOTA 0.936 against 0.933 at 2, "
+        "over 120 frames and 3 seeds 0.924 / 0.934 / 0.922 against 0.927 / 0.927 / 0.896)",
     )
     max_frames_per_detection: int = Field(
         2,

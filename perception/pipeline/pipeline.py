@@ -23,10 +23,11 @@ current frame through the point motion it stored. Two ways to time it:
   ``detect_every_frames``-th frame, applied exactly ``detection_lag_frames``
   frames later (the main thread waits for it if need be). Results do not
   depend on machine speed, so they match the synchronous pipeline's accuracy
-  however loaded the machine is; lag 0 (the default) reproduces the
-  synchronous loop at the same cadence, with LK running beside the detector.
-  A job carries the windows of every frame it stands for (the tracker's
-  ``windows_per_frame`` is per frame whatever the cadence).
+  however loaded the machine is; lag 0 and every frame (the defaults)
+  reproduce the synchronous loop exactly, with LK running beside the
+  detector. A frame planned no windows sends no job and is applied empty in
+  its turn; a job carries the windows of every frame it stands for (the
+  tracker's ``windows_per_frame`` is per frame whatever the cadence).
 - free-running: a new job whenever the detector is idle and at least
   ``min_frames_per_detection`` frames after the last (default 2: detecting
   on every frame would keep a core on the detector that decoding and LK
@@ -187,7 +188,7 @@ class _Job:
     number: int
     context: FrameContext
     windows: list[Window]
-    canvas: np.ndarray
+    canvas: np.ndarray | None
     full: bool
     pairs: list[tuple[Window, list[Detection]]] | None = None
     error: BaseException | None = None
@@ -395,15 +396,24 @@ class TrackingPipeline:
         if submit:
             t = time.perf_counter()
             windows = tracker.plan_windows(number)
-            job = _Job(
-                number, FrameContext(index, seconds), windows, paint(frame, windows, self._pool.take()), _full(windows)
-            )
+            if windows:
+                job = _Job(
+                    number,
+                    FrameContext(index, seconds),
+                    windows,
+                    paint(frame, windows, self._pool.take()),
+                    _full(windows),
+                )
+                jobs.put(job)
+                self._last_submitted = number
+                self.stats.detection_jobs += 1
+                self.stats.windows_detected += len(windows)
+            else:
+                # Nothing for the detector (at half a window a frame, every other plan), but the frame is still
+                # applied, with no detections, in its turn: as the synchronous loop applies it.
+                job = _Job(number, FrameContext(index, seconds), [], None, False, pairs=[])
             self._timed("convert", t)
-            jobs.put(job)
             pending.append(job)
-            self._last_submitted = number
-            self.stats.detection_jobs += 1
-            self.stats.windows_detected += len(windows)
         t = time.perf_counter()
         tracker.advance(frame.gray)
         self._timed("track", t)

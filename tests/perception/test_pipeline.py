@@ -63,11 +63,12 @@ def test_synchronous_pipeline_tracks_the_scene(scene_dir):
     assert len(pipeline.stats.startup_latencies_s) == 1 and len(pipeline.stats.latencies_s) == FRAMES - 1
 
 
-def test_threaded_at_lag_zero_reproduces_the_synchronous_pipeline_exactly(scene_dir):
-    sync, _, _ = track(scene_dir, PipelineConfig(threaded=False))
-    threaded, _, pipeline = track(
-        scene_dir, PipelineConfig(deterministic=True, detection_lag_frames=0, detect_every_frames=1)
-    )
+@pytest.mark.parametrize("rate", [0.5, 1.0, 4.0])
+def test_the_default_threaded_pipeline_reproduces_the_synchronous_one_exactly(scene_dir, rate):
+    # At half a window a frame, every other frame has nothing to detect: it is applied empty in its turn.
+    tracker = TrackerConfig(windows_per_frame=rate)
+    sync, _, _ = track(scene_dir, PipelineConfig(threaded=False), tracker)
+    threaded, _, pipeline = track(scene_dir, PipelineConfig(), tracker)
     assert pipeline.stats.applied_lags == [0] * FRAMES
     np.testing.assert_array_equal(sync, threaded)
 
@@ -124,7 +125,7 @@ class UnevenDetector:
 
 def test_the_default_pipeline_tracks_alike_however_slow_its_detector(scene_dir):
     fast, _, pipeline = track(scene_dir, PipelineConfig())
-    assert pipeline.stats.detection_jobs == FRAMES // 2
+    assert pipeline.stats.detection_jobs == FRAMES  # a window a frame at this size
     slow = TrackingPipeline(UnevenDetector(sim_gt(scene_dir), seed=3), None, PipelineConfig())
     with slow.open(scene_dir / "video.mp4") as source:
         run = slow.track(source, TrackingRun(keep_rows=True))

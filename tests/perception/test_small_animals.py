@@ -92,10 +92,10 @@ def test_wildlive_at_one_window_meets_the_small_animal_targets(survey):
 
 def test_the_default_threaded_pipeline_at_one_window_meets_the_small_animal_targets(survey):
     truth, runs = survey
-    # A job every other frame carries both frames' windows, applied on its own frame. Measured (60 frames):
-    # 0.933 / 0.965. The margin is thin: before the renderer encoded on one thread, renders of this scene
-    # differed in their pixels, and one of five scored 0.896. When a job carried one frame's window, half the
-    # synchronous loop's, 0.695 / 0.834.
+    # A job on every frame, applied on its own frame: the synchronous loop's tracks. Measured (60 frames): 0.936 /
+    # 0.967; on four renders made before the renderer encoded on one thread, 0.911 to 0.936. A job every other
+    # frame carrying both frames' windows scored 0.896 to 0.933 on them, and one carrying one frame's window,
+    # half the synchronous loop's, 0.695 / 0.834.
     wildlive = evaluate_arrays(truth, runs["wildlive_threaded"], iou_threshold=0.5)
     bytetrack = evaluate_arrays(truth, runs["bytetrack"], iou_threshold=0.5)
     assert wildlive.mota >= 0.9 and wildlive.idf1 >= bytetrack.idf1, (wildlive, bytetrack)
