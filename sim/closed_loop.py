@@ -201,12 +201,13 @@ class CameraTruth:
     """The closed loop's truth for ``sim-gt``: the id maps the camera rendered beside its frames."""
 
     name = "closed-loop"
+    has_masks = True
 
     def __init__(self, camera: ClosedLoopCamera) -> None:
         self.camera = camera
         self.classes = camera.coco_classes()
 
-    def id_map(self, index: int) -> np.ndarray:
+    def id_map(self, index: int, shape: tuple[int, int]) -> np.ndarray:
         return self.camera.id_map(index)
 
     def class_id(self, index: int, animal_id: int) -> int:

@@ -80,9 +80,11 @@ class TruthSource(Protocol):
     """Where the simulated detector's truth comes from."""
 
     name: str
+    has_masks: bool  # False: the id maps are boxes, and detections carry no mask (as a box-only detector's)
 
-    def id_map(self, index: int) -> np.ndarray:
-        """Frame ``index``'s (1-based) uint16 id map: each pixel the id of the animal seen there, 0 for none."""
+    def id_map(self, index: int, shape: tuple[int, int]) -> np.ndarray:
+        """Frame ``index``'s (1-based) uint16 id map of ``shape`` (rows, columns): each pixel the id of the
+        animal seen there, 0 for none."""
         ...
 
     def class_id(self, index: int, animal_id: int) -> int:
@@ -91,20 +93,27 @@ class TruthSource(Protocol):
 
 
 class SceneTruth:
-    """The truth of a rendered scene folder: ``masks/NNNNNN.png`` and ``gt/gt.txt``."""
+    """The truth of a scene folder: ``gt/gt.txt``, and ``masks/NNNNNN.png`` where it was rendered.
+
+    Without masks (a human ground truth of real footage has boxes only), each frame's id map is its boxes,
+    the larger painted first so that one animal standing in front of another keeps its own box, and the
+    detections carry no mask, as a box-only detector's (YOLOX) do.
+    """
 
     def __init__(self, scene_dir: Path | str) -> None:
         self.scene_dir = Path(scene_dir)
         self.name = str(self.scene_dir)
         self.masks_dir = self.scene_dir / "masks"
         gt_path = self.scene_dir / "gt" / "gt.txt"
-        if not self.masks_dir.is_dir():
-            raise ConfigError(f"{self.scene_dir}: not a rendered scene (no masks/ folder)")
         if not gt_path.is_file():
-            raise ConfigError(f"{self.scene_dir}: not a rendered scene (no gt/gt.txt)")
+            raise ConfigError(f"{self.scene_dir}: no ground truth (gt/gt.txt)")
         self.classes = _read_classes(gt_path)
+        self.has_masks = self.masks_dir.is_dir()
+        self._boxes = {} if self.has_masks else _read_boxes(gt_path)
 
-    def id_map(self, index: int) -> np.ndarray:
+    def id_map(self, index: int, shape: tuple[int, int]) -> np.ndarray:
+        if not self.has_masks:
+            return _painted(self._boxes.get(index, []), shape)
         path = self.masks_dir / f"{index:06d}.png"
         ids = cv2.imread(str(path), cv2.IMREAD_UNCHANGED)
         if ids is None:
@@ -138,7 +147,7 @@ class SimGtDetector:
 
     def _frame_truth(self, frame: np.ndarray, index: int) -> tuple[np.ndarray, list]:
         if self._cached is None or self._cached[0] != index:
-            ids = self.truth.id_map(index)
+            ids = self.truth.id_map(index, frame.shape[:2])
             self._cached = (index, ids, ndimage.find_objects(ids.astype(np.int32)))
         _, ids, slices = self._cached
         if ids.shape != frame.shape[:2]:
@@ -191,7 +200,7 @@ class SimGtDetector:
                     score=score,
                     class_id=class_id,
                     class_name=CLASS_NAMES.get(class_id, str(class_id)),
-                    mask=np.ascontiguousarray(mask),
+                    mask=np.ascontiguousarray(mask) if self.truth.has_masks else None,
                     mask_offset=(int(bx1), int(by1)),
                     at_window_edge=bool(clipped),
                 )
@@ -248,6 +257,29 @@ def _jittered(box, jitter: np.ndarray, window: Window) -> tuple[float, float, fl
     if not (math.isfinite(x1) and x2 - x1 >= 1 and y2 - y1 >= 1):
         return None
     return (x1, y1, x2, y2)
+
+
+def _read_boxes(path: Path) -> dict[int, list[tuple[int, int, int, int, int]]]:
+    """frame -> (id, x1, y1, x2, y2) in whole pixels, from MOT rows; rows marked ignore (conf 0) left out."""
+    boxes: dict[int, list[tuple[int, int, int, int, int]]] = {}
+    for line in path.read_text().splitlines():
+        fields = [f.strip() for f in line.split(",")]
+        if len(fields) < 7 or not fields[0] or float(fields[6]) == 0.0:
+            continue
+        frame, track = int(float(fields[0])), int(float(fields[1]))
+        x, y, w, h = (float(v) for v in fields[2:6])
+        box = (track, math.floor(x), math.floor(y), math.ceil(x + w), math.ceil(y + h))
+        boxes.setdefault(frame, []).append(box)
+    return boxes
+
+
+def _painted(boxes: list[tuple[int, int, int, int, int]], shape: tuple[int, int]) -> np.ndarray:
+    ids = np.zeros(shape, np.uint16)
+    for track, x1, y1, x2, y2 in sorted(boxes, key=lambda b: -(b[3] - b[1]) * (b[4] - b[2])):
+        if not 0 < track < 65536:
+            raise ConfigError(f"ground-truth id {track} does not fit a 16-bit id map (1-65535)")
+        ids[max(y1, 0) : max(y2, 0), max(x1, 0) : max(x2, 0)] = track
+    return ids
 
 
 def _read_classes(path: Path) -> dict[tuple[int, int], int]:

@@ -111,7 +111,7 @@ def test_spec_parsing_and_errors(tmp_path):
     )
     with pytest.raises(ConfigError, match="miss_rat: unknown key"):
         parse_spec(f"sim-gt:{scene}?miss_rat=0.2")
-    with pytest.raises(ConfigError, match="no masks/ folder"):
+    with pytest.raises(ConfigError, match=r"absent: no ground truth \(gt/gt.txt\)"):
         load_sim_gt(f"sim-gt:{tmp_path / 'absent'}")
     det = load_sim_gt(f"sim-gt:{scene}")
     with pytest.raises(ConfigError, match="400x300 but the frame is 200x100"):
@@ -135,9 +135,10 @@ def test_a_truth_source_of_ones_own_feeds_the_same_noise_model(tmp_path):
 
     class InMemory:
         name = "memory"
+        has_masks = True
 
-        def id_map(self, index):
-            return scene.id_map(index)
+        def id_map(self, index, shape):
+            return scene.id_map(index, shape)
 
         def class_id(self, index, animal_id):
             return 20
@@ -148,3 +149,25 @@ def test_a_truth_source_of_ones_own_feeds_the_same_noise_model(tmp_path):
     reference = sorted(SimGtDetector(scene, NOISELESS).detect_sliced(frame(), on(2)), key=lambda d: d.box)
     assert [d.box for d in found] == [d.box for d in reference] and len(found) == 2
     assert {d.class_name for d in found} == {"elephant"}
+
+
+def boxes_only(root, rows: list[str]):
+    (root / "gt").mkdir(parents=True)
+    (root / "gt" / "gt.txt").write_text("\n".join(rows) + "\n")
+    return root
+
+
+def test_a_ground_truth_of_boxes_alone_answers_with_its_boxes_and_no_masks(tmp_path):
+    # A human ground truth of real footage: boxes with fractional corners, no masks/ folder. Animal 3 stands in
+    # front of animal 1 (its box inside 1's) and keeps its own box; animal 9 is marked ignore (conf 0).
+    scene = boxes_only(tmp_path, ["2,1,50.4,100,40,20.5,1,22,1", "2,3,60,105,10,8,1,22,1", "2,9,300,200,30,30,0,22,1"])
+    det = SimGtDetector(SceneTruth(scene), NOISELESS.model_copy(update={"min_visible_px": 1}))
+    found = sorted(det.detect_sliced(frame(), on(2)), key=lambda d: d.box)
+    assert [d.box for d in found] == [(50.0, 100.0, 91.0, 121.0), (60.0, 105.0, 70.0, 113.0)]
+    assert all(d.mask is None for d in found)
+    assert det.detect_sliced(frame(), on(1)) == []
+    cut = det.detect_windows(frame(), [Window(0, 0, 80, 200, WindowKind.BORDER)], on(2))[0]
+    assert sorted((d.box, d.at_window_edge) for d in cut) == [
+        ((50.0, 100.0, 80.0, 121.0), True),
+        ((60.0, 105.0, 70.0, 113.0), False),
+    ]
