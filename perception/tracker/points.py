@@ -2,12 +2,17 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import cv2
 import numpy as np
 
 from perception.tracker.config import TrackerConfig
 from perception.tracker.shape import width_across
 from perception.types import Detection
+
+_MIN_CONTRAST = 12.0  # grey levels: below this a pixel is not told from the ground
+_MIN_ANIMAL_SHARE = 0.15  # of a box: less than this unlike the ground, and the whole box is kept
 
 
 def to_gray(frame: np.ndarray) -> np.ndarray:
@@ -91,6 +96,55 @@ def select_points(
     if not chosen and not taken:
         chosen.append(_centroid(region, ox, oy))
     return np.asarray(chosen, dtype=np.float32).reshape(-1, 2)
+
+
+def with_estimated_mask(gray: np.ndarray, detection: Detection) -> Detection:
+    """``detection`` with a mask of the pixels in its box unlike the ground around it, where it has none.
+
+    A mask that fills its whole box (a ground truth's rectangles) says no more than the box, and counts as none.
+    """
+    if detection.mask is not None and not detection.mask.all():
+        return detection
+    box, ox, oy = detection_mask(detection, gray.shape[:2])
+    if box.size == 0:
+        return detection
+    return replace(detection, mask=np.ascontiguousarray(_unlike_surroundings(gray, box, ox, oy)), mask_offset=(ox, oy))
+
+
+def _unlike_surroundings(gray: np.ndarray, box: np.ndarray, ox: int, oy: int) -> np.ndarray:
+    """The pixels of a maskless detection's ``box`` (a filled crop at ``ox, oy``) unlike the ground around it.
+
+    A box holds ground beside the animal, most of it where the animal lies diagonal. Ground points move
+    with the ground, not the animal, and drag the box off it. The ring just outside the box is taken as
+    the ground: a pixel differing from the ring's median by more than three robust deviations (and a
+    small floor) is the animal's. Where too little of the box passes, the whole box is kept.
+    """
+    height, width = box.shape
+    band = max(2, min(height, width) // 4)
+    x0, y0 = max(ox - band, 0), max(oy - band, 0)
+    x1, y1 = min(ox + width + band, gray.shape[1]), min(oy + height + band, gray.shape[0])
+    around = gray[y0:y1, x0:x1].astype(np.float32)
+    outside = np.ones(around.shape, dtype=bool)
+    outside[oy - y0 : oy - y0 + height, ox - x0 : ox - x0 + width] = False
+    ring = around[outside]
+    if ring.size < 8:
+        return box
+    centre = float(np.median(ring))
+    spread = 1.4826 * float(np.median(np.abs(ring - centre)))
+    inside = gray[oy : oy + height, ox : ox + width].astype(np.float32)
+    animal = (np.abs(inside - centre) > max(3.0 * spread, _MIN_CONTRAST)).astype(np.uint8)
+    # Stripes and patches unlike the ground, closed into one solid body (its holes filled, the largest piece
+    # kept), as a segmentation mask would give it: thin legs then erode away with the outline.
+    kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * (band // 2) + 1, 2 * (band // 2) + 1))
+    animal = cv2.morphologyEx(animal, cv2.MORPH_CLOSE, kernel)
+    count, labels, stats, _ = cv2.connectedComponentsWithStats(animal, connectivity=8)
+    if count < 2:
+        return box
+    body = (labels == 1 + int(np.argmax(stats[1:, cv2.CC_STAT_AREA]))).astype(np.uint8)
+    flood = np.pad(body, 1)
+    cv2.floodFill(flood, None, (0, 0), 1)
+    body = body | (1 - flood[1:-1, 1:-1])
+    return body.astype(bool) if body.sum() >= max(_MIN_ANIMAL_SHARE * box.size, 3) else box
 
 
 def _centroid(region: np.ndarray, ox: int, oy: int) -> tuple[float, float]:

@@ -64,8 +64,8 @@ from perception.tracker.camera_motion import STILL, CameraMotion, CameraMotionEs
 from perception.tracker.config import TrackerConfig
 from perception.tracker.lost import LostTracks
 from perception.tracker.flow import lk_velocity_trust, match_motion, pyramid_levels, track_points, window_size
-from perception.tracker.points import detection_mask, select_points, to_gray
-from perception.tracker.shape import OrientedShape, moved_box, oriented_shape
+from perception.tracker.points import detection_mask, select_points, to_gray, with_estimated_mask
+from perception.tracker.shape import OrientedShape, moved_box, oriented_shape, width_across
 from perception.tracker.windows import WindowScheduler, coverage, full_window, track_window
 from perception.tracking import DetectionsByWindow, detection_pairs
 from perception.types import Box, Detection, Track, Window, WindowKind
@@ -534,12 +534,13 @@ class WildLiveTracker:
         anchors[present] = points
         t.anchor_points = anchors.astype(np.float32)
         missing = cfg.points_per_track - len(t.points)
+        looks = self._looks(gray, det)
         if missing > 0:
-            extra = select_points(gray, det, missing, cfg, existing=points)
+            extra = select_points(gray, looks, missing, cfg, existing=points)
             ids = t.add_points(extra + motion, extra)
             self._carry_by_motion(t, ids, extra, frame_number)
         t.anchor_box = np.asarray(det.box, dtype=np.float64)
-        t.shape = self._shape(det)
+        t.shape = self._shape(looks)
         t.class_id, t.class_name = det.class_id, det.class_name
 
     def _camera_since(self, frame_number: int) -> CameraMotion:
@@ -565,6 +566,17 @@ class WildLiveTracker:
                 np.concatenate([old_ids, ids]),
                 np.concatenate([old_points, points + motion]).astype(np.float32),
             )
+
+    def _looks(self, gray: np.ndarray, det: Detection) -> Detection:
+        """``det`` as its points and shape are taken from: a box-only one narrower than the LK window gets the
+        mask of its pixels unlike the ground around it.
+
+        Narrower than the window, every point's patch spans the box, ground and all, and ground points hold the
+        box still (rendered nadir survey, animals 4-18 px wide, boxes alone: MOTA 0.890 to 0.924). Wider, a
+        point's patch lies on the coat or on the ground, and the box as it is did better on the real clip
+        (zebras 60-250 px: yolox unchanged, yolo11n-int8 0.850 against 0.813 with the estimate).
+        """
+        return with_estimated_mask(gray, det) if width_across(det) < self.config.lk_window else det
 
     def _shape(self, det: Detection) -> OrientedShape | None:
         return oriented_shape(det, self.config.box_rotation_min_spread_px) if self.config.box_rotation else None
@@ -633,7 +645,8 @@ class WildLiveTracker:
                 continue
             if self._seen_already(detections[j], views, own, boxes):
                 continue
-            points = select_points(gray, det, cfg.points_per_track, cfg)
+            looks = self._looks(gray, det)
+            points = select_points(gray, looks, cfg.points_per_track, cfg)
             if not len(points):
                 continue
             score = min(det.score - cfg.min_detection_score, cfg.score_cap)
@@ -653,8 +666,8 @@ class WildLiveTracker:
                 last_trusted=frame_number,
                 velocity=np.zeros(2) if lost is None else lost.velocity,
                 sightings=1 if lost is None else lost.sightings + 1,
-                shape=self._shape(det),
-                seed=self._seed(det, gray.shape[:2]) if lost is None else None,
+                shape=self._shape(looks),
+                seed=self._seed(looks, gray.shape[:2]) if lost is None else None,
             )
             if lost is None:
                 self._next_id += 1

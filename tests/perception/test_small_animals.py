@@ -1,7 +1,8 @@
 """The small end of the animal sizes: the rendered nadir survey from 400 m (zebras 5 x 15 px, 74 animals).
 
 Detections come from the scene's truth with 10 % misses and no other noise (the simulated detector as the
-held-out real nadir clip is checked), so the figures are the tracker's alone. WildLive runs at one window per
+held-out real nadir clip is checked), so the figures are the tracker's alone: once with the rendered masks,
+once from the boxes alone, as a human ground truth (or a box-only detector) gives them. WildLive runs at one window per
 frame; ByteTrack gets detections of the whole frame on every frame.
 """
 
@@ -40,11 +41,16 @@ def survey(tmp_path_factory):
         == 0
     )
     truth = read_mot(scene / "gt" / "gt.txt")
+    # The same truth as a human would give it, boxes alone: detections without masks, as a real clip's.
+    boxes = root / "boxes"
+    (boxes / "gt").mkdir(parents=True)
+    (boxes / "gt" / "gt.txt").write_bytes((scene / "gt" / "gt.txt").read_bytes())
     runs = {}
-    for run, tracker, extra in (
-        ("wildlive", "wildlive", ["--sync", "--windows", "1"]),
-        ("wildlive_threaded", "wildlive", ["--windows", "1"]),
-        ("bytetrack", "bytetrack", []),
+    for run, tracker, truth_dir, extra in (
+        ("wildlive", "wildlive", scene, ["--sync", "--windows", "1"]),
+        ("wildlive_threaded", "wildlive", scene, ["--windows", "1"]),
+        ("wildlive_boxes", "wildlive", boxes, ["--windows", "1"]),
+        ("bytetrack", "bytetrack", scene, []),
     ):
         out = root / run
         assert (
@@ -53,7 +59,7 @@ def survey(tmp_path_factory):
                     "track",
                     str(scene / "video.mp4"),
                     "--model",
-                    f"sim-gt:{scene}?{DETECTIONS}",
+                    f"sim-gt:{truth_dir}?{DETECTIONS}",
                     "--tracker",
                     tracker,
                     "--out",
@@ -97,5 +103,14 @@ def test_the_default_threaded_pipeline_at_one_window_meets_the_small_animal_targ
     # frame carrying both frames' windows scored 0.896 to 0.933 on them, and one carrying one frame's window,
     # half the synchronous loop's, 0.695 / 0.834.
     wildlive = evaluate_arrays(truth, runs["wildlive_threaded"], iou_threshold=0.5)
+    bytetrack = evaluate_arrays(truth, runs["bytetrack"], iou_threshold=0.5)
+    assert wildlive.mota >= 0.9 and wildlive.idf1 >= bytetrack.idf1, (wildlive, bytetrack)
+
+
+def test_from_boxes_alone_wildlive_at_one_window_meets_the_small_animal_targets(survey):
+    truth, runs = survey
+    # A box holds ground beside a small animal; the points come from the part of it unlike the ground around.
+    # Measured (60 frames): 0.928 / 0.956; with points from the whole box, 0.890 / 0.941.
+    wildlive = evaluate_arrays(truth, runs["wildlive_boxes"], iou_threshold=0.5)
     bytetrack = evaluate_arrays(truth, runs["bytetrack"], iou_threshold=0.5)
     assert wildlive.mota >= 0.9 and wildlive.idf1 >= bytetrack.idf1, (wildlive, bytetrack)

@@ -3,7 +3,7 @@ import numpy as np
 
 from perception.tracker import TrackerConfig
 from perception.tracker.flow import track_points
-from perception.tracker.points import select_points, to_gray
+from perception.tracker.points import select_points, to_gray, with_estimated_mask
 from perception.types import Detection
 from tests.perception.tracker_scenes import Scene
 
@@ -81,3 +81,48 @@ def test_forward_backward_check_rejects_points_on_an_unrelated_image():
     pts = select_points(g1, _blob_detection(masks[0]), 5, TrackerConfig())
     ((_, keep),) = track_points(g1, other, [pts], TrackerConfig(lk_fb_max_error_px=0.5))
     assert not keep.all()
+
+
+def _diagonal_zebra(size: int = 160, seed: int = 4) -> tuple[np.ndarray, np.ndarray]:
+    """Textured ground with a black-and-white animal 60 x 16 px lying at 45 degrees: its box is over half ground."""
+    rng = np.random.default_rng(seed)
+    ground = cv2.GaussianBlur(rng.normal(110, 18, (size, size)).astype(np.float32), (0, 0), 1.5)
+    body = np.zeros((size, size), np.uint8)
+    cv2.ellipse(body, (size // 2, size // 2), (30, 8), 45, 0, 360, 1, -1)
+    coat = np.where(cv2.GaussianBlur(rng.normal(0, 1, (size, size)).astype(np.float32), (0, 0), 1.2) > 0, 230.0, 25.0)
+    gray = np.where(body.astype(bool), coat, ground)
+    return np.clip(gray, 0, 255).astype(np.uint8), body.astype(bool)
+
+
+def _box_only(mask: np.ndarray) -> Detection:
+    rows, cols = np.nonzero(mask)
+    box = (float(cols.min()), float(rows.min()), float(cols.max() + 1), float(rows.max() + 1))
+    return Detection(box, 0.9, 22, "zebra")
+
+
+def test_a_box_without_a_mask_gets_one_of_the_pixels_unlike_the_ground_around_it():
+    gray, body = _diagonal_zebra()
+    detection = _box_only(body)
+    estimated = with_estimated_mask(gray, detection)
+    x, y = estimated.mask_offset
+    mask = np.zeros_like(body)
+    mask[y : y + estimated.mask.shape[0], x : x + estimated.mask.shape[1]] = estimated.mask
+    overlap = (mask & body).sum() / (mask | body).sum()
+    box_share = body.sum() / ((detection.box[2] - detection.box[0]) * (detection.box[3] - detection.box[1]))
+    assert box_share < 0.45 and overlap >= 0.75, (box_share, overlap)
+    points = select_points(gray, estimated, 5, TrackerConfig())
+    assert len(points) == 5 and body[points[:, 1].astype(int), points[:, 0].astype(int)].all()
+
+
+def test_a_box_no_different_from_its_surroundings_is_kept_whole_and_a_mask_is_kept_as_it_is():
+    flat = np.full((100, 100), 120, np.uint8)
+    detection = Detection((30.0, 40.0, 60.0, 50.0), 0.9, 22, "zebra")
+    estimated = with_estimated_mask(flat, detection)
+    assert estimated.mask.shape == (10, 30) and estimated.mask.all() and estimated.mask_offset == (30, 40)
+    gray, body = _diagonal_zebra()
+    masked = _blob_detection(body)
+    assert with_estimated_mask(gray, masked) is masked
+    # A mask that fills its box (a ground truth's rectangle) says no more than the box.
+    x1, y1, x2, y2 = (int(v) for v in _box_only(body).box)
+    rectangle = Detection(_box_only(body).box, 0.9, 22, "zebra", np.ones((y2 - y1, x2 - x1), bool), (x1, y1))
+    assert np.array_equal(with_estimated_mask(gray, rectangle).mask, with_estimated_mask(gray, _box_only(body)).mask)
