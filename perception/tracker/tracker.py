@@ -311,7 +311,7 @@ class WildLiveTracker:
     def _apply(self, frame_number: int, pairs: list[tuple[Window, list[Detection]]]) -> None:
         gray = self._grays[frame_number]
         views = self._views(frame_number)
-        detections = [(window, det) for window, dets in pairs for det in dets]
+        detections = [(window, self._looks(gray, det)) for window, dets in pairs for det in dets]
         matched = self._associate(frame_number, gray, views, detections)
         self._penalise_unfound(frame_number, views, [w for w, _ in pairs], matched)
         self._start_tracklets(frame_number, gray, views, detections, matched)
@@ -534,13 +534,12 @@ class WildLiveTracker:
         anchors[present] = points
         t.anchor_points = anchors.astype(np.float32)
         missing = cfg.points_per_track - len(t.points)
-        looks = self._looks(gray, det)
         if missing > 0:
-            extra = select_points(gray, looks, missing, cfg, existing=points)
+            extra = select_points(gray, det, missing, cfg, existing=points)
             ids = t.add_points(extra + motion, extra)
             self._carry_by_motion(t, ids, extra, frame_number)
         t.anchor_box = np.asarray(det.box, dtype=np.float64)
-        t.shape = self._shape(looks)
+        t.shape = self._shape(det)
         t.class_id, t.class_name = det.class_id, det.class_name
 
     def _camera_since(self, frame_number: int) -> CameraMotion:
@@ -568,13 +567,14 @@ class WildLiveTracker:
             )
 
     def _looks(self, gray: np.ndarray, det: Detection) -> Detection:
-        """``det`` as its points and shape are taken from: a box-only one narrower than the LK window gets the
-        mask of its pixels unlike the ground around it.
+        """``det`` as the tracker uses it: a box-only one narrower than the LK window gets the mask of its
+        pixels unlike the ground around it, for its points, its shape and the points it holds.
 
         Narrower than the window, every point's patch spans the box, ground and all, and ground points hold the
-        box still (rendered nadir survey, animals 4-18 px wide, boxes alone: MOTA 0.890 to 0.924). Wider, a
-        point's patch lies on the coat or on the ground, and the box as it is did better on the real clip
-        (zebras 60-250 px: yolox unchanged, yolo11n-int8 0.850 against 0.813 with the estimate).
+        box still (rendered nadir survey, animals 4-18 px wide, boxes alone: MOTA 0.890 to 0.928 over 60
+        frames, 0.866 / 0.880 to 0.898 / 0.896 over 120 on two seeds). Wider, a point's patch lies on the coat
+        or on the ground, and the box as it is did better on the real clip (zebras 60-250 px: yolox unchanged,
+        yolo11n-int8 0.850 against 0.784 with the estimate).
         """
         return with_estimated_mask(gray, det) if width_across(det) < self.config.lk_window else det
 
@@ -645,8 +645,7 @@ class WildLiveTracker:
                 continue
             if self._seen_already(detections[j], views, own, boxes):
                 continue
-            looks = self._looks(gray, det)
-            points = select_points(gray, looks, cfg.points_per_track, cfg)
+            points = select_points(gray, det, cfg.points_per_track, cfg)
             if not len(points):
                 continue
             score = min(det.score - cfg.min_detection_score, cfg.score_cap)
@@ -666,8 +665,8 @@ class WildLiveTracker:
                 last_trusted=frame_number,
                 velocity=np.zeros(2) if lost is None else lost.velocity,
                 sightings=1 if lost is None else lost.sightings + 1,
-                shape=self._shape(looks),
-                seed=self._seed(looks, gray.shape[:2]) if lost is None else None,
+                shape=self._shape(det),
+                seed=self._seed(det, gray.shape[:2]) if lost is None else None,
             )
             if lost is None:
                 self._next_id += 1

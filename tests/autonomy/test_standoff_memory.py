@@ -73,3 +73,18 @@ def test_an_unseen_animals_keep_out_grows_at_its_species_top_speed():
     print(f"unseen elephant walking in at 2 m/s for {walk_s:.0f} s: closest approach {flight.closest_m:.1f} m")
     assert flight.violations == []
     assert flight.closest_m >= cfg.min_distance_m
+
+
+def test_the_keep_out_of_each_track_is_the_standoff_its_margin_its_error_and_its_growth_since_seen():
+    # The radius the return route and the camera keep clear: 100 m + 5 m margin + error_m + top speed x time
+    # unseen, capped at 50 m. A zebra (17.9 m/s) with 2 m error seen at 10 s; a giraffe (14.3) with 3 m at 12 s.
+    governor = SafetyGovernor(HOME, StandoffConfig())
+
+    def seen(track_id, species, error_m, at_s):
+        return GeoTrack(
+            track_id, species, True, HOME.lat_deg, HOME.lon_deg, HOME.alt_amsl_m, error_m, 0.0, 0.0, 0, at_s
+        )
+
+    tracks = [seen(1, "zebra", 2.0, 10.0), seen(2, "giraffe", 3.0, 12.0)]
+    np.testing.assert_allclose(governor.keep_out_m(tracks, 12.0), [105.0 + 2.0 + 2 * 17.9, 105.0 + 3.0])
+    np.testing.assert_allclose(governor.keep_out_m(tracks, 14.0), [105.0 + 2.0 + 50.0, 105.0 + 3.0 + 2 * 14.3])
