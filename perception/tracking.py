@@ -47,6 +47,11 @@ class Tracker(Protocol):
 class LateDetectionTracker(Tracker, Protocol):
     """A tracker that takes a frame's detections after later frames: what the threaded pipeline needs."""
 
+    @property
+    def windows_per_frame(self) -> float:
+        """The re-detection windows it plans per frame, on average."""
+        ...
+
     def advance(self, frame: np.ndarray) -> int:
         """Move the tracks to ``frame`` without detections; its frame number, for apply_detections."""
         ...

@@ -27,15 +27,16 @@ class PipelineConfig(StrictModel):
         "40.8; the rendered nadir survey over 120 frames, 3 seeds, MOTA 0.927 / 0.927 / 0.896 against 0.885 / 0.883 "
         "/ 0.882 at 1; oblique_herd HD with the real model the other way, 0.772 against 0.812)",
     )
-    detect_every_frames: int = Field(
-        1,
+    detect_every_frames: int | None = Field(
+        None,
         ge=1,
         le=1000,
-        description="deterministic mode: detect on every n-th frame, each job carrying the windows of the n frames; "
-        "a frame planned no windows (every other one at half a window a frame) sends no job and is applied empty, so "
-        "1 at lag 0 reproduces the synchronous loop at any rate (side by side, 4K 21.5 fps against 20.1 at 2, and HD "
-        "at its half window the same jobs; the rendered nadir survey at one window, MOTA 0.936 against 0.933 at 2, "
-        "over 120 frames and 3 seeds 0.924 / 0.934 / 0.922 against 0.927 / 0.927 / 0.896)",
+        description="deterministic mode: detect on every n-th frame, each job carrying the windows of the n frames; a "
+        "frame planned no windows sends no job and is applied empty. Empty: every 1/rate-th frame where that is a "
+        "whole number above 1 (HD's half window: every other frame), every frame otherwise, so the tracks are the "
+        "synchronous loop's at any rate (4K side by side 21.5 fps against 20.1 for a job every other frame with two "
+        "windows; the rendered nadir survey at one window, MOTA 0.936 against 0.933, over 120 frames and 3 seeds "
+        "0.924 / 0.934 / 0.922 against 0.927 / 0.927 / 0.896)",
     )
     max_frames_per_detection: int = Field(
         2,

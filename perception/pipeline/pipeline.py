@@ -23,11 +23,12 @@ current frame through the point motion it stored. Two ways to time it:
   ``detect_every_frames``-th frame, applied exactly ``detection_lag_frames``
   frames later (the main thread waits for it if need be). Results do not
   depend on machine speed, so they match the synchronous pipeline's accuracy
-  however loaded the machine is; lag 0 and every frame (the defaults)
-  reproduce the synchronous loop exactly, with LK running beside the
-  detector. A frame planned no windows sends no job and is applied empty in
-  its turn; a job carries the windows of every frame it stands for (the
-  tracker's ``windows_per_frame`` is per frame whatever the cadence).
+  however loaded the machine is; lag 0 and a job as often as the window
+  rate fills one (the defaults) reproduce the synchronous loop exactly,
+  with LK running beside the detector. A frame planned no windows sends no
+  job and is applied empty in its turn; a job carries the windows of every
+  frame it stands for (the tracker's ``windows_per_frame`` is per frame
+  whatever the cadence).
 - free-running: a new job whenever the detector is idle and at least
   ``min_frames_per_detection`` frames after the last (default 2: detecting
   on every frame would keep a core on the detector that decoding and LK
@@ -276,6 +277,16 @@ class TrackingPipeline:
             self._pool = CanvasPool(frame.width, frame.height)
         return self.tracker
 
+    def _cadence(self, tracker: LateDetectionTracker) -> int:
+        """Frames between deterministic jobs: as configured; else as many as one window takes at the tracker's
+        rate where that is a whole number (a job then falls on the frame the synchronous loop detects on), and
+        every frame otherwise."""
+        if self.config.detect_every_frames is not None:
+            return self.config.detect_every_frames
+        rate = tracker.windows_per_frame
+        frames = 1.0 / rate if rate > 0.0 else 1.0
+        return round(frames) if frames > 1.0 and abs(frames - round(frames)) < 1e-9 else 1
+
     def _detect(self, job: _Job) -> list[tuple[Window, list[Detection]]]:
         return run_detector(self.detector, job.canvas, job.windows, job.context)
 
@@ -389,7 +400,7 @@ class TrackingPipeline:
             while pending and number - pending[0].number >= limit:
                 self._apply_next(pending, done)
         if cfg.deterministic:
-            submit = (number - 1) % cfg.detect_every_frames == 0
+            submit = (number - 1) % self._cadence(tracker) == 0
         else:
             submit = not pending and number - self._last_submitted >= cfg.min_frames_per_detection
         windows: list[Window] = []

@@ -63,13 +63,16 @@ def test_synchronous_pipeline_tracks_the_scene(scene_dir):
     assert len(pipeline.stats.startup_latencies_s) == 1 and len(pipeline.stats.latencies_s) == FRAMES - 1
 
 
-@pytest.mark.parametrize("rate", [0.5, 1.0, 4.0])
+@pytest.mark.parametrize("rate", [0.25, 0.3, 0.5, 1.0, 4.0])
 def test_the_default_threaded_pipeline_reproduces_the_synchronous_one_exactly(scene_dir, rate):
-    # At half a window a frame, every other frame has nothing to detect: it is applied empty in its turn.
+    # At half a window a frame, a job every other frame with one window (at a quarter, every fourth); at 0.3,
+    # one window every 3 1/3 frames, a plan every frame, most of them empty and applied with no detections, as
+    # the synchronous loop applies such a frame.
     tracker = TrackerConfig(windows_per_frame=rate)
     sync, _, _ = track(scene_dir, PipelineConfig(threaded=False), tracker)
     threaded, _, pipeline = track(scene_dir, PipelineConfig(), tracker)
-    assert pipeline.stats.applied_lags == [0] * FRAMES
+    every = {0.25: 4, 0.5: 2}.get(rate, 1)
+    assert pipeline.stats.applied_lags == [0] * len(range(1, FRAMES + 1, every))
     np.testing.assert_array_equal(sync, threaded)
 
 
