@@ -8,8 +8,8 @@ slows all of them alike, so read the ratios):
 - WildLive end-to-end fps at 4K and HD on the real clip with a real ONNX model,
   in the default threaded pipeline (the product: decoding to the Y plane
   in the tracking thread with three decoder frame threads, detection in its
-  own thread with one onnxruntime thread, a job on every frame that has
-  windows planned, applied on its own frame with LK beside it, BGR only
+  own thread with one onnxruntime thread, a job as often as the window
+  rate fills one, applied on its own frame with LK beside it, BGR only
   for the detection windows), the same applied 1 frame late ("late"), a
   job every 2 frames carrying both frames' windows ("every2", the default
   before 2026-12-18), the free-running one (a job whenever the detector is

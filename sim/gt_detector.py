@@ -31,6 +31,7 @@ from scipy import ndimage
 
 from perception.configuration import ConfigError, StrictModel, validate_mapping
 from perception.detection import FrameContext
+from perception.motio import MotFormatError, read_mot
 from perception.types import Detection, Window
 
 PREFIX = "sim-gt:"
@@ -261,15 +262,15 @@ def _jittered(box, jitter: np.ndarray, window: Window) -> tuple[float, float, fl
 
 def _read_boxes(path: Path) -> dict[int, list[tuple[int, int, int, int, int]]]:
     """frame -> (id, x1, y1, x2, y2) in whole pixels, from MOT rows; rows marked ignore (conf 0) left out."""
+    try:
+        rows = read_mot(path)
+    except MotFormatError as exc:
+        raise ConfigError(str(exc)) from None
     boxes: dict[int, list[tuple[int, int, int, int, int]]] = {}
-    for line in path.read_text().splitlines():
-        fields = [f.strip() for f in line.split(",")]
-        if len(fields) < 7 or not fields[0] or float(fields[6]) == 0.0:
-            continue
-        frame, track = int(float(fields[0])), int(float(fields[1]))
-        x, y, w, h = (float(v) for v in fields[2:6])
-        box = (track, math.floor(x), math.floor(y), math.ceil(x + w), math.ceil(y + h))
-        boxes.setdefault(frame, []).append(box)
+    for frame, track, x, y, w, h, conf in rows[:, :7]:
+        if conf != 0.0:
+            box = (int(track), math.floor(x), math.floor(y), math.ceil(x + w), math.ceil(y + h))
+            boxes.setdefault(int(frame), []).append(box)
     return boxes
 
 

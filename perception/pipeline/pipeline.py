@@ -420,8 +420,8 @@ class TrackingPipeline:
                 self.stats.detection_jobs += 1
                 self.stats.windows_detected += len(windows)
             else:
-                # Nothing for the detector (at half a window a frame, every other plan), but the frame is still
-                # applied, with no detections, in its turn: as the synchronous loop applies it.
+                # Nothing for the detector (a rate whose inverse is no whole number leaves most plans empty), but
+                # the frame is still applied, with no detections, in its turn: as the synchronous loop applies it.
                 job = _Job(number, FrameContext(index, seconds), [], None, False, pairs=[])
             self._timed("convert", t)
             pending.append(job)

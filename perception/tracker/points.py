@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import replace
 
 import cv2
@@ -98,12 +99,16 @@ def select_points(
     return np.asarray(chosen, dtype=np.float32).reshape(-1, 2)
 
 
-def with_estimated_mask(gray: np.ndarray, detection: Detection) -> Detection:
-    """``detection`` with a mask of the pixels in its box unlike the ground around it, where it has none.
+def with_estimated_mask(gray: np.ndarray, detection: Detection, narrower_than: float = math.inf) -> Detection:
+    """``detection`` with a mask of the pixels in its box unlike the ground around it, where it has none and
+    its box is narrower than ``narrower_than`` pixels.
 
     A mask that fills its whole box (a ground truth's rectangles) says no more than the box, and counts as none.
     """
     if detection.mask is not None and not detection.mask.all():
+        return detection
+    x1, y1, x2, y2 = detection.box
+    if min(x2 - x1, y2 - y1) >= narrower_than:
         return detection
     box, ox, oy = detection_mask(detection, gray.shape[:2])
     if box.size == 0:

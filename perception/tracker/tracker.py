@@ -65,7 +65,7 @@ from perception.tracker.config import TrackerConfig
 from perception.tracker.lost import LostTracks
 from perception.tracker.flow import lk_velocity_trust, match_motion, pyramid_levels, track_points, window_size
 from perception.tracker.points import detection_mask, select_points, to_gray, with_estimated_mask
-from perception.tracker.shape import OrientedShape, moved_box, oriented_shape, width_across
+from perception.tracker.shape import OrientedShape, moved_box, oriented_shape
 from perception.tracker.windows import WindowScheduler, coverage, full_window, track_window
 from perception.tracking import DetectionsByWindow, detection_pairs
 from perception.types import Box, Detection, Track, Window, WindowKind
@@ -576,7 +576,7 @@ class WildLiveTracker:
         or on the ground, and the box as it is did better on the real clip (zebras 60-250 px: yolox unchanged,
         yolo11n-int8 0.850 against 0.784 with the estimate).
         """
-        return with_estimated_mask(gray, det) if width_across(det) < self.config.lk_window else det
+        return with_estimated_mask(gray, det, narrower_than=self.config.lk_window)
 
     def _shape(self, det: Detection) -> OrientedShape | None:
         return oriented_shape(det, self.config.box_rotation_min_spread_px) if self.config.box_rotation else None
