@@ -109,3 +109,13 @@ def overlap_pairs(boxes: Sequence[Box], detections: Sequence[Detection], min_iou
     iou = np.array([[box_iou(b, d.box) for d in detections] for b in boxes])
     rows, cols = linear_sum_assignment(-iou)
     return [(int(r), int(c)) for r, c in zip(rows, cols) if iou[r, c] >= min_iou]
+
+
+def near_pairs(boxes: Sequence[Box], detections: Sequence[Detection], max_distance: float) -> list[tuple[int, int]]:
+    """One-to-one (box index, detection index) pairs nearest by body_distance (in sides of the box), each at
+    most ``max_distance``."""
+    if not boxes or not detections or max_distance <= 0:
+        return []
+    distance = np.array([[body_distance(d.box, b) for d in detections] for b in boxes])
+    rows, cols = linear_sum_assignment(np.where(np.isfinite(distance), distance, 1e6))
+    return [(int(r), int(c)) for r, c in zip(rows, cols) if distance[r, c] <= max_distance]

@@ -250,6 +250,16 @@ class TrackerConfig(StrictModel):
         description="a track and a whole detection that point-over-area leaves unmatched are matched when their "
         "boxes overlap by this IoU (1 = PoA alone, as in the paper)",
     )
+    slid_max_distance: float = Field(
+        1.0,
+        ge=0.0,
+        le=10.0,
+        description="a track and a whole detection that neither point-over-area nor slid_min_iou match are matched "
+        "when their centres are at most this many of the track box's mean sides apart and their areas within a "
+        "factor of two (0 = off): a small animal walks out from under a track drifting with the ground (rendered "
+        "nadir survey, 4-18 px wide, boxes alone, 120 frames: MOTA 0.898 / 0.896 to 0.926 / 0.919 on two seeds; "
+        "the real clip unchanged for every model)",
+    )
     reid_frames: int = Field(
         25,
         ge=0,

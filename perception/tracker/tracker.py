@@ -59,7 +59,13 @@ import cv2
 import numpy as np
 
 from perception.detection import Detector, FrameContext
-from perception.tracker.association import Candidate, association, intersection_over_smaller, overlap_pairs
+from perception.tracker.association import (
+    Candidate,
+    association,
+    intersection_over_smaller,
+    near_pairs,
+    overlap_pairs,
+)
 from perception.tracker.camera_motion import STILL, CameraMotion, CameraMotionEstimator
 from perception.tracker.config import TrackerConfig
 from perception.tracker.lost import LostTracks
@@ -484,11 +490,13 @@ class WildLiveTracker:
     def _overlapping(
         self, views: list[_View], detections: list[tuple[Window, Detection]], pairs: list[tuple[int, int]]
     ) -> list[tuple[int, int]]:
-        """Pairs of a track and a whole detection that PoA left apart but whose boxes overlap by ``slid_min_iou``.
+        """Pairs of a track and a whole detection that PoA left apart but whose boxes overlap by ``slid_min_iou``,
+        then of those left, whose centres lie within ``slid_max_distance`` of the track's sides.
 
         A track whose points slid off its animal onto the ground (points between the legs of a box without a
         mask) lags the animal: too few of its points lie in the animal's next box for PoA, and without this
-        the box would start a second track on the animal.
+        the box would start a second track on the animal. A small animal's box is gone from under its track
+        after a few pixels of drift, where IoU is nil and the distance still tells it from its neighbours.
         """
         taken_views, taken = {vi for vi, _ in pairs}, {dj for _, dj in pairs}
         rest_views = [i for i in range(len(views)) if i not in taken_views]
@@ -496,7 +504,13 @@ class WildLiveTracker:
         found = overlap_pairs(
             [views[i].box for i in rest_views], [detections[j][1] for j in rest], self.config.slid_min_iou
         )
-        return [(rest_views[a], rest[b]) for a, b in found]
+        out = [(rest_views[a], rest[b]) for a, b in found]
+        rest_views = [i for i in rest_views if i not in {vi for vi, _ in out}]
+        rest = [j for j in rest if j not in {dj for _, dj in out}]
+        near = near_pairs(
+            [views[i].box for i in rest_views], [detections[j][1] for j in rest], self.config.slid_max_distance
+        )
+        return out + [(rest_views[a], rest[b]) for a, b in near]
 
     def _refresh(
         self, frame_number: int, gray: np.ndarray, view: _View, det: Detection, others: list[Detection]

@@ -20,9 +20,8 @@ FRAMES = 60
 DETECTIONS = "miss_rate=0.1&false_positive_rate=0&box_jitter_px=0"
 
 
-@pytest.fixture(scope="module")
-def survey(tmp_path_factory):
-    root = tmp_path_factory.mktemp("nadir")
+def _render(root, frames: int):
+    """The nadir survey rendered at 4K, and a copy of its truth with boxes alone (as a human would give it)."""
     scene = root / "scene"
     assert (
         main(
@@ -35,42 +34,38 @@ def survey(tmp_path_factory):
                 "--resolution",
                 "4k",
                 "--frames",
-                str(FRAMES),
+                str(frames),
             ]
         )
         == 0
     )
-    truth = read_mot(scene / "gt" / "gt.txt")
-    # The same truth as a human would give it, boxes alone: detections without masks, as a real clip's.
     boxes = root / "boxes"
     (boxes / "gt").mkdir(parents=True)
     (boxes / "gt" / "gt.txt").write_bytes((scene / "gt" / "gt.txt").read_bytes())
-    runs = {}
-    for run, tracker, truth_dir, extra in (
-        ("wildlive", "wildlive", scene, ["--sync", "--windows", "1"]),
-        ("wildlive_threaded", "wildlive", scene, ["--windows", "1"]),
-        ("wildlive_boxes", "wildlive", boxes, ["--windows", "1"]),
-        ("bytetrack", "bytetrack", scene, []),
-    ):
-        out = root / run
-        assert (
-            main(
-                [
-                    "track",
-                    str(scene / "video.mp4"),
-                    "--model",
-                    f"sim-gt:{truth_dir}?{DETECTIONS}",
-                    "--tracker",
-                    tracker,
-                    "--out",
-                    str(out),
-                    *extra,
-                ]
-            )
-            == 0
+    return scene, boxes
+
+
+def _track(video, out, truth_dir, tracker: str, extra: list[str], seed: int = 0):
+    detections = f"{DETECTIONS}&seed={seed}"
+    command = ["track", str(video), "--model", f"sim-gt:{truth_dir}?{detections}", "--tracker", tracker]
+    assert main([*command, "--out", str(out), *extra]) == 0
+    return read_mot(out / "tracks.txt")
+
+
+@pytest.fixture(scope="module")
+def survey(tmp_path_factory):
+    root = tmp_path_factory.mktemp("nadir")
+    scene, boxes = _render(root, FRAMES)
+    runs = {
+        run: _track(scene / "video.mp4", root / run, truth_dir, tracker, extra)
+        for run, tracker, truth_dir, extra in (
+            ("wildlive", "wildlive", scene, ["--sync", "--windows", "1"]),
+            ("wildlive_threaded", "wildlive", scene, ["--windows", "1"]),
+            ("wildlive_boxes", "wildlive", boxes, ["--windows", "1"]),
+            ("bytetrack", "bytetrack", scene, []),
         )
-        runs[run] = read_mot(out / "tracks.txt")
-    return truth, runs
+    }
+    return read_mot(scene / "gt" / "gt.txt"), runs
 
 
 def test_wildlive_at_one_window_confirms_nearly_every_small_animal(survey):
@@ -113,4 +108,19 @@ def test_from_boxes_alone_wildlive_at_one_window_meets_the_small_animal_targets(
     # Measured (60 frames): 0.928 / 0.956; with points from the whole box, 0.890 / 0.941.
     wildlive = evaluate_arrays(truth, runs["wildlive_boxes"], iou_threshold=0.5)
     bytetrack = evaluate_arrays(truth, runs["bytetrack"], iou_threshold=0.5)
+    assert wildlive.mota >= 0.9 and wildlive.idf1 >= bytetrack.idf1, (wildlive, bytetrack)
+
+
+@pytest.mark.slow  # 120 frames of 4K rendered and tracked four times: about two minutes on two cores
+@pytest.mark.parametrize("seed", [0, 2])
+def test_from_boxes_alone_over_120_frames_wildlive_holds_the_small_animal_targets(tmp_path, seed):
+    # Long enough for a track whose points hold to the ground to drift off its animal between windows (0.5 px a
+    # frame over 40 frames); the next detection of the animal, beyond IoU's reach, puts it back by distance.
+    # Measured: 0.926 / 0.959 (seed 0) and 0.919 / 0.959 (seed 2), against ByteTrack's 0.869 / 0.931 and
+    # 0.879 / 0.936; without the distance, 0.898 / 0.926 and 0.896 / 0.937.
+    scene, boxes = _render(tmp_path, 120)
+    truth = read_mot(scene / "gt" / "gt.txt")
+    video = scene / "video.mp4"
+    wildlive = evaluate_arrays(truth, _track(video, tmp_path / "w", boxes, "wildlive", ["--windows", "1"], seed), 0.5)
+    bytetrack = evaluate_arrays(truth, _track(video, tmp_path / "b", boxes, "bytetrack", [], seed), 0.5)
     assert wildlive.mota >= 0.9 and wildlive.idf1 >= bytetrack.idf1, (wildlive, bytetrack)

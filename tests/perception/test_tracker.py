@@ -267,9 +267,15 @@ def test_a_coasting_tracklet_ends_after_max_coast_frames():
     assert after.track_id != before.track_id
 
 
-@pytest.mark.parametrize("slid_min_iou, back_on", [(0.3, True), (1.0, False)])
-def test_a_track_whose_points_slid_off_its_animal_is_put_back_by_the_next_detection(slid_min_iou, back_on):
-    config = TrackerConfig(windows_per_frame=24, slid_min_iou=slid_min_iou)
+@pytest.mark.parametrize(
+    "slid_min_iou, slid_max_distance, back_on",
+    # IoU alone, the distance alone (the centres 0.41 of the box's mean side apart), and neither (PoA, as in the paper)
+    [(0.3, 0.0, True), (1.0, 0.5, True), (1.0, 0.35, False), (1.0, 0.0, False)],
+)
+def test_a_track_whose_points_slid_off_its_animal_is_put_back_by_the_next_detection(
+    slid_min_iou, slid_max_distance, back_on
+):
+    config = TrackerConfig(windows_per_frame=24, slid_min_iou=slid_min_iou, slid_max_distance=slid_max_distance)
     scene = Scene(640, 480, [(300, 240, 30, 20, 2, 0)], seed=11)
     tracker = WildLiveTracker((640, 480), config)
     run(scene, tracker, range(1, 4))
@@ -286,10 +292,16 @@ def test_a_track_whose_points_slid_off_its_animal_is_put_back_by_the_next_detect
     assert bool(np.abs(np.subtract(track.box, truth.box)).max() < 3.0) is back_on
 
 
-@pytest.mark.parametrize("decay, same_track", [(0.8, True), (1.0, False)])
-def test_a_coasting_track_of_an_animal_that_stopped_waits_for_it(decay, same_track):
+@pytest.mark.parametrize(
+    "decay, slid_max_distance, same_track",
+    # Without the decay the prediction walks on 36 px, about 0.7 of the box's mean side: only the distance finds it again.
+    [(0.8, 0.0, True), (1.0, 0.0, False), (1.0, 1.0, True)],
+)
+def test_a_coasting_track_of_an_animal_that_stopped_waits_for_it(decay, slid_max_distance, same_track):
     # The animal walks 4 px a frame, LK loses it on a burst of glare, and it stops to graze.
-    config = TrackerConfig(coast_velocity_decay=decay, probe_penalty=0.0, reid_frames=0)
+    config = TrackerConfig(
+        coast_velocity_decay=decay, slid_max_distance=slid_max_distance, probe_penalty=0.0, reid_frames=0
+    )
     walking = Scene(640, 480, [(200, 240, 30, 20, 4, 0)], seed=14)
     grazing = Scene(640, 480, [(200 + 4 * 10, 240, 30, 20, 0, 0)], seed=14)
     tracker = WildLiveTracker((640, 480), config)

@@ -11,6 +11,7 @@ from perception.tracker.association import (
     box_iou,
     boxes_meet,
     intersection_over_smaller,
+    near_pairs,
     overlap_pairs,
     point_over_area,
 )
@@ -184,3 +185,18 @@ def test_overlap_pairs_take_the_best_one_to_one_overlaps_down_to_the_minimum_its
     # IoU 1/3 exactly: at the minimum it pairs, above it it does not.
     assert overlap_pairs([boxes[0]], [detections[2]], 1.0 / 3.0) == [(0, 0)]
     assert overlap_pairs([boxes[0]], [detections[2]], 0.34) == []
+
+
+def test_near_pairs_take_the_nearest_one_to_one_within_the_limit_of_the_tracks_side():
+    # Two tracks of 10 x 10 px animals; the detections lie 6 and 4 px off them, and one 12 px off the first.
+    boxes = [(0.0, 0.0, 10.0, 10.0), (100.0, 0.0, 110.0, 10.0)]
+    detections = [det((104.0, 0.0, 114.0, 10.0)), det((12.0, 0.0, 22.0, 10.0)), det((6.0, 0.0, 16.0, 10.0))]
+    assert sorted(near_pairs(boxes, detections, 1.0)) == [(0, 2), (1, 0)]
+    # 0.6 sides exactly: at the limit it pairs, below it it does not; 0 turns the stage off.
+    assert near_pairs([boxes[0]], [detections[2]], 0.6) == [(0, 0)]
+    assert near_pairs([boxes[0]], [detections[2]], 0.59) == []
+    assert near_pairs(boxes, detections, 0.0) == []
+    # A detection of another size is another animal, however near.
+    assert near_pairs([boxes[0]], [det((2.0, 0.0, 17.0, 10.0)), det((1.0, 0.0, 8.0, 7.0))], 1.0) == [(0, 0)]
+    assert near_pairs([boxes[0]], [det((0.0, 0.0, 21.0, 10.0))], 10.0) == []
+    assert near_pairs([], detections, 1.0) == [] and near_pairs(boxes, [], 1.0) == []
