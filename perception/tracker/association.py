@@ -104,18 +104,31 @@ def body_distance(box: Box, reference: Box) -> float:
 
 def overlap_pairs(boxes: Sequence[Box], detections: Sequence[Detection], min_iou: float) -> list[tuple[int, int]]:
     """One-to-one (box index, detection index) pairs maximising IoU, each at least ``min_iou``."""
-    if not boxes or not detections:
-        return []
-    iou = np.array([[box_iou(b, d.box) for d in detections] for b in boxes])
-    rows, cols = linear_sum_assignment(-iou)
-    return [(int(r), int(c)) for r, c in zip(rows, cols) if iou[r, c] >= min_iou]
+    iou = np.array([[box_iou(b, d.box) for d in detections] for b in boxes]).reshape(len(boxes), len(detections))
+    return _best_pairs(iou, iou >= min_iou)
 
 
 def near_pairs(boxes: Sequence[Box], detections: Sequence[Detection], max_distance: float) -> list[tuple[int, int]]:
     """One-to-one (box index, detection index) pairs nearest by body_distance (in sides of the box), each at
-    most ``max_distance``."""
-    if not boxes or not detections or max_distance <= 0:
+    most ``max_distance`` (0: none, not only boxes at one centre)."""
+    if max_distance <= 0:
         return []
     distance = np.array([[body_distance(d.box, b) for d in detections] for b in boxes])
-    rows, cols = linear_sum_assignment(np.where(np.isfinite(distance), distance, 1e6))
-    return [(int(r), int(c)) for r, c in zip(rows, cols) if distance[r, c] <= max_distance]
+    distance = distance.reshape(len(boxes), len(detections))
+    return _best_pairs(-np.where(np.isfinite(distance), distance, 1e6), distance <= max_distance)
+
+
+def inside_pairs(boxes: Sequence[Box], detections: Sequence[Detection], min_overlap: float) -> list[tuple[int, int]]:
+    """One-to-one (box index, detection index) pairs maximising intersection over the smaller box, each above
+    ``min_overlap``."""
+    overlap = np.array([[intersection_over_smaller(b, d.box) for d in detections] for b in boxes])
+    overlap = overlap.reshape(len(boxes), len(detections))
+    return _best_pairs(overlap, overlap > min_overlap)
+
+
+def _best_pairs(gain: np.ndarray, allowed: np.ndarray) -> list[tuple[int, int]]:
+    """The allowed pairs of the one-to-one assignment maximising ``gain``."""
+    if not allowed.any():
+        return []
+    rows, cols = linear_sum_assignment(-gain)
+    return [(int(r), int(c)) for r, c in zip(rows, cols) if allowed[r, c]]

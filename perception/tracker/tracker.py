@@ -16,7 +16,10 @@ Each frame:
    has been seen twice, so its motion is measured) coasts on its motion
    prior, unreported, for up to ``max_coast_frames`` until a re-detection
    gives it new points;
-2. detections are matched one-to-one to tracklets (PoA + 0.5 IoU, Hungarian);
+2. detections are matched one-to-one to tracklets (PoA + 0.5 IoU, Hungarian); a
+   whole detection and a tracklet PoA leaves apart are then matched by box
+   overlap, by centre distance, or by the detection lying inside the tracklet's
+   box (a tracklet whose points slid onto the ground, a small animal that turned);
 3. a match adds ``score - min_detection_score`` to the tracklet's confidence;
    a trusted match (not clipped by its window) also resets the anchor, tops
    the points back up to N inside the new mask and corrects the motion prior;
@@ -62,6 +65,7 @@ from perception.detection import Detector, FrameContext
 from perception.tracker.association import (
     Candidate,
     association,
+    inside_pairs,
     intersection_over_smaller,
     near_pairs,
     overlap_pairs,
@@ -490,27 +494,33 @@ class WildLiveTracker:
     def _overlapping(
         self, views: list[_View], detections: list[tuple[Window, Detection]], pairs: list[tuple[int, int]]
     ) -> list[tuple[int, int]]:
-        """Pairs of a track and a whole detection that PoA left apart but whose boxes overlap by ``slid_min_iou``,
-        then of those left, whose centres lie within ``slid_max_distance`` of the track's sides.
+        """Pairs of a track and a whole detection that PoA left apart: boxes overlapping by ``slid_min_iou``, then
+        of those left, centres within ``slid_max_distance`` of the track's sides, then a detection lying by more
+        than ``slid_min_inside`` inside the track's box.
 
         A track whose points slid off its animal onto the ground (points between the legs of a box without a
         mask) lags the animal: too few of its points lie in the animal's next box for PoA, and without this
         the box would start a second track on the animal. A small animal's box is gone from under its track
-        after a few pixels of drift, where IoU is nil and the distance still tells it from its neighbours.
+        after a few pixels of drift, where IoU is nil and the distance still tells it from its neighbours. And
+        a small animal that turned has a box of another shape and size inside its track's: that detection may
+        not start a track (it sees this track's animal, new_track_max_overlap), so unless it sights the track it
+        is lost, and the track keeps its stale box until it ends.
         """
+        cfg = self.config
         taken_views, taken = {vi for vi, _ in pairs}, {dj for _, dj in pairs}
         rest_views = [i for i in range(len(views)) if i not in taken_views]
         rest = [j for j, (_, det) in enumerate(detections) if j not in taken and not det.at_window_edge]
-        found = overlap_pairs(
-            [views[i].box for i in rest_views], [detections[j][1] for j in rest], self.config.slid_min_iou
-        )
-        out = [(rest_views[a], rest[b]) for a, b in found]
-        rest_views = [i for i in rest_views if i not in {vi for vi, _ in out}]
-        rest = [j for j in rest if j not in {dj for _, dj in out}]
-        near = near_pairs(
-            [views[i].box for i in rest_views], [detections[j][1] for j in rest], self.config.slid_max_distance
-        )
-        return out + [(rest_views[a], rest[b]) for a, b in near]
+        out: list[tuple[int, int]] = []
+        for pairing, limit in (
+            (overlap_pairs, cfg.slid_min_iou),
+            (near_pairs, cfg.slid_max_distance),
+            (inside_pairs, cfg.slid_min_inside),
+        ):
+            found = pairing([views[i].box for i in rest_views], [detections[j][1] for j in rest], limit)
+            out += [(rest_views[a], rest[b]) for a, b in found]
+            rest_views = [i for k, i in enumerate(rest_views) if k not in {a for a, _ in found}]
+            rest = [j for k, j in enumerate(rest) if k not in {b for _, b in found}]
+        return out
 
     def _refresh(
         self, frame_number: int, gray: np.ndarray, view: _View, det: Detection, others: list[Detection]

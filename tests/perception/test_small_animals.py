@@ -84,7 +84,7 @@ def test_wildlive_at_one_window_meets_the_small_animal_targets(survey):
     truth, runs = survey
     wildlive = evaluate_arrays(truth, runs["wildlive"], iou_threshold=0.5)
     bytetrack = evaluate_arrays(truth, runs["bytetrack"], iou_threshold=0.5)
-    # Measured (60 frames): WildLive 0.936 / 0.967 against ByteTrack's 0.861 / 0.926 (120 frames: 0.924 / 0.954
+    # Measured (60 frames): WildLive 0.936 / 0.968 against ByteTrack's 0.861 / 0.926 (120 frames: 0.938 / 0.969
     # against 0.869 / 0.931). Before track windows slid to take in the animals waiting beside theirs, and before
     # LK's median stopped wearing down a small animal's own motion, 0.849 / 0.899: an animal waited up to 54
     # frames for a window, its box drifting and keeping the width it had before it turned.
@@ -94,7 +94,7 @@ def test_wildlive_at_one_window_meets_the_small_animal_targets(survey):
 def test_the_default_threaded_pipeline_at_one_window_meets_the_small_animal_targets(survey):
     truth, runs = survey
     # A job on every frame, applied on its own frame: the synchronous loop's tracks. Measured (60 frames): 0.936 /
-    # 0.967; on four renders made before the renderer encoded on one thread, 0.911 to 0.936. A job every other
+    # 0.968; on four renders made before the renderer encoded on one thread, 0.911 to 0.936. A job every other
     # frame carrying both frames' windows scored 0.896 to 0.933 on them, and one carrying one frame's window,
     # half the synchronous loop's, 0.695 / 0.834.
     wildlive = evaluate_arrays(truth, runs["wildlive_threaded"], iou_threshold=0.5)
@@ -105,7 +105,8 @@ def test_the_default_threaded_pipeline_at_one_window_meets_the_small_animal_targ
 def test_from_boxes_alone_wildlive_at_one_window_meets_the_small_animal_targets(survey):
     truth, runs = survey
     # A box holds ground beside a small animal; the points come from the part of it unlike the ground around.
-    # Measured (60 frames): 0.928 / 0.956; with points from the whole box, 0.890 / 0.941.
+    # Measured (60 frames): 0.948 / 0.974; 0.928 / 0.956 before the fallback matches by distance and
+    # containment; with points from the whole box, 0.890 / 0.941.
     wildlive = evaluate_arrays(truth, runs["wildlive_boxes"], iou_threshold=0.5)
     bytetrack = evaluate_arrays(truth, runs["bytetrack"], iou_threshold=0.5)
     assert wildlive.mota >= 0.9 and wildlive.idf1 >= bytetrack.idf1, (wildlive, bytetrack)
@@ -115,9 +116,10 @@ def test_from_boxes_alone_wildlive_at_one_window_meets_the_small_animal_targets(
 @pytest.mark.parametrize("seed", [0, 2])
 def test_from_boxes_alone_over_120_frames_wildlive_holds_the_small_animal_targets(tmp_path, seed):
     # Long enough for a track whose points hold to the ground to drift off its animal between windows (0.5 px a
-    # frame over 40 frames); the next detection of the animal, beyond IoU's reach, puts it back by distance.
-    # Measured: 0.926 / 0.959 (seed 0) and 0.919 / 0.959 (seed 2), against ByteTrack's 0.869 / 0.931 and
-    # 0.879 / 0.936; without the distance, 0.898 / 0.926 and 0.896 / 0.937.
+    # frame over 40 frames), and for a grazing animal to turn under its track: the next detection of the animal,
+    # beyond IoU's reach, sights the track by distance or by lying inside its box. Measured: 0.946 / 0.973 (seed
+    # 0) and 0.929 / 0.962 (seed 2), against ByteTrack's 0.869 / 0.931 and 0.879 / 0.936; with neither
+    # fallback, 0.923 / 0.946 and 0.886 / 0.919.
     scene, boxes = _render(tmp_path, 120)
     truth = read_mot(scene / "gt" / "gt.txt")
     video = scene / "video.mp4"

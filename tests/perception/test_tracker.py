@@ -268,14 +268,27 @@ def test_a_coasting_tracklet_ends_after_max_coast_frames():
 
 
 @pytest.mark.parametrize(
-    "slid_min_iou, slid_max_distance, back_on",
-    # IoU alone, the distance alone (the centres 0.41 of the box's mean side apart), and neither (PoA, as in the paper)
-    [(0.3, 0.0, True), (1.0, 0.5, True), (1.0, 0.35, False), (1.0, 0.0, False)],
+    "slid_min_iou, slid_max_distance, slid_min_inside, back_on",
+    # IoU alone (about 0.5); the distance alone (the centres 0.41 of the box's mean side apart); the detection
+    # lying inside the track's box (0.67 of it) alone; and none of them (PoA, as in the paper)
+    [
+        (0.3, 0.0, 1.0, True),
+        (1.0, 0.5, 1.0, True),
+        (1.0, 0.35, 1.0, False),
+        (1.0, 0.0, 0.6, True),
+        (1.0, 0.0, 0.7, False),
+        (1.0, 0.0, 1.0, False),
+    ],
 )
 def test_a_track_whose_points_slid_off_its_animal_is_put_back_by_the_next_detection(
-    slid_min_iou, slid_max_distance, back_on
+    slid_min_iou, slid_max_distance, slid_min_inside, back_on
 ):
-    config = TrackerConfig(windows_per_frame=24, slid_min_iou=slid_min_iou, slid_max_distance=slid_max_distance)
+    config = TrackerConfig(
+        windows_per_frame=24,
+        slid_min_iou=slid_min_iou,
+        slid_max_distance=slid_max_distance,
+        slid_min_inside=slid_min_inside,
+    )
     scene = Scene(640, 480, [(300, 240, 30, 20, 2, 0)], seed=11)
     tracker = WildLiveTracker((640, 480), config)
     run(scene, tracker, range(1, 4))
@@ -292,6 +305,30 @@ def test_a_track_whose_points_slid_off_its_animal_is_put_back_by_the_next_detect
     assert bool(np.abs(np.subtract(track.box, truth.box)).max() < 3.0) is back_on
 
 
+@pytest.mark.parametrize("slid_min_inside, kept", [(0.5, True), (1.0, False)])
+def test_a_small_animal_that_turned_under_its_track_keeps_it(slid_min_inside, kept):
+    # A 17 x 11 px animal turns to 5 x 17 px where it stands, while its track's points hold to the ground at its
+    # old ends: its next box has none of them (PoA 0), overlaps the track's by IoU 0.25, has under half its area,
+    # and lies inside it by 0.65, so it may not start a track either.
+    config = TrackerConfig(windows_per_frame=24, slid_min_inside=slid_min_inside)
+    lying = Scene(640, 480, [(300, 240, 8, 5, 0, 0)], seed=5)
+    turned = Scene(640, 480, [(300, 240, 2, 8, 0, 0)], seed=5)
+    tracker = WildLiveTracker((640, 480), config)
+    run(lying, tracker, range(1, 6))
+    tracklet = tracker._tracklets[0]
+    ends = np.float32([[293, 238], [294, 242], [306, 238], [307, 242], [293, 240]])
+    tracklet.keep(np.zeros(len(tracklet.points), bool))
+    tracklet.add_points(ends, ends)
+    _, masks = turned.render(6)
+    (truth,) = turned.detections(masks)
+    for index, tracks in run(turned, tracker, range(6, 12)):
+        if kept:
+            assert [t.track_id for t in tracks] == [1], index
+            assert np.abs(np.subtract(tracks[0].box, truth.box)).max() < 1.0, index
+        else:
+            assert tracks == [], index
+
+
 @pytest.mark.parametrize(
     "decay, slid_max_distance, same_track",
     # Without the decay the prediction walks on 36 px, about 0.7 of the box's mean side: only the distance finds it again.
@@ -300,7 +337,11 @@ def test_a_track_whose_points_slid_off_its_animal_is_put_back_by_the_next_detect
 def test_a_coasting_track_of_an_animal_that_stopped_waits_for_it(decay, slid_max_distance, same_track):
     # The animal walks 4 px a frame, LK loses it on a burst of glare, and it stops to graze.
     config = TrackerConfig(
-        coast_velocity_decay=decay, slid_max_distance=slid_max_distance, probe_penalty=0.0, reid_frames=0
+        coast_velocity_decay=decay,
+        slid_max_distance=slid_max_distance,
+        slid_min_inside=1.0,
+        probe_penalty=0.0,
+        reid_frames=0,
     )
     walking = Scene(640, 480, [(200, 240, 30, 20, 4, 0)], seed=14)
     grazing = Scene(640, 480, [(200 + 4 * 10, 240, 30, 20, 0, 0)], seed=14)

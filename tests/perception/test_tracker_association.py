@@ -10,6 +10,7 @@ from perception.tracker.association import (
     body_distance,
     box_iou,
     boxes_meet,
+    inside_pairs,
     intersection_over_smaller,
     near_pairs,
     overlap_pairs,
@@ -200,3 +201,14 @@ def test_near_pairs_take_the_nearest_one_to_one_within_the_limit_of_the_tracks_s
     assert near_pairs([boxes[0]], [det((2.0, 0.0, 17.0, 10.0)), det((1.0, 0.0, 8.0, 7.0))], 1.0) == [(0, 0)]
     assert near_pairs([boxes[0]], [det((0.0, 0.0, 21.0, 10.0))], 10.0) == []
     assert near_pairs([], detections, 1.0) == [] and near_pairs(boxes, [], 1.0) == []
+
+
+def test_inside_pairs_take_the_detections_lying_most_inside_each_box_one_to_one_above_the_minimum():
+    boxes = [(0.0, 0.0, 20.0, 10.0), (100.0, 0.0, 120.0, 10.0)]
+    # An upright box half inside the first, one wholly inside the second, and one three quarters inside the first.
+    detections = [det((15.0, 0.0, 25.0, 10.0)), det((105.0, 0.0, 110.0, 10.0)), det((12.5, 0.0, 22.5, 10.0))]
+    assert sorted(inside_pairs(boxes, detections, 0.5)) == [(0, 2), (1, 1)]
+    # Above the minimum only: half inside is not more than half.
+    assert inside_pairs([boxes[0]], [detections[0]], 0.5) == []
+    assert inside_pairs([boxes[0]], [detections[0]], 0.49) == [(0, 0)]
+    assert inside_pairs([], detections, 0.5) == [] and inside_pairs(boxes, [], 0.5) == []
