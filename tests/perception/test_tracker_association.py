@@ -197,6 +197,7 @@ def test_near_pairs_take_the_nearest_one_to_one_within_the_limit_of_the_tracks_s
     assert near_pairs([boxes[0]], [detections[2]], 0.6) == [(0, 0)]
     assert near_pairs([boxes[0]], [detections[2]], 0.59) == []
     assert near_pairs(boxes, detections, 0.0) == []
+    assert near_pairs([boxes[0]], [det(boxes[0])], 0.0) == [], "0 is off, not a limit met by the same box"
     # A detection of another size is another animal, however near.
     assert near_pairs([boxes[0]], [det((2.0, 0.0, 17.0, 10.0)), det((1.0, 0.0, 8.0, 7.0))], 1.0) == [(0, 0)]
     assert near_pairs([boxes[0]], [det((0.0, 0.0, 21.0, 10.0))], 10.0) == []
