@@ -119,8 +119,8 @@ def near_pairs(boxes: Sequence[Box], detections: Sequence[Detection], max_distan
 
 
 def inside_pairs(boxes: Sequence[Box], detections: Sequence[Detection], min_overlap: float) -> list[tuple[int, int]]:
-    """One-to-one (box index, detection index) pairs maximising intersection over the smaller box, each above
-    ``min_overlap``."""
+    """One-to-one (box index, detection index) pairs maximising intersection over the smaller box (how far the
+    smaller lies inside the other), each above ``min_overlap``."""
     overlap = np.array([[intersection_over_smaller(b, d.box) for d in detections] for b in boxes])
     overlap = overlap.reshape(len(boxes), len(detections))
     return _best_pairs(overlap, overlap > min_overlap)

@@ -257,16 +257,16 @@ class TrackerConfig(StrictModel):
         description="a track and a whole detection that neither point-over-area nor slid_min_iou match are matched "
         "when their centres are at most this many of the track box's mean sides apart and their areas within a "
         "factor of two (0 = off): a small animal walks out from under a track drifting with the ground (rendered "
-        "nadir survey, 4-18 px wide, boxes alone, 120 frames: MOTA 0.898 / 0.896 to 0.926 / 0.919 on two seeds; "
-        "the real clip unchanged for every model)",
+        "nadir survey, 4-18 px wide, boxes alone, 120 frames, 3 seeds: MOTA 0.923 / 0.910 / 0.886 to 0.946 / 0.927 "
+        "/ 0.912; the real clip unchanged for every model)",
     )
     slid_min_inside: float = Field(
         0.5,
         gt=0.0,
         le=1.0,
         description="a track and a whole detection that neither point-over-area, slid_min_iou nor slid_max_distance "
-        "match are matched when the detection lies inside the track's box by more than this (intersection over the "
-        "smaller box; 1 = off): a small animal that turned has a box of another shape inside its track's, which "
+        "match are matched when the smaller of their boxes lies inside the other by more than this (intersection over "
+        "the smaller box; 1 = off): a small animal that turned has a box of another shape inside its track's, which "
         "above new_track_max_overlap may not start a track either (rendered nadir survey from boxes alone, 120 "
         "frames, seed 2: MOTA 0.912 to 0.929, id switches 7 to 3; the real clip unchanged for every model)",
     )

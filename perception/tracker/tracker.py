@@ -475,7 +475,7 @@ class WildLiveTracker:
         candidates = [Candidate(v.box, v.points) for v in views]
         found = association(candidates, detections, cfg.min_poa, cfg.iou_weight)
         pairs, shared = found.pairs, found.shared if cfg.shared_detection_no_refresh else set()
-        pairs = pairs + self._overlapping(views, detections, pairs)
+        pairs = pairs + self._fallback_pairs(views, detections, pairs)
         matched = {vi: dj for vi, dj in pairs}
         claimed = {dj: vi for vi, dj in pairs}
         for vi, dj in pairs:
@@ -491,12 +491,12 @@ class WildLiveTracker:
                 self._refresh(frame_number, gray, views[vi], det, others)
         return matched
 
-    def _overlapping(
+    def _fallback_pairs(
         self, views: list[_View], detections: list[tuple[Window, Detection]], pairs: list[tuple[int, int]]
     ) -> list[tuple[int, int]]:
         """Pairs of a track and a whole detection that PoA left apart: boxes overlapping by ``slid_min_iou``, then
-        of those left, centres within ``slid_max_distance`` of the track's sides, then a detection lying by more
-        than ``slid_min_inside`` inside the track's box.
+        of those left, centres within ``slid_max_distance`` of the track's sides, then boxes the smaller of which
+        lies by more than ``slid_min_inside`` inside the other.
 
         A track whose points slid off its animal onto the ground (points between the legs of a box without a
         mask) lags the animal: too few of its points lie in the animal's next box for PoA, and without this
@@ -518,8 +518,9 @@ class WildLiveTracker:
         ):
             found = pairing([views[i].box for i in rest_views], [detections[j][1] for j in rest], limit)
             out += [(rest_views[a], rest[b]) for a, b in found]
-            rest_views = [i for k, i in enumerate(rest_views) if k not in {a for a, _ in found}]
-            rest = [j for k, j in enumerate(rest) if k not in {b for _, b in found}]
+            paired_views, paired = {a for a, _ in found}, {b for _, b in found}
+            rest_views = [i for k, i in enumerate(rest_views) if k not in paired_views]
+            rest = [j for k, j in enumerate(rest) if k not in paired]
         return out
 
     def _refresh(
